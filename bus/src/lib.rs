@@ -1,0 +1,1 @@
+//! bindgen bindings over liblcm, typed pub/sub and LCM event logs

@@ -1,0 +1,1 @@
+//! V/triangle and line formations with leader fault detection

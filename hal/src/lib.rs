@@ -1,0 +1,1 @@
+//! hardware abstraction traits for a SUR's thrusters, servos, IMU and obstacle feed

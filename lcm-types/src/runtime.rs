@@ -1,0 +1,432 @@
+//! Wire-format runtime shared by generated code and the dynamic codec.
+//!
+//! LCM encodes big-endian with no padding: a top-level message starts with its 8-byte
+//! fingerprint, nested structs carry none. Strings are an `int32` length that counts the
+//! trailing NUL, the bytes, then the NUL. Booleans and `byte`s are one byte.
+//!
+//! Decoding never panics and never allocates more than the input can hold: every array
+//! length is checked against the bytes left before anything is reserved.
+
+use std::fmt::Debug;
+
+/// Why a buffer could not be decoded. Each way a packet can be bad has its own variant.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    /// The first 8 bytes are not this type's fingerprint.
+    #[error("wrong fingerprint for {type_name}: expected {expected:#018x}, found {found:#018x}")]
+    WrongFingerprint {
+        type_name: &'static str,
+        expected: u64,
+        found: u64,
+    },
+    /// The buffer ended before the message did.
+    #[error("truncated buffer: needed {needed} more bytes at offset {offset}, {available} left")]
+    Truncated {
+        offset: usize,
+        needed: usize,
+        available: usize,
+    },
+    /// An array length or string length field is negative.
+    #[error("negative length {length} for `{field}` at offset {offset}")]
+    NegativeLength {
+        field: &'static str,
+        length: i64,
+        offset: usize,
+    },
+    /// An array or string claims more elements than the bytes left could hold.
+    #[error("impossible length {length} for `{field}` at offset {offset}: only {available} bytes left")]
+    ImpossibleLength {
+        field: &'static str,
+        length: i64,
+        offset: usize,
+        available: usize,
+    },
+    /// A string's last byte is not NUL (or its length is zero, which leaves no room for one).
+    #[error("string `{field}` at offset {offset} is not NUL-terminated")]
+    StringMissingNul { field: &'static str, offset: usize },
+    /// A string's bytes are not UTF-8.
+    #[error("string `{field}` at offset {offset} is not valid UTF-8")]
+    InvalidUtf8 { field: &'static str, offset: usize },
+    /// Bytes were left over after a complete message.
+    #[error("{extra} trailing bytes after a complete {type_name}")]
+    TrailingBytes {
+        type_name: &'static str,
+        extra: usize,
+    },
+}
+
+/// Why a message could not be encoded.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum EncodeError {
+    /// A variable-length array's element count differs from its length member.
+    #[error("`{field}` has {actual} elements but its length member says {declared}")]
+    LengthMismatch {
+        field: &'static str,
+        declared: i64,
+        actual: usize,
+    },
+    /// A length member is negative.
+    #[error("length member for `{field}` is negative ({declared})")]
+    NegativeLength { field: &'static str, declared: i64 },
+    /// A string holds a NUL byte, which the wire format cannot carry.
+    #[error("string `{field}` contains a NUL byte")]
+    StringContainsNul { field: &'static str },
+    /// A string is longer than an `int32` length can describe.
+    #[error("string `{field}` is too long for the wire format ({len} bytes)")]
+    StringTooLong { field: &'static str, len: usize },
+}
+
+/// A type that LCM can put on the wire. Implemented by generated code.
+pub trait Message: Sized + Clone + Debug + PartialEq + Default + Send + 'static {
+    /// Fully qualified LCM type name, e.g. `shoal.pose_t`.
+    const TYPE_NAME: &'static str;
+    /// The 64-bit fingerprint lcm-gen computes for this type.
+    const FINGERPRINT: u64;
+
+    /// Appends the body (no fingerprint) to `w`.
+    fn encode_body(&self, w: &mut Writer) -> Result<(), EncodeError>;
+    /// Reads a body (no fingerprint) from `r`.
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, DecodeError>;
+    /// Size of the body in bytes, as `encode_body` would write it.
+    fn body_size(&self) -> usize;
+
+    /// Encodes a top-level message: fingerprint then body.
+    fn encode(&self) -> Result<Vec<u8>, EncodeError> {
+        let mut w = Writer::with_capacity(8 + self.body_size());
+        w.put_u64(Self::FINGERPRINT);
+        self.encode_body(&mut w)?;
+        Ok(w.into_bytes())
+    }
+
+    /// Decodes a top-level message, checking the fingerprint and that nothing is left over.
+    fn decode(buf: &[u8]) -> Result<Self, DecodeError> {
+        let mut r = Reader::new(buf);
+        let found = r.get_u64()?;
+        if found != Self::FINGERPRINT {
+            return Err(DecodeError::WrongFingerprint {
+                type_name: Self::TYPE_NAME,
+                expected: Self::FINGERPRINT,
+                found,
+            });
+        }
+        let msg = Self::decode_body(&mut r)?;
+        if r.remaining() != 0 {
+            return Err(DecodeError::TrailingBytes {
+                type_name: Self::TYPE_NAME,
+                extra: r.remaining(),
+            });
+        }
+        Ok(msg)
+    }
+}
+
+/// Reads the fingerprint of a top-level message without decoding it.
+pub fn peek_fingerprint(buf: &[u8]) -> Option<u64> {
+    let head: [u8; 8] = buf.get(..8)?.try_into().ok()?;
+    Some(u64::from_be_bytes(head))
+}
+
+/// Big-endian byte sink.
+#[derive(Debug, Default, Clone)]
+pub struct Writer {
+    buf: Vec<u8>,
+}
+
+macro_rules! put_num {
+    ($($name:ident: $t:ty),* $(,)?) => {
+        $(
+            #[inline]
+            pub fn $name(&mut self, v: $t) {
+                self.buf.extend_from_slice(&v.to_be_bytes());
+            }
+        )*
+    };
+}
+
+impl Writer {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            buf: Vec::with_capacity(n),
+        }
+    }
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.buf
+    }
+    pub fn len(&self) -> usize {
+        self.buf.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.buf.is_empty()
+    }
+    put_num!(put_i8: i8, put_i16: i16, put_i32: i32, put_i64: i64, put_u64: u64, put_f32: f32, put_f64: f64);
+    #[inline]
+    pub fn put_u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+    #[inline]
+    pub fn put_bool(&mut self, v: bool) {
+        self.buf.push(u8::from(v));
+    }
+    #[inline]
+    pub fn put_bytes(&mut self, v: &[u8]) {
+        self.buf.extend_from_slice(v);
+    }
+    /// Writes an LCM string: length including NUL, bytes, NUL.
+    pub fn put_string(&mut self, field: &'static str, s: &str) -> Result<(), EncodeError> {
+        if s.as_bytes().contains(&0) {
+            return Err(EncodeError::StringContainsNul { field });
+        }
+        let len = i32::try_from(s.len() + 1)
+            .map_err(|_| EncodeError::StringTooLong { field, len: s.len() })?;
+        self.put_i32(len);
+        self.buf.extend_from_slice(s.as_bytes());
+        self.buf.push(0);
+        Ok(())
+    }
+}
+
+/// Encoded size of an LCM string.
+#[inline]
+pub fn string_size(s: &str) -> usize {
+    4 + s.len() + 1
+}
+
+/// Checks that a variable-length array matches its length member before encoding.
+#[inline]
+pub fn check_len(field: &'static str, declared: i64, actual: usize) -> Result<(), EncodeError> {
+    if declared < 0 {
+        return Err(EncodeError::NegativeLength { field, declared });
+    }
+    if usize::try_from(declared).ok() != Some(actual) {
+        return Err(EncodeError::LengthMismatch {
+            field,
+            declared,
+            actual,
+        });
+    }
+    Ok(())
+}
+
+/// Big-endian byte source over a borrowed buffer.
+#[derive(Debug, Clone)]
+pub struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+macro_rules! get_num {
+    ($($name:ident: $t:ty),* $(,)?) => {
+        $(
+            #[inline]
+            pub fn $name(&mut self) -> Result<$t, DecodeError> {
+                const N: usize = std::mem::size_of::<$t>();
+                let bytes = self.take(N)?;
+                let mut a = [0u8; N];
+                a.copy_from_slice(bytes);
+                Ok(<$t>::from_be_bytes(a))
+            }
+        )*
+    };
+}
+
+impl<'a> Reader<'a> {
+    pub fn new(buf: &'a [u8]) -> Self {
+        Self { buf, pos: 0 }
+    }
+    /// Bytes not yet read.
+    #[inline]
+    pub fn remaining(&self) -> usize {
+        self.buf.len() - self.pos
+    }
+    /// Offset of the next byte.
+    #[inline]
+    pub fn offset(&self) -> usize {
+        self.pos
+    }
+    /// Takes the next `n` bytes.
+    #[inline]
+    pub fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+        if self.remaining() < n {
+            return Err(DecodeError::Truncated {
+                offset: self.pos,
+                needed: n,
+                available: self.remaining(),
+            });
+        }
+        let s = &self.buf[self.pos..self.pos + n];
+        self.pos += n;
+        Ok(s)
+    }
+    get_num!(get_i8: i8, get_i16: i16, get_i32: i32, get_i64: i64, get_u64: u64, get_f32: f32, get_f64: f64);
+    #[inline]
+    pub fn get_u8(&mut self) -> Result<u8, DecodeError> {
+        Ok(self.take(1)?[0])
+    }
+    /// LCM booleans are one byte; any non-zero value is true (as in liblcm's C and Python).
+    #[inline]
+    pub fn get_bool(&mut self) -> Result<bool, DecodeError> {
+        Ok(self.get_u8()? != 0)
+    }
+    /// Validates an array length read from the wire: not negative, and `len * min_elem_size`
+    /// bytes must still be available. Returns it as `usize`, safe to reserve.
+    #[inline]
+    pub fn check_array_len(
+        &self,
+        field: &'static str,
+        len: i64,
+        min_elem_size: usize,
+    ) -> Result<usize, DecodeError> {
+        if len < 0 {
+            return Err(DecodeError::NegativeLength {
+                field,
+                length: len,
+                offset: self.pos,
+            });
+        }
+        let n = usize::try_from(len).map_err(|_| DecodeError::ImpossibleLength {
+            field,
+            length: len,
+            offset: self.pos,
+            available: self.remaining(),
+        })?;
+        let fits = n
+            .checked_mul(min_elem_size.max(1))
+            .is_some_and(|b| b <= self.remaining());
+        if !fits {
+            return Err(DecodeError::ImpossibleLength {
+                field,
+                length: len,
+                offset: self.pos,
+                available: self.remaining(),
+            });
+        }
+        Ok(n)
+    }
+    /// Reads an LCM string.
+    pub fn get_string(&mut self, field: &'static str) -> Result<String, DecodeError> {
+        let start = self.pos;
+        let len = i64::from(self.get_i32()?);
+        let n = self.check_array_len(field, len, 1)?;
+        if n == 0 {
+            return Err(DecodeError::StringMissingNul {
+                field,
+                offset: start,
+            });
+        }
+        let bytes = self.take(n)?;
+        let (body, nul) = bytes.split_at(n - 1);
+        if nul != [0] {
+            return Err(DecodeError::StringMissingNul {
+                field,
+                offset: start,
+            });
+        }
+        String::from_utf8(body.to_vec()).map_err(|_| DecodeError::InvalidUtf8 {
+            field,
+            offset: start,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn string_round_trip_and_size() {
+        let mut w = Writer::new();
+        w.put_string("s", "héllo").unwrap();
+        let bytes = w.into_bytes();
+        assert_eq!(bytes.len(), string_size("héllo"));
+        assert_eq!(&bytes[..4], &7i32.to_be_bytes());
+        let mut r = Reader::new(&bytes);
+        assert_eq!(r.get_string("s").unwrap(), "héllo");
+        assert_eq!(r.remaining(), 0);
+    }
+
+    #[test]
+    fn string_errors_are_distinct() {
+        // Length 3 but last byte not NUL.
+        let mut r = Reader::new(&[0, 0, 0, 3, b'a', b'b', b'c']);
+        assert!(matches!(
+            r.get_string("s"),
+            Err(DecodeError::StringMissingNul { .. })
+        ));
+        // Zero length has no room for the NUL.
+        let mut r = Reader::new(&[0, 0, 0, 0]);
+        assert!(matches!(
+            r.get_string("s"),
+            Err(DecodeError::StringMissingNul { .. })
+        ));
+        // Invalid UTF-8.
+        let mut r = Reader::new(&[0, 0, 0, 2, 0xff, 0]);
+        assert!(matches!(
+            r.get_string("s"),
+            Err(DecodeError::InvalidUtf8 { .. })
+        ));
+        // Negative length.
+        let mut r = Reader::new(&[0xff, 0xff, 0xff, 0xfe]);
+        assert!(matches!(
+            r.get_string("s"),
+            Err(DecodeError::NegativeLength { .. })
+        ));
+        // Longer than the buffer.
+        let mut r = Reader::new(&[0, 0, 0, 9, b'a', 0]);
+        assert!(matches!(
+            r.get_string("s"),
+            Err(DecodeError::ImpossibleLength { .. })
+        ));
+        // Interior NUL cannot be encoded.
+        assert_eq!(
+            Writer::new().put_string("s", "a\0b"),
+            Err(EncodeError::StringContainsNul { field: "s" })
+        );
+    }
+
+    #[test]
+    fn array_len_never_overallocates() {
+        let r = Reader::new(&[0u8; 16]);
+        assert_eq!(r.check_array_len("a", 2, 8).unwrap(), 2);
+        assert!(matches!(
+            r.check_array_len("a", 3, 8),
+            Err(DecodeError::ImpossibleLength { .. })
+        ));
+        assert!(matches!(
+            r.check_array_len("a", i64::MAX, 8),
+            Err(DecodeError::ImpossibleLength { .. })
+        ));
+        assert!(matches!(
+            r.check_array_len("a", -1, 8),
+            Err(DecodeError::NegativeLength { .. })
+        ));
+    }
+
+    #[test]
+    fn truncated_reads_report_offset() {
+        let mut r = Reader::new(&[1, 2, 3]);
+        assert_eq!(
+            r.get_i32(),
+            Err(DecodeError::Truncated {
+                offset: 0,
+                needed: 4,
+                available: 3
+            })
+        );
+    }
+
+    #[test]
+    fn check_len_catches_mismatch() {
+        assert!(check_len("a", 2, 2).is_ok());
+        assert!(matches!(
+            check_len("a", 3, 2),
+            Err(EncodeError::LengthMismatch { .. })
+        ));
+        assert!(matches!(
+            check_len("a", -1, 0),
+            Err(EncodeError::NegativeLength { .. })
+        ));
+    }
+}

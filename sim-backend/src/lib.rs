@@ -1,0 +1,1 @@
+//! simulator backend implementing the shoal HAL for a team of SURs

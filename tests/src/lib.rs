@@ -1,0 +1,1 @@
+//! Helpers shared by shoal's cross-crate integration and interop tests.
