@@ -1,1 +1,4 @@
 //! Helpers shared by shoal's cross-crate integration and interop tests.
+
+pub mod netns;
+pub mod peers;

@@ -1,0 +1,1 @@
+//! Private network namespaces for udpm tests (owned by the bus task).
