@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Runs every shoal check: formatting, clippy, all tests (unit, black-box, cross-crate interop with the
+# real lcm-gen / Python lcm / lcm-logger / Java peers), and each benchmark once in test mode.
+# Installs what it needs first (scripts/setup.sh). udpm traffic only ever runs inside private
+# network namespaces that the tests create themselves.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+
+bash scripts/setup.sh
+
+echo "== cargo fmt --check"
+cargo fmt --all -- --check
+
+echo "== cargo clippy"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+echo "== cargo test"
+cargo test --workspace --locked --no-fail-fast
+
+echo "== benchmarks, once each in test mode"
+cargo test --workspace --benches --locked
