@@ -1,1 +1,21 @@
-//! hardware abstraction traits for a SUR's thrusters, servos, IMU and obstacle feed
+//! Hardware abstraction for a SUR (small spherical underwater robot).
+//!
+//! - Device traits, one module per device, embedded-hal style: [`thrusters::Thrusters`],
+//!   [`servos::Servos`], [`imu::Imu`], [`obstacles::ObstacleFeed`], and optional abilities
+//!   [`thrusters::ThrusterFeedback`] and [`imu::DepthSensor`]. Every trait has its own
+//!   `Error` type implementing [`DeviceError`], classified by [`ErrorKind`].
+//! - [`backend::Backend`]: the four devices of one robot; [`backend::DynBackend`] boxes any.
+
+pub mod backend;
+pub mod error;
+pub mod imu;
+pub mod obstacles;
+pub mod servos;
+pub mod thrusters;
+
+pub use backend::{Backend, DevicesMut, DynBackend, Parts};
+pub use error::{AnyError, DeviceError, ErrorKind};
+pub use imu::{DepthSensor, Imu, ImuReading};
+pub use obstacles::{ObstacleFeed, ObstacleReading};
+pub use servos::{Servos, NUM_SERVOS};
+pub use thrusters::{ThrusterFeedback, ThrusterMeasurement, Thrusters, NUM_THRUSTERS};

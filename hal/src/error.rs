@@ -1,0 +1,94 @@
+//! The error trio shared by every device trait, in the style of embedded-hal:
+//! each trait has its own `Error` associated type, every such type implements
+//! [`DeviceError`], and [`DeviceError::kind`] classifies it into a common [`ErrorKind`]
+//! that generic code (the driver node) can act on without knowing the backend.
+
+use std::fmt;
+
+/// A backend-independent classification of a device error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// The device did not answer in time.
+    Timeout,
+    /// The link to the device is gone (cable, Bluetooth, process).
+    Disconnected,
+    /// A command was outside what the device accepts (should have been caught before).
+    OutOfRange,
+    /// Data from the device failed a check (CRC, framing, decode).
+    Corrupt,
+    /// The device or backend does not support this operation.
+    Unsupported,
+    /// A recorded source (replay) has no more data.
+    Exhausted,
+    /// Anything else.
+    Other,
+}
+
+impl ErrorKind {
+    /// A short lowercase name, used in counters and logs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ErrorKind::Timeout => "timeout",
+            ErrorKind::Disconnected => "disconnected",
+            ErrorKind::OutOfRange => "out_of_range",
+            ErrorKind::Corrupt => "corrupt",
+            ErrorKind::Unsupported => "unsupported",
+            ErrorKind::Exhausted => "exhausted",
+            ErrorKind::Other => "other",
+        }
+    }
+}
+
+impl fmt::Display for ErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Implemented by every device trait's `Error` type.
+pub trait DeviceError: fmt::Debug + fmt::Display {
+    /// The backend-independent kind of this error.
+    fn kind(&self) -> ErrorKind;
+}
+
+impl DeviceError for ErrorKind {
+    fn kind(&self) -> ErrorKind {
+        *self
+    }
+}
+
+impl DeviceError for std::convert::Infallible {
+    fn kind(&self) -> ErrorKind {
+        match *self {}
+    }
+}
+
+/// A type-erased device error: the kind plus the backend's message.
+/// Used by boxed backends ([`crate::backend::DynBackend`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{kind}: {message}")]
+pub struct AnyError {
+    pub kind: ErrorKind,
+    pub message: String,
+}
+
+impl AnyError {
+    pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
+        Self {
+            kind,
+            message: message.into(),
+        }
+    }
+
+    /// Erases any device error, keeping its kind and message.
+    pub fn from_device<E: DeviceError>(e: &E) -> Self {
+        Self::new(e.kind(), e.to_string())
+    }
+}
+
+impl DeviceError for AnyError {
+    fn kind(&self) -> ErrorKind {
+        self.kind
+    }
+}
