@@ -92,3 +92,33 @@ impl DeviceError for AnyError {
         self.kind
     }
 }
+
+/// Errors of the hal crate's own logic (configuration, URLs, replay files, bus glue).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A backend URL could not be parsed.
+    #[error("bad backend URL `{url}`: {reason}")]
+    BadUrl { url: String, reason: String },
+    /// The serial backend is not implemented yet.
+    #[error("serial backend not built yet (issue 8): cannot open {device}")]
+    SerialNotBuilt { device: String },
+    /// A configuration value is out of its allowed range.
+    #[error("invalid configuration `{field}` = {value}: {reason}")]
+    Config {
+        field: &'static str,
+        value: String,
+        reason: String,
+    },
+    /// A wrench or command holds NaN or infinity.
+    #[error("non-finite {what}")]
+    NonFinite { what: &'static str },
+    /// A replay log could not be opened or read.
+    #[error("replay log {path}: {reason}")]
+    Replay { path: String, reason: String },
+    /// An I/O error.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+/// Result type of the hal crate.
+pub type Result<T> = std::result::Result<T, Error>;

@@ -6,6 +6,7 @@
 //!   `Error` type implementing [`DeviceError`], classified by [`ErrorKind`].
 //! - [`backend::Backend`]: the four devices of one robot; [`backend::DynBackend`] boxes any.
 
+pub mod allocation;
 pub mod backend;
 pub mod error;
 pub mod imu;
@@ -14,7 +15,7 @@ pub mod servos;
 pub mod thrusters;
 
 pub use backend::{Backend, DevicesMut, DynBackend, Parts};
-pub use error::{AnyError, DeviceError, ErrorKind};
+pub use error::{AnyError, DeviceError, Error, ErrorKind, Result};
 pub use imu::{DepthSensor, Imu, ImuReading};
 pub use obstacles::{ObstacleFeed, ObstacleReading};
 pub use servos::{Servos, NUM_SERVOS};
