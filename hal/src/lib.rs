@@ -8,9 +8,11 @@
 
 pub mod allocation;
 pub mod backend;
+pub mod backend_url;
 pub mod error;
 pub mod imu;
 pub mod obstacles;
+pub mod serial;
 pub mod servos;
 pub mod thrusters;
 
