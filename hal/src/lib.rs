@@ -9,11 +9,13 @@
 pub mod allocation;
 pub mod backend;
 pub mod backend_url;
+pub mod control;
 pub mod error;
 pub mod imu;
 pub mod obstacles;
 pub mod serial;
 pub mod servos;
+pub mod setpoint;
 pub mod thrusters;
 
 pub use backend::{Backend, DevicesMut, DynBackend, Parts};

@@ -1,0 +1,341 @@
+//! Setpoint validation: nothing NaN, infinite or out of range gets past this point.
+//!
+//! The driver converts every `SHOAL_SETPOINT_<id>` message into a [`SetpointRequest`] and
+//! hands it to [`SetpointValidator::validate`]. Only a [`ValidSetpoint`] (which cannot be
+//! built any other way) reaches the controller; every rejection is counted by reason.
+
+use nalgebra::Vector3;
+use std::fmt;
+
+/// Control mode of a setpoint (the `setpoint_t` constants).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// Go to a position, facing a heading, no faster than a speed.
+    Position,
+    /// Track a velocity, facing a heading (depth held while vertical velocity is zero).
+    Velocity,
+    /// Hold the position and heading the robot had when the hold began.
+    Hold,
+    /// Thrusters off.
+    Stop,
+}
+
+impl Mode {
+    /// From the `setpoint_t.mode` wire value.
+    pub fn from_wire(mode: i8) -> Option<Self> {
+        match mode {
+            0 => Some(Mode::Position),
+            1 => Some(Mode::Velocity),
+            2 => Some(Mode::Hold),
+            3 => Some(Mode::Stop),
+            _ => None,
+        }
+    }
+}
+
+/// A setpoint as received, not yet checked. Fields mirror `shoal.setpoint_t`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SetpointRequest {
+    pub utime: i64,
+    pub robot_id: i32,
+    pub mode: i8,
+    pub position_in_world_m: [f64; 3],
+    pub velocity_in_world_m_s: [f64; 3],
+    pub heading_rad: f64,
+    pub max_speed_m_s: f64,
+}
+
+/// A setpoint that passed validation. Fields are read-only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValidSetpoint {
+    utime: i64,
+    mode: Mode,
+    position_in_world_m: Vector3<f64>,
+    velocity_in_world_m_s: Vector3<f64>,
+    heading_rad: f64,
+    max_speed_m_s: f64,
+}
+
+impl ValidSetpoint {
+    pub fn utime(&self) -> i64 {
+        self.utime
+    }
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+    pub fn position_in_world_m(&self) -> Vector3<f64> {
+        self.position_in_world_m
+    }
+    pub fn velocity_in_world_m_s(&self) -> Vector3<f64> {
+        self.velocity_in_world_m_s
+    }
+    /// Heading wrapped to (-π, π].
+    pub fn heading_rad(&self) -> f64 {
+        self.heading_rad
+    }
+    /// Speed limit (POSITION mode), m/s, in (0, configured max].
+    pub fn max_speed_m_s(&self) -> f64 {
+        self.max_speed_m_s
+    }
+}
+
+/// Why a setpoint was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Rejection {
+    /// Addressed to another robot.
+    WrongRobot,
+    /// `mode` is not one of POSITION, VELOCITY, HOLD, STOP.
+    UnknownMode,
+    /// Some field is NaN or infinite.
+    NonFinite,
+    /// Position outside the configured operating box.
+    PositionOutOfBounds,
+    /// Velocity faster than the configured maximum.
+    SpeedTooHigh,
+    /// POSITION mode with `max_speed_m_s` <= 0 or above the configured maximum.
+    BadMaxSpeed,
+    /// Older than the last accepted setpoint.
+    OutOfOrder,
+}
+
+impl Rejection {
+    pub const ALL: [Rejection; 7] = [
+        Rejection::WrongRobot,
+        Rejection::UnknownMode,
+        Rejection::NonFinite,
+        Rejection::PositionOutOfBounds,
+        Rejection::SpeedTooHigh,
+        Rejection::BadMaxSpeed,
+        Rejection::OutOfOrder,
+    ];
+
+    /// Counter name, as published in `robot_status_t.counter_names`.
+    pub fn counter_name(self) -> &'static str {
+        match self {
+            Rejection::WrongRobot => "setpoint_rejected_wrong_robot",
+            Rejection::UnknownMode => "setpoint_rejected_unknown_mode",
+            Rejection::NonFinite => "setpoint_rejected_non_finite",
+            Rejection::PositionOutOfBounds => "setpoint_rejected_out_of_bounds",
+            Rejection::SpeedTooHigh => "setpoint_rejected_speed",
+            Rejection::BadMaxSpeed => "setpoint_rejected_max_speed",
+            Rejection::OutOfOrder => "setpoint_rejected_out_of_order",
+        }
+    }
+
+    fn index(self) -> usize {
+        Rejection::ALL.iter().position(|r| *r == self).unwrap_or(0)
+    }
+}
+
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.counter_name())
+    }
+}
+
+/// Limits a setpoint must respect.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetpointLimits {
+    /// Operating box, world frame, m: `min` and `max` corners. Default ±500 m horizontally,
+    /// z from -100 m (deep) to +1 m (just above the surface datum).
+    pub position_min_m: Vector3<f64>,
+    pub position_max_m: Vector3<f64>,
+    /// Largest speed any setpoint may ask for, m/s (VELOCITY norm and POSITION max speed).
+    /// Default 0.5.
+    pub max_speed_m_s: f64,
+}
+
+impl Default for SetpointLimits {
+    fn default() -> Self {
+        Self {
+            position_min_m: Vector3::new(-500.0, -500.0, -100.0),
+            position_max_m: Vector3::new(500.0, 500.0, 1.0),
+            max_speed_m_s: 0.5,
+        }
+    }
+}
+
+/// Checks setpoints and counts rejections.
+#[derive(Debug, Clone)]
+pub struct SetpointValidator {
+    robot_id: i32,
+    limits: SetpointLimits,
+    accepted: u64,
+    rejected: [u64; 7],
+    last_utime: Option<i64>,
+}
+
+impl SetpointValidator {
+    pub fn new(robot_id: i32, limits: SetpointLimits) -> Self {
+        Self {
+            robot_id,
+            limits,
+            accepted: 0,
+            rejected: [0; 7],
+            last_utime: None,
+        }
+    }
+
+    pub fn limits(&self) -> &SetpointLimits {
+        &self.limits
+    }
+
+    /// Validates `req`; counts the outcome.
+    pub fn validate(&mut self, req: &SetpointRequest) -> Result<ValidSetpoint, Rejection> {
+        let out = self.check(req);
+        match out {
+            Ok(sp) => {
+                self.accepted += 1;
+                self.last_utime = Some(sp.utime);
+            }
+            Err(r) => {
+                if let Some(c) = self.rejected.get_mut(r.index()) {
+                    *c += 1;
+                }
+            }
+        }
+        out
+    }
+
+    fn check(&self, req: &SetpointRequest) -> Result<ValidSetpoint, Rejection> {
+        if req.robot_id != self.robot_id {
+            return Err(Rejection::WrongRobot);
+        }
+        let mode = Mode::from_wire(req.mode).ok_or(Rejection::UnknownMode)?;
+        let all_finite = req
+            .position_in_world_m
+            .iter()
+            .chain(req.velocity_in_world_m_s.iter())
+            .chain([req.heading_rad, req.max_speed_m_s].iter())
+            .all(|v| v.is_finite());
+        if !all_finite {
+            return Err(Rejection::NonFinite);
+        }
+        if self.last_utime.is_some_and(|last| req.utime < last) {
+            return Err(Rejection::OutOfOrder);
+        }
+        let position = Vector3::from(req.position_in_world_m);
+        let velocity = Vector3::from(req.velocity_in_world_m_s);
+        let max = self.limits.max_speed_m_s;
+        match mode {
+            Mode::Position => {
+                let inside = (0..3).all(|i| {
+                    position[i] >= self.limits.position_min_m[i]
+                        && position[i] <= self.limits.position_max_m[i]
+                });
+                if !inside {
+                    return Err(Rejection::PositionOutOfBounds);
+                }
+                if !(req.max_speed_m_s > 0.0 && req.max_speed_m_s <= max) {
+                    return Err(Rejection::BadMaxSpeed);
+                }
+            }
+            Mode::Velocity => {
+                if velocity.norm() > max {
+                    return Err(Rejection::SpeedTooHigh);
+                }
+            }
+            Mode::Hold | Mode::Stop => {}
+        }
+        Ok(ValidSetpoint {
+            utime: req.utime,
+            mode,
+            position_in_world_m: position,
+            velocity_in_world_m_s: velocity,
+            heading_rad: wrap_angle(req.heading_rad),
+            max_speed_m_s: if mode == Mode::Position {
+                req.max_speed_m_s
+            } else {
+                max
+            },
+        })
+    }
+
+    /// Setpoints accepted so far.
+    pub fn accepted(&self) -> u64 {
+        self.accepted
+    }
+
+    /// Setpoints rejected for `reason` so far.
+    pub fn rejected(&self, reason: Rejection) -> u64 {
+        self.rejected.get(reason.index()).copied().unwrap_or(0)
+    }
+
+    /// All rejections.
+    pub fn rejected_total(&self) -> u64 {
+        self.rejected.iter().sum()
+    }
+
+    /// (counter name, value) for every rejection reason.
+    pub fn counters(&self) -> impl Iterator<Item = (&'static str, u64)> + '_ {
+        Rejection::ALL
+            .iter()
+            .map(move |r| (r.counter_name(), self.rejected(*r)))
+    }
+}
+
+/// Wraps an angle to (-π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w <= -PI {
+        w + TAU
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pos(x: f64, speed: f64) -> SetpointRequest {
+        SetpointRequest {
+            utime: 1,
+            robot_id: 3,
+            mode: 0,
+            position_in_world_m: [x, 0.0, -1.0],
+            max_speed_m_s: speed,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn accepts_good_and_counts_each_rejection() {
+        let mut v = SetpointValidator::new(3, SetpointLimits::default());
+        assert!(v.validate(&pos(10.0, 0.3)).is_ok());
+        assert_eq!(v.validate(&pos(f64::NAN, 0.3)), Err(Rejection::NonFinite));
+        assert_eq!(v.validate(&pos(f64::INFINITY, 0.3)), Err(Rejection::NonFinite));
+        assert_eq!(v.validate(&pos(501.0, 0.3)), Err(Rejection::PositionOutOfBounds));
+        assert_eq!(v.validate(&pos(1.0, 0.0)), Err(Rejection::BadMaxSpeed));
+        assert_eq!(v.validate(&pos(1.0, 0.6)), Err(Rejection::BadMaxSpeed));
+        let mut other = pos(1.0, 0.3);
+        other.robot_id = 4;
+        assert_eq!(v.validate(&other), Err(Rejection::WrongRobot));
+        let mut mode = pos(1.0, 0.3);
+        mode.mode = 9;
+        assert_eq!(v.validate(&mode), Err(Rejection::UnknownMode));
+        let mut fast = pos(1.0, 0.3);
+        fast.mode = 1;
+        fast.velocity_in_world_m_s = [0.4, 0.4, 0.0];
+        assert_eq!(v.validate(&fast), Err(Rejection::SpeedTooHigh));
+        let mut old = pos(1.0, 0.3);
+        old.utime = 0;
+        assert_eq!(v.validate(&old), Err(Rejection::OutOfOrder));
+        assert_eq!(v.accepted(), 1);
+        assert_eq!(v.rejected_total(), 9);
+        assert_eq!(v.rejected(Rejection::NonFinite), 2);
+        assert_eq!(v.rejected(Rejection::BadMaxSpeed), 2);
+    }
+
+    #[test]
+    fn heading_is_wrapped() {
+        let mut v = SetpointValidator::new(3, SetpointLimits::default());
+        let mut r = pos(0.0, 0.1);
+        r.heading_rad = 3.0 * std::f64::consts::PI;
+        let sp = v.validate(&r).unwrap();
+        assert!((sp.heading_rad() - std::f64::consts::PI).abs() < 1e-12);
+        assert!((wrap_angle(-std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+        assert!((wrap_angle(0.5) - 0.5).abs() < 1e-15);
+    }
+}
