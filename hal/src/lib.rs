@@ -13,6 +13,7 @@ pub mod control;
 pub mod error;
 pub mod imu;
 pub mod obstacles;
+pub mod pose;
 pub mod serial;
 pub mod servos;
 pub mod setpoint;
