@@ -1,1 +1,48 @@
-//! D* Lite path planner on an 8-connected grid with obstacle inflation
+//! D* Lite path planner on an 8-connected grid with obstacle inflation.
+//!
+//! - [`cost`]: exact fixed-point costs (1 cell = 1_000_000 units) and the octile heuristic;
+//! - [`graph`]: the [`Graph`](graph::Graph) trait the searches are generic over;
+//! - [`grid`] and [`inflation`]: the occupancy grid, circular obstacles, change tracking;
+//! - [`dstar`]: D* Lite (optimized version, Koenig & Likhachev 2002);
+//! - [`astar`]: A* from scratch with the same costs (baseline and oracle);
+//! - [`grid_planner`]: a grid plus D* Lite with world coordinates and plan statuses;
+//! - [`movingai`]: the Moving AI `.map` / `.scen` benchmark formats;
+//! - [`world`]: the small world TOML used by `shoal plan --scenario`;
+//! - [`mapgen`]: seeded map generators; [`nav`]: navigation in unknown terrain.
+
+pub mod astar;
+pub mod cost;
+pub mod dstar;
+pub mod graph;
+pub mod grid;
+pub mod grid_planner;
+pub mod heap;
+pub mod inflation;
+pub mod mapgen;
+pub mod movingai;
+pub mod nav;
+pub mod world;
+
+/// Errors of the planner crate.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("invalid grid configuration: {0}")]
+    InvalidConfig(String),
+    #[error("invalid obstacle: {0}")]
+    InvalidObstacle(String),
+    #[error("planner state inconsistent: {0}")]
+    Inconsistent(&'static str),
+    #[error("{file}:{line}: {message}")]
+    Parse { file: String, line: usize, message: String },
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("invalid world file {file}: {message}")]
+    World { file: String, message: String },
+}
+
+/// Result with the planner [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

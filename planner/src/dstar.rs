@@ -1,0 +1,348 @@
+//! D* Lite (Koenig & Likhachev, "D* Lite", AAAI 2002, optimized version of Fig. 4).
+//!
+//! D* Lite searches backwards from the goal, so after the graph changes it repairs only
+//! the part of the previous search that the change affects. The caller drives the robot:
+//!
+//! 1. [`DStarLite::new`] then [`DStarLite::compute_shortest_path`] for the first plan;
+//! 2. whenever the robot moves, [`DStarLite::set_start`];
+//! 3. whenever edge costs change, change the graph, then pass the changed directed edges
+//!    with their *old* costs to [`DStarLite::update_edges`] (it adds `h(s_last, s_start)`
+//!    to `km` once per batch), then call `compute_shortest_path` again;
+//! 4. [`DStarLite::path`] extracts the path by greedy descent on `c + g`.
+//!
+//! Costs are exact integers, so key ties are decided soundly.
+//!
+//! ```
+//! use planner::dstar::DStarLite;
+//! use planner::grid::Grid;
+//!
+//! // A 5 x 3 grid with a wall in column 2, open at the top row.
+//! let mut grid = Grid::with_size(5, 3, 1.0).unwrap();
+//! for y in 0..2 {
+//!     grid.set_wall(grid.index(2, y), true);
+//! }
+//! grid.take_changes();
+//! let (start, goal) = (grid.index(0, 0), grid.index(4, 0));
+//! let mut dstar = DStarLite::new(&grid, start, goal);
+//! dstar.compute_shortest_path(&grid);
+//! let path = dstar.path(&grid).unwrap().unwrap();
+//! assert_eq!(path.nodes.first(), Some(&start));
+//! assert_eq!(path.nodes.last(), Some(&goal));
+//!
+//! // Close the gap: no path any more.
+//! grid.set_wall(grid.index(2, 2), true);
+//! let cells = grid.take_changes();
+//! let changes = grid.edge_changes(&cells);
+//! dstar.update_edges(&grid, &changes);
+//! dstar.compute_shortest_path(&grid);
+//! assert!(dstar.path(&grid).unwrap().is_none());
+//! ```
+
+use crate::cost::{add, Cost, INF};
+use crate::graph::{EdgeChange, Graph, NodeId};
+use crate::heap::KeyHeap;
+use crate::{Error, Result};
+
+/// A path found by a search: the vertices from start to goal and the sum of edge costs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SearchPath {
+    pub nodes: Vec<NodeId>,
+    pub cost: Cost,
+}
+
+/// D* Lite planner state for one goal. Per vertex: `g` and `rhs` (`u64` each) and a heap
+/// position (`u32`); the queue adds 12 bytes per queued vertex.
+#[derive(Debug, Clone)]
+pub struct DStarLite {
+    /// `[g, rhs]` per vertex, interleaved for locality.
+    gr: Vec<[Cost; 2]>,
+    heap: KeyHeap,
+    start: NodeId,
+    goal: NodeId,
+    last: NodeId,
+    km: Cost,
+    expansions_total: u64,
+    scratch: Vec<(NodeId, Cost)>,
+}
+
+impl DStarLite {
+    /// Initializes a search from `start` to `goal` (Initialize() of the paper). Ids outside
+    /// the graph are accepted but never found; callers should validate them.
+    pub fn new<G: Graph>(graph: &G, start: NodeId, goal: NodeId) -> Self {
+        let n = graph.num_nodes();
+        let mut s = Self {
+            gr: vec![[INF, INF]; n],
+            heap: KeyHeap::new(n),
+            start,
+            goal,
+            last: start,
+            km: 0,
+            expansions_total: 0,
+            scratch: Vec::with_capacity(16),
+        };
+        s.init_goal(graph);
+        s
+    }
+
+    fn init_goal<G: Graph>(&mut self, graph: &G) {
+        if let Some(v) = self.gr.get_mut(self.goal as usize) {
+            v[1] = 0;
+            let h = graph.heuristic(self.start, self.goal);
+            let gr = &self.gr;
+            self.heap.upsert(self.goal, h, &|x| min_gr(gr, x));
+        }
+    }
+
+    /// Changes the goal: all search state is reset (Initialize() again), keeping the
+    /// allocations. The next `compute_shortest_path` searches from scratch.
+    pub fn set_goal<G: Graph>(&mut self, graph: &G, goal: NodeId) {
+        if self.gr.len() != graph.num_nodes() {
+            *self = Self::new(graph, self.start, goal);
+            return;
+        }
+        self.gr.fill([INF, INF]);
+        self.heap.clear();
+        self.goal = goal;
+        self.km = 0;
+        self.last = self.start;
+        self.init_goal(graph);
+    }
+
+    /// Moves the robot to `start`. `km` is updated by the next `update_edges`.
+    pub fn set_start(&mut self, start: NodeId) {
+        self.start = start;
+    }
+
+    /// The current start vertex.
+    pub fn start(&self) -> NodeId {
+        self.start
+    }
+
+    /// The goal vertex.
+    pub fn goal(&self) -> NodeId {
+        self.goal
+    }
+
+    /// The key modifier `km` (sum of heuristic distances moved between change batches).
+    pub fn km(&self) -> Cost {
+        self.km
+    }
+
+    /// `g` of a vertex (INF if unknown).
+    pub fn g(&self, s: NodeId) -> Cost {
+        self.gr.get(s as usize).map_or(INF, |v| v[0])
+    }
+
+    /// `rhs` of a vertex (INF if unknown).
+    pub fn rhs(&self, s: NodeId) -> Cost {
+        self.gr.get(s as usize).map_or(INF, |v| v[1])
+    }
+
+    /// Cost of a shortest path from the start after `compute_shortest_path` (INF: none).
+    pub fn cost_to_goal(&self) -> Cost {
+        self.rhs(self.start)
+    }
+
+    /// Vertices expanded since this planner was created.
+    pub fn expansions_total(&self) -> u64 {
+        self.expansions_total
+    }
+
+    /// Number of vertices in the queue.
+    pub fn queue_len(&self) -> usize {
+        self.heap.len()
+    }
+
+    /// Planner state per vertex, bytes (`g`, `rhs`, heap position), excluding the queue.
+    pub const STATE_BYTES_PER_NODE: usize =
+        std::mem::size_of::<[Cost; 2]>() + std::mem::size_of::<u32>();
+
+    /// Worst-case planner bytes per vertex: state plus one queue entry for every vertex.
+    pub const MAX_BYTES_PER_NODE: usize = Self::STATE_BYTES_PER_NODE + KeyHeap::ENTRY_BYTES;
+
+    /// Bytes currently allocated for planner state (arrays plus queue).
+    pub fn allocated_bytes(&self) -> usize {
+        self.gr.capacity() * std::mem::size_of::<[Cost; 2]>() + self.heap.allocated_bytes()
+    }
+
+    #[inline]
+    fn key1<G: Graph>(&self, graph: &G, s: NodeId) -> Cost {
+        let m = min_gr(&self.gr, s);
+        add(add(m, graph.heuristic(self.start, s)), self.km)
+    }
+
+    /// UpdateVertex(u) of Fig. 4. Must be called right after any change of `g(u)` or `rhs(u)`.
+    #[inline]
+    fn update_vertex<G: Graph>(&mut self, graph: &G, u: NodeId) {
+        let [g, rhs] = match self.gr.get(u as usize) {
+            Some(v) => *v,
+            None => return,
+        };
+        let gr = &self.gr;
+        if g != rhs {
+            let k1 = add(add(g.min(rhs), graph.heuristic(self.start, u)), self.km);
+            self.heap.upsert(u, k1, &|x| min_gr(gr, x));
+        } else if self.heap.contains(u) {
+            self.heap.remove(u, &|x| min_gr(gr, x));
+        }
+    }
+
+    /// `min over s' in Succ(u) of c(u, s') + g(s')`.
+    #[inline]
+    fn best_successor_value<G: Graph>(&self, graph: &G, u: NodeId) -> Cost {
+        let mut best = INF;
+        graph.for_each_successor(u, |v, c| {
+            let val = add(c, self.g(v));
+            if val < best {
+                best = val;
+            }
+        });
+        best
+    }
+
+    #[inline]
+    fn set_rhs(&mut self, s: NodeId, v: Cost) {
+        if let Some(e) = self.gr.get_mut(s as usize) {
+            e[1] = v;
+        }
+    }
+
+    #[inline]
+    fn set_g(&mut self, s: NodeId, v: Cost) {
+        if let Some(e) = self.gr.get_mut(s as usize) {
+            e[0] = v;
+        }
+    }
+
+    /// ComputeShortestPath() of Fig. 4. Returns the number of vertices expanded.
+    pub fn compute_shortest_path<G: Graph>(&mut self, graph: &G) -> u64 {
+        let mut expanded = 0u64;
+        let mut preds = std::mem::take(&mut self.scratch);
+        while let Some((u, k1_old)) = self.heap.top() {
+            let start_min = min_gr(&self.gr, self.start);
+            let k_start = (add(start_min, self.km), start_min);
+            let k_old = (k1_old, min_gr(&self.gr, u));
+            let [g_start, rhs_start] = match self.gr.get(self.start as usize) {
+                Some(v) => *v,
+                None => [INF, INF],
+            };
+            if !(k_old < k_start || rhs_start > g_start) {
+                break;
+            }
+            let k1_new = self.key1(graph, u);
+            let [g_u, rhs_u] = self.gr.get(u as usize).copied().unwrap_or([INF, INF]);
+            if k1_old < k1_new {
+                let gr = &self.gr;
+                self.heap.upsert(u, k1_new, &|x| min_gr(gr, x));
+            } else if g_u > rhs_u {
+                expanded += 1;
+                // Remove before changing g so every queued key stays valid.
+                let gr = &self.gr;
+                self.heap.remove(u, &|x| min_gr(gr, x));
+                self.set_g(u, rhs_u);
+                preds.clear();
+                graph.for_each_predecessor(u, |s, c| preds.push((s, c)));
+                for &(s, c) in &preds {
+                    if s == self.goal {
+                        continue;
+                    }
+                    let cand = add(c, rhs_u);
+                    if cand < self.rhs(s) {
+                        self.set_rhs(s, cand);
+                        self.update_vertex(graph, s);
+                    }
+                }
+            } else {
+                expanded += 1;
+                let g_old = g_u;
+                self.set_g(u, INF);
+                self.update_vertex(graph, u);
+                preds.clear();
+                graph.for_each_predecessor(u, |s, c| preds.push((s, c)));
+                for &(s, c) in &preds {
+                    if s != self.goal && self.rhs(s) == add(c, g_old) {
+                        let v = self.best_successor_value(graph, s);
+                        if v != self.rhs(s) {
+                            self.set_rhs(s, v);
+                            self.update_vertex(graph, s);
+                        }
+                    }
+                }
+            }
+        }
+        self.scratch = preds;
+        self.expansions_total += expanded;
+        expanded
+    }
+
+    /// Applies a batch of changed directed edges (the graph already holds the new costs).
+    /// Adds `h(s_last, s_start)` to `km` once, then updates `rhs` of each edge's source as
+    /// in Fig. 4. Both directions of an undirected edge must be listed.
+    pub fn update_edges<G: Graph>(&mut self, graph: &G, changes: &[EdgeChange]) {
+        if changes.is_empty() {
+            return;
+        }
+        self.km = add(self.km, graph.heuristic(self.last, self.start));
+        self.last = self.start;
+        for ch in changes {
+            let (u, v, c_old) = (ch.from, ch.to, ch.old_cost);
+            let c_new = graph.cost(u, v);
+            if c_new == c_old || u == self.goal {
+                continue;
+            }
+            let rhs_u = self.rhs(u);
+            if c_old > c_new {
+                let cand = add(c_new, self.g(v));
+                if cand < rhs_u {
+                    self.set_rhs(u, cand);
+                    self.update_vertex(graph, u);
+                }
+            } else if rhs_u == add(c_old, self.g(v)) {
+                let best = self.best_successor_value(graph, u);
+                if best != rhs_u {
+                    self.set_rhs(u, best);
+                    self.update_vertex(graph, u);
+                }
+            }
+        }
+    }
+
+    /// Extracts the path from the start by greedy descent on `c(s, s') + g(s')`; ties go to
+    /// the successor enumerated first. `Ok(None)` when there is no path. Call after
+    /// `compute_shortest_path`. Errors only if the search state is inconsistent.
+    pub fn path<G: Graph>(&self, graph: &G) -> Result<Option<SearchPath>> {
+        if self.cost_to_goal() == INF {
+            return Ok(None);
+        }
+        let mut nodes = vec![self.start];
+        let mut cost: Cost = 0;
+        let mut cur = self.start;
+        let limit = graph.num_nodes();
+        while cur != self.goal {
+            let mut best: Option<(Cost, NodeId, Cost)> = None;
+            graph.for_each_successor(cur, |v, c| {
+                let val = add(c, self.g(v));
+                if best.is_none_or(|b| val < b.0) {
+                    best = Some((val, v, c));
+                }
+            });
+            match best {
+                Some((val, v, c)) if val != INF => {
+                    cost = add(cost, c);
+                    nodes.push(v);
+                    cur = v;
+                }
+                _ => return Err(Error::Inconsistent("path descent reached a dead end")),
+            }
+            if nodes.len() > limit {
+                return Err(Error::Inconsistent("path descent did not reach the goal"));
+            }
+        }
+        Ok(Some(SearchPath { nodes, cost }))
+    }
+}
+
+#[inline]
+fn min_gr(gr: &[[Cost; 2]], s: NodeId) -> Cost {
+    gr.get(s as usize).map_or(INF, |v| v[0].min(v[1]))
+}

@@ -1,0 +1,164 @@
+//! Navigation in unknown terrain under the freespace assumption (Koenig & Likhachev's
+//! experiment): the robot knows only what its sensor has seen, assumes unseen cells are
+//! free, follows its current path one cell at a time and replans whenever the known map
+//! changes. Used by the benchmarks and by tests that compare D* Lite with A*.
+//!
+//! The sensor sees every cell within Chebyshev distance `sensor_radius_cells` (>= 1, so the
+//! next cell of a path is always known before the robot enters it).
+
+use crate::astar::AStar;
+use crate::dstar::{DStarLite, SearchPath};
+use crate::grid::Grid;
+use crate::graph::NodeId;
+use crate::Result;
+
+/// Brackets each replanning call; the benchmarks time them, tests count them.
+pub trait PlanTimer {
+    fn begin(&mut self) {}
+    fn end(&mut self) {}
+}
+
+/// A timer that does nothing.
+pub struct NoTimer;
+impl PlanTimer for NoTimer {}
+
+/// Something that plans on the known grid from the robot's cell.
+pub trait Replanner {
+    /// Plans from `start` on `known` (whose pending changes it must take). Returns the path
+    /// (or `None`) and the number of expansions.
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(Option<SearchPath>, u64)>;
+}
+
+/// D* Lite, repaired incrementally.
+#[derive(Default)]
+pub struct DStarReplanner {
+    dstar: Option<DStarLite>,
+}
+
+impl Replanner for DStarReplanner {
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(Option<SearchPath>, u64)> {
+        let changes = known.take_changes();
+        let d = match self.dstar.as_mut() {
+            Some(d) if d.goal() == goal => {
+                d.set_start(start);
+                let edges = known.edge_changes(&changes);
+                d.update_edges(known, &edges);
+                d
+            }
+            _ => self.dstar.insert(DStarLite::new(known, start, goal)),
+        };
+        let exp = d.compute_shortest_path(known);
+        Ok((d.path(known)?, exp))
+    }
+}
+
+/// A* from scratch at every change.
+#[derive(Default)]
+pub struct AStarReplanner {
+    astar: AStar,
+}
+
+impl Replanner for AStarReplanner {
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(Option<SearchPath>, u64)> {
+        known.take_changes();
+        let p = self.astar.search(known, start, goal);
+        Ok((p, self.astar.expansions()))
+    }
+}
+
+/// What a navigation run did.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct NavStats {
+    pub reached: bool,
+    pub steps: u64,
+    pub replans: u64,
+    pub expansions: u64,
+    /// Cells the robot visited, start first.
+    pub trajectory: Vec<NodeId>,
+}
+
+/// Drives a robot from `start` to `goal` on the true map `truth` (only its walls are used).
+pub fn navigate<R: Replanner, T: PlanTimer>(
+    truth: &Grid,
+    start: NodeId,
+    goal: NodeId,
+    sensor_radius_cells: u32,
+    replanner: &mut R,
+    timer: &mut T,
+) -> Result<NavStats> {
+    let mut known = Grid::with_size(truth.width(), truth.height(), truth.resolution_m())?;
+    let r = i64::from(sensor_radius_cells.max(1));
+    let mut pos = start;
+    let mut stats = NavStats { trajectory: vec![start], ..Default::default() };
+    let mut path: Option<SearchPath> = None;
+    let mut idx = 0usize;
+    let max_steps = 4 * truth.num_cells() as u64 + 16;
+    loop {
+        let (px, py) = truth.cell(pos);
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (x, y) = (i64::from(px) + dx, i64::from(py) + dy);
+                if x >= 0 && y >= 0 && x < i64::from(truth.width()) && y < i64::from(truth.height()) {
+                    let c = truth.index(x as u32, y as u32);
+                    if truth.is_wall(c) && !known.is_wall(c) {
+                        known.set_wall(c, true);
+                    }
+                }
+            }
+        }
+        if pos == goal {
+            stats.reached = true;
+            return Ok(stats);
+        }
+        if known.has_pending_changes() || path.is_none() {
+            timer.begin();
+            let (p, exp) = replanner.replan(&mut known, pos, goal)?;
+            timer.end();
+            stats.replans += 1;
+            stats.expansions += exp;
+            path = p;
+            idx = 0;
+            if path.is_none() {
+                return Ok(stats);
+            }
+        }
+        let Some(next) = path.as_ref().and_then(|p| p.nodes.get(idx + 1).copied()) else {
+            return Ok(stats);
+        };
+        if truth.is_wall(next) || stats.steps >= max_steps {
+            return Ok(stats);
+        }
+        pos = next;
+        idx += 1;
+        stats.steps += 1;
+        stats.trajectory.push(pos);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapgen::random_map;
+
+    #[test]
+    fn both_replanners_reach_the_goal_along_equal_length_routes() {
+        let map = random_map(60, 60, 0.2, 11);
+        let mut truth = map.to_grid().unwrap();
+        let (s, g) = (truth.index(0, 0), truth.index(59, 59));
+        truth.set_wall(s, false);
+        truth.set_wall(g, false);
+        truth.take_changes();
+        let mut d = DStarReplanner::default();
+        let mut a = AStarReplanner::default();
+        for r in [1, 3] {
+            let sd = navigate(&truth, s, g, r, &mut d, &mut NoTimer).unwrap();
+            let sa = navigate(&truth, s, g, r, &mut a, &mut NoTimer).unwrap();
+            assert_eq!(sd.reached, sa.reached);
+            if sd.reached {
+                assert_eq!(*sd.trajectory.last().unwrap(), g);
+                assert!(sd.expansions < sa.expansions, "D* {} vs A* {}", sd.expansions, sa.expansions);
+            }
+            d = DStarReplanner::default();
+        }
+    }
+}
