@@ -1,0 +1,806 @@
+//! The formation engine: geometry, modes, line following, separation and faults combined.
+//!
+//! The engine knows nothing about LCM. It is fed plain observations (`observe_*`) and stepped at
+//! a tick time taken from message utimes ([`FormationEngine::step`]); each step returns the
+//! formation state to publish and one command per robot the formation drives.
+//!
+//! ## Who commands whom
+//! In FORMING and V mode (and DONE reached from V) the engine commands **every** robot. In LINE
+//! mode (and DONE reached from LINE) it commands every robot **except the leader**
+//! (`leader_id`), whose setpoints come from the planner. Faulty robots are told to HOLD.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector2;
+
+use crate::breadcrumbs::Trail;
+use crate::config::FormationConfig;
+use crate::error::Result;
+use crate::faults::{Duty, Excuse, HeartbeatEvent, HeartbeatMonitor, MotionMonitor, FAULT_HEARTBEAT, FAULT_MOTION};
+use crate::geometry::{centroid, slot_target, HeadingEstimator, Slot};
+use crate::metrics::{line_error, v_error, RobotMetrics};
+use crate::mode::{obstacle_near, Mode, ModeInputs, ModeMachine, Obstacle, Ranks, ReleaseSchedule};
+use crate::polyline;
+use crate::separation::{detour_around, limit_to_clearance, Disk};
+
+/// The planner's verdict on the current path (codes of `path_t`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanStatus {
+    /// A path exists.
+    Ok,
+    /// Any other status (NO_PATH, START_BLOCKED, GOAL_BLOCKED, AT_GOAL, NO_GOAL): the leader waits.
+    Waiting(i8),
+}
+
+/// The latest planned path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanInfo {
+    /// Message utime.
+    pub utime: i64,
+    /// Robot it was planned for.
+    pub robot_id: i32,
+    /// Status.
+    pub status: PlanStatus,
+    /// Waypoints from the robot to the goal, world frame, m.
+    pub waypoints_m: Vec<Vector2<f64>>,
+}
+
+/// The team's goal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalInfo {
+    /// Goal position, world frame, m.
+    pub position_m: Vector2<f64>,
+    /// Reached within this distance, m.
+    pub tolerance_m: f64,
+}
+
+/// What one robot is told to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Go to `target_m` facing `heading_rad`, at most `max_speed_m_s`.
+    Position {
+        /// Setpoint (already through the separation filters), m.
+        target_m: Vector2<f64>,
+        /// Heading to face, rad.
+        heading_rad: f64,
+        /// Speed limit, m/s.
+        max_speed_m_s: f64,
+    },
+    /// Hold position at `at_m`.
+    Hold {
+        /// Where the robot was when the hold began, m.
+        at_m: Vector2<f64>,
+    },
+}
+
+impl Command {
+    /// The position the robot is being sent to.
+    pub fn target_m(&self) -> Vector2<f64> {
+        match *self {
+            Command::Position { target_m, .. } => target_m,
+            Command::Hold { at_m } => at_m,
+        }
+    }
+}
+
+/// The formation's state after a step (what `formation_state_t` carries).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Tick utime.
+    pub utime: i64,
+    /// `SHAPE_*` code.
+    pub shape: i8,
+    /// Mode.
+    pub mode: Mode,
+    /// Real leader in line mode, -1 for the virtual leader.
+    pub leader_id: i32,
+    /// Virtual leader (or real leader in line mode), m.
+    pub virtual_leader_m: Vector2<f64>,
+    /// Its heading, rad.
+    pub virtual_leader_heading_rad: f64,
+    /// Healthy robots in rank order, then faulty robots.
+    pub ranks: Vec<i32>,
+    /// Formation target of each robot (rank order), m.
+    pub targets_m: Vec<Vector2<f64>>,
+    /// Distance of each robot to its target (rank order), m.
+    pub error_m: Vec<f64>,
+    /// `FAULT_*` bits of each robot (rank order).
+    pub fault_flags: Vec<i32>,
+    /// Reason for the last mode or rank change.
+    pub reason: String,
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutput {
+    /// State to publish.
+    pub snapshot: Snapshot,
+    /// Mode, leader, ranks or fault flags changed in this step.
+    pub changed: bool,
+    /// Commands for the robots this engine drives, by robot id.
+    pub commands: BTreeMap<i32, Command>,
+}
+
+#[derive(Debug, Clone)]
+struct RobotState {
+    position_m: Vector2<f64>,
+    heading_rad: f64,
+    motion: MotionMonitor,
+    heartbeat: HeartbeatMonitor,
+    trail: Trail,
+}
+
+/// Which mode DONE was reached from (decides who commands the leader).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Driver {
+    Virtual,
+    Real,
+}
+
+/// The formation engine. See the module docs.
+#[derive(Debug, Clone)]
+pub struct FormationEngine {
+    cfg: FormationConfig,
+    robots: BTreeMap<i32, RobotState>,
+    obstacles: BTreeMap<i32, Obstacle>,
+    path: Option<PlanInfo>,
+    goal: Option<GoalInfo>,
+    // Set once the formation starts (goal and all poses known).
+    ranks: Option<Ranks>,
+    slots: Vec<Slot>,
+    machine: Option<ModeMachine>,
+    driver: Driver,
+    vl_m: Vector2<f64>,
+    heading: HeadingEstimator,
+    vl_paused: bool,
+    release: ReleaseSchedule,
+    leader_track: Trail,
+    holds: BTreeMap<i32, Vector2<f64>>,
+    last_commands: BTreeMap<i32, Command>,
+    metrics: BTreeMap<i32, RobotMetrics>,
+    last_step_utime: Option<i64>,
+    last_key: Option<(i8, i32, Vec<i32>, Vec<i32>)>,
+    reason: String,
+}
+
+impl FormationEngine {
+    /// A new engine; the configuration is validated.
+    pub fn new(cfg: FormationConfig) -> Result<Self> {
+        cfg.validate()?;
+        let heading = HeadingEstimator::new(cfg.heading_min_displacement_m, 0.0);
+        let leader_track = Trail::new(cfg.crumb_spacing_m, cfg.trail_length_m);
+        Ok(FormationEngine {
+            cfg,
+            robots: BTreeMap::new(),
+            obstacles: BTreeMap::new(),
+            path: None,
+            goal: None,
+            ranks: None,
+            slots: Vec::new(),
+            machine: None,
+            driver: Driver::Virtual,
+            vl_m: Vector2::zeros(),
+            heading,
+            vl_paused: false,
+            release: ReleaseSchedule::default(),
+            leader_track,
+            holds: BTreeMap::new(),
+            last_commands: BTreeMap::new(),
+            metrics: BTreeMap::new(),
+            last_step_utime: None,
+            last_key: None,
+            reason: "waiting for goal and poses".into(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FormationConfig {
+        &self.cfg
+    }
+
+    fn robot_mut(&mut self, id: i32) -> &mut RobotState {
+        let cfg = &self.cfg;
+        self.robots.entry(id).or_insert_with(|| RobotState {
+            position_m: Vector2::zeros(),
+            heading_rad: 0.0,
+            motion: MotionMonitor::default(),
+            heartbeat: HeartbeatMonitor::default(),
+            trail: Trail::new(cfg.crumb_spacing_m, cfg.trail_length_m),
+        })
+    }
+
+    fn in_team(&self, id: i32) -> bool {
+        match &self.ranks {
+            Some(r) => r.all().any(|x| x == id),
+            None => self.cfg.robot_ids.is_empty() || self.cfg.robot_ids.contains(&id),
+        }
+    }
+
+    /// A robot's pose (callers have checked that the values are finite).
+    pub fn observe_pose(&mut self, robot_id: i32, utime: i64, position_m: Vector2<f64>, heading_rad: f64) {
+        if !self.in_team(robot_id) {
+            return;
+        }
+        let faults = self.cfg.faults;
+        let is_leader = self.real_leader() == Some(robot_id);
+        let r = self.robot_mut(robot_id);
+        r.position_m = position_m;
+        r.heading_rad = heading_rad;
+        r.motion.observe(utime, position_m, &faults);
+        r.heartbeat.watch_from(utime);
+        r.trail.record(position_m);
+        if is_leader {
+            self.leader_track.record(position_m);
+        }
+    }
+
+    /// A robot's heartbeat (`SHOAL_STATUS_<id>`).
+    pub fn observe_status(&mut self, robot_id: i32, utime: i64) {
+        if !self.in_team(robot_id) {
+            return;
+        }
+        self.robot_mut(robot_id).heartbeat.observe(utime);
+    }
+
+    /// An obstacle report (ids are the feed's stable obstacle ids).
+    pub fn observe_obstacle(&mut self, obstacle_id: i32, center_m: Vector2<f64>, radius_m: f64) {
+        self.obstacles.insert(obstacle_id, Obstacle { center_m, radius_m });
+    }
+
+    /// A new path from the planner (replaces the previous one).
+    pub fn observe_path(&mut self, plan: PlanInfo) {
+        self.path = Some(plan);
+    }
+
+    /// A goal (replaces the previous one).
+    pub fn observe_goal(&mut self, goal: GoalInfo) {
+        let tolerance_m = if goal.tolerance_m.is_finite() && goal.tolerance_m > 0.0 {
+            goal.tolerance_m
+        } else {
+            self.cfg.default_goal_tolerance_m
+        };
+        self.goal = Some(GoalInfo { tolerance_m, ..goal });
+    }
+
+    /// The current mode (FORMING before the formation has started).
+    pub fn mode(&self) -> Mode {
+        self.machine.as_ref().map_or(Mode::Forming, |m| m.mode())
+    }
+
+    /// Running error statistics per robot.
+    pub fn metrics(&self) -> &BTreeMap<i32, RobotMetrics> {
+        &self.metrics
+    }
+
+    /// The real leader, when there is one (line mode, or DONE reached from line mode).
+    pub fn real_leader(&self) -> Option<i32> {
+        let lines = matches!(self.mode(), Mode::Line)
+            || (self.mode() == Mode::Done && self.driver == Driver::Real);
+        if lines {
+            self.ranks.as_ref().and_then(|r| r.healthy().first().copied())
+        } else {
+            None
+        }
+    }
+
+    fn positions(&self) -> BTreeMap<i32, Vector2<f64>> {
+        self.robots.iter().map(|(&id, r)| (id, r.position_m)).collect()
+    }
+
+    fn path_is_fresh(&self, now: i64) -> Option<&PlanInfo> {
+        let timeout_us = (self.cfg.path_timeout_s * 1e6) as i64;
+        self.path
+            .as_ref()
+            .filter(|p| p.status == PlanStatus::Ok && p.waypoints_m.len() >= 2)
+            .filter(|p| now.saturating_sub(p.utime) <= timeout_us)
+    }
+
+    /// Try to start: needs a goal and a pose of every team robot.
+    fn try_start(&mut self, now: i64) {
+        let Some(goal) = self.goal else { return };
+        let ids: Vec<i32> = if self.cfg.robot_ids.is_empty() {
+            self.robots.keys().copied().collect()
+        } else {
+            self.cfg.robot_ids.clone()
+        };
+        if ids.is_empty() || !ids.iter().all(|id| self.robots.contains_key(id)) {
+            return;
+        }
+        let pos: Vec<Vector2<f64>> = ids.iter().filter_map(|id| self.robots.get(id)).map(|r| r.position_m).collect();
+        let Some(c) = centroid(&pos) else { return };
+        // Initial heading: toward the first path point ahead, else toward the goal.
+        let aim = self
+            .path_is_fresh(now)
+            .and_then(|p| {
+                let cp = polyline::closest_point(&p.waypoints_m, &c)?;
+                polyline::point_at_arc(&p.waypoints_m, cp.arc_m + self.cfg.mode.lookahead_m)
+            })
+            .unwrap_or(goal.position_m);
+        let d = aim - c;
+        let alpha0 = if d.norm() > 1e-9 { d.y.atan2(d.x) } else { 0.0 };
+        let slots = match self.cfg.shape.slots_for(&pos, alpha0) {
+            Ok(s) => s,
+            Err(e) => {
+                self.reason = format!("cannot start: {e}");
+                return;
+            }
+        };
+        let n = slots.len().min(ids.len());
+        if n < ids.len() {
+            tracing::warn!(slots = slots.len(), robots = ids.len(), "more robots than slots; extra robots left out");
+        }
+        let team: Vec<i32> = ids.into_iter().take(n).collect();
+        // Place the virtual leader so the slots' centroid sits on the team's centroid.
+        let offsets: Vec<Vector2<f64>> = slots.iter().map(|s| s.offset_in_leader_m()).collect();
+        let oc = centroid(&offsets).unwrap_or_else(Vector2::zeros);
+        let (s, co) = alpha0.sin_cos();
+        self.vl_m = c - Vector2::new(co * oc.x - s * oc.y, s * oc.x + co * oc.y);
+        self.heading.reset(self.vl_m, alpha0);
+        self.slots = slots;
+        self.ranks = Some(Ranks::new(team));
+        self.machine = Some(ModeMachine::new(self.cfg.mode, now));
+        self.reason = "forming up".into();
+    }
+
+    /// One control step at tick time `now_utime` (message time).
+    pub fn step(&mut self, now_utime: i64) -> StepOutput {
+        let dt_s = self
+            .last_step_utime
+            .map_or(0.0, |t| (now_utime.saturating_sub(t)) as f64 * 1e-6)
+            .clamp(0.0, 0.5);
+        self.last_step_utime = Some(now_utime);
+        if self.machine.is_none() {
+            self.try_start(now_utime);
+        }
+        if self.machine.is_some() {
+            self.evaluate_faults(now_utime);
+            self.update_mode(now_utime);
+            self.advance_virtual_leader(now_utime, dt_s);
+        }
+        let (targets, commands) = if self.machine.is_some() {
+            self.compute_commands()
+        } else {
+            (BTreeMap::new(), BTreeMap::new())
+        };
+        self.record_metrics(&targets);
+        self.last_commands = commands.clone();
+        let snapshot = self.snapshot(now_utime, &targets);
+        let key = (
+            snapshot.mode.code(),
+            snapshot.leader_id,
+            snapshot.ranks.clone(),
+            snapshot.fault_flags.clone(),
+        );
+        let changed = self.last_key.as_ref() != Some(&key);
+        self.last_key = Some(key);
+        StepOutput {
+            snapshot,
+            changed,
+            commands,
+        }
+    }
+
+    fn leader_excuse(&self, now: i64, leader: i32) -> Option<Excuse> {
+        let pos = self.robots.get(&leader)?.position_m;
+        if let Some(g) = self.goal {
+            if (pos - g.position_m).norm() <= g.tolerance_m {
+                return Some(Excuse::AtGoal);
+            }
+        }
+        match &self.path {
+            Some(p) if p.robot_id == leader && p.status == PlanStatus::Ok => {
+                let timeout_us = (self.cfg.path_timeout_s * 1e6) as i64;
+                if now.saturating_sub(p.utime) > timeout_us {
+                    Some(Excuse::PlannerWaiting)
+                } else {
+                    None
+                }
+            }
+            _ => Some(Excuse::PlannerWaiting),
+        }
+    }
+
+    fn evaluate_faults(&mut self, now: i64) {
+        let mode = self.mode();
+        let leader = self.real_leader();
+        let leader_excuse = leader.and_then(|l| self.leader_excuse(now, l));
+        let mode_excuse = match mode {
+            Mode::Forming => Some(Excuse::Forming),
+            Mode::Done => Some(Excuse::Done),
+            _ => None,
+        };
+        let healthy: Vec<i32> = self.ranks.as_ref().map(|r| r.healthy().to_vec()).unwrap_or_default();
+        let all: Vec<i32> = self.ranks.as_ref().map(|r| r.all().collect()).unwrap_or_default();
+        let faults = self.cfg.faults;
+        let mut newly_faulty = Vec::new();
+        for &id in &all {
+            let commanded = self.last_commands.get(&id).map(|c| c.target_m());
+            let Some(r) = self.robots.get_mut(&id) else { continue };
+            match r.heartbeat.evaluate(now, &faults) {
+                Some(HeartbeatEvent::Lost) => {
+                    self.reason = format!("robot {id}: heartbeat lost");
+                    tracing::warn!(robot = id, "heartbeat lost");
+                }
+                Some(HeartbeatEvent::Restored) => {
+                    self.reason = format!("robot {id}: heartbeat restored");
+                }
+                None => {}
+            }
+            if !healthy.contains(&id) {
+                continue;
+            }
+            let duty = if Some(id) == leader {
+                Duty::Leader {
+                    excuse: mode_excuse.or(leader_excuse),
+                }
+            } else {
+                Duty::Follower {
+                    commanded_target_m: commanded.unwrap_or(r.position_m),
+                    excuse: mode_excuse,
+                }
+            };
+            if r.motion.evaluate(now, &duty, &faults) {
+                newly_faulty.push(id);
+            }
+        }
+        for id in newly_faulty {
+            let was_leader = Some(id) == leader;
+            let Some(ranks) = self.ranks.as_mut() else { break };
+            ranks.mark_faulty(id);
+            let pos = self.robots.get(&id).map_or_else(Vector2::zeros, |r| r.position_m);
+            self.holds.insert(id, pos);
+            let new_leader = ranks.healthy().first().copied();
+            if was_leader {
+                self.reason = match new_leader {
+                    Some(n) => format!("leader {id} stopped: {n} leads"),
+                    None => format!("leader {id} stopped: no robot left"),
+                };
+                if let Some(n) = new_leader {
+                    self.leader_track.seed([pos]);
+                    if let Some(r) = self.robots.get_mut(&n) {
+                        r.motion.grant_grace();
+                    }
+                    self.holds.remove(&n);
+                }
+            } else {
+                self.reason = format!("robot {id} stopped: chain re-linked");
+            }
+            // Whoever is behind the stopped robot now follows the robot ahead of it, already
+            // moving: no new ordered release is needed.
+            self.release.release_all();
+            tracing::warn!(robot = id, was_leader, "motion fault");
+        }
+    }
+
+    fn healthy_positions(&self) -> Vec<Vector2<f64>> {
+        self.ranks
+            .as_ref()
+            .map(|r| r.healthy().iter().filter_map(|id| self.robots.get(id)).map(|s| s.position_m).collect())
+            .unwrap_or_default()
+    }
+
+    /// The path ahead of the virtual leader (or the real leader) up to the lookahead distance.
+    fn path_ahead(&self, now: i64, from_m: &Vector2<f64>) -> Vec<Vector2<f64>> {
+        let look = self.cfg.mode.lookahead_m;
+        if let Some(p) = self.path_is_fresh(now) {
+            if let Some(cp) = polyline::closest_point(&p.waypoints_m, from_m) {
+                return polyline::sub_polyline(&p.waypoints_m, cp.arc_m, cp.arc_m + look);
+            }
+        }
+        match self.goal {
+            Some(g) => {
+                let d = g.position_m - from_m;
+                let n = d.norm();
+                let end = if n > look { from_m + d * (look / n) } else { g.position_m };
+                vec![*from_m, end]
+            }
+            None => vec![*from_m],
+        }
+    }
+
+    fn formed(&self) -> bool {
+        let Some(ranks) = &self.ranks else { return false };
+        let alpha = self.heading.heading_rad();
+        ranks.healthy().iter().enumerate().all(|(k, id)| {
+            match (self.slots.get(k), self.robots.get(id)) {
+                (Some(s), Some(r)) => {
+                    (slot_target(&self.vl_m, s, alpha) - r.position_m).norm() <= self.cfg.mode.forming_tolerance_m
+                }
+                _ => true,
+            }
+        })
+    }
+
+    fn update_mode(&mut self, now: i64) {
+        let mut points = self.healthy_positions();
+        let anchor = match self.real_leader().and_then(|l| self.robots.get(&l)) {
+            Some(r) => r.position_m,
+            None => self.vl_m,
+        };
+        points.push(anchor);
+        let ahead = self.path_ahead(now, &anchor);
+        let near = obstacle_near(
+            self.obstacles.iter().map(|(id, o)| (*id, o)),
+            &points,
+            &ahead,
+            self.cfg.mode.switch_distance_m,
+        );
+        let at_goal = self.goal.is_some_and(|g| (anchor - g.position_m).norm() <= g.tolerance_m);
+        let formed = self.formed();
+        if self.vl_paused && formed {
+            self.vl_paused = false;
+        }
+        let inputs = ModeInputs {
+            formed,
+            obstacle_near: near,
+            at_goal,
+        };
+        let Some(t) = self.machine.as_mut().and_then(|m| m.update(now, &inputs)) else {
+            return;
+        };
+        tracing::info!(from = ?t.from, to = ?t.to, reason = %t.reason, "mode change");
+        self.reason = t.reason.clone();
+        match t.to {
+            Mode::Line => self.enter_line(),
+            Mode::V => {
+                self.driver = Driver::Virtual;
+                if t.from == Mode::Line {
+                    self.enter_v_from_line();
+                }
+            }
+            Mode::Done | Mode::Forming => {}
+        }
+    }
+
+    fn enter_line(&mut self) {
+        self.driver = Driver::Real;
+        let Some(ranks) = self.ranks.clone() else { return };
+        let positions = self.positions();
+        let healthy = ranks.healthy();
+        let Some(&leader) = healthy.first() else { return };
+        // Seed each predecessor's trail with the segment from its follower to it: a follower
+        // first closes up straight behind its predecessor, then follows its track.
+        for w in healthy.windows(2) {
+            let (pred, me) = (w[0], w[1]);
+            if let (Some(pp), Some(pm)) = (positions.get(&pred), positions.get(&me)) {
+                let (pp, pm) = (*pp, *pm);
+                if let Some(r) = self.robots.get_mut(&pred) {
+                    r.trail.seed([pm, pp]);
+                }
+            }
+        }
+        if let Some(p) = positions.get(&leader) {
+            self.leader_track.seed([*p]);
+        }
+        self.release.begin(leader, &positions);
+        self.holds.clear();
+        if let Some(r) = self.robots.get_mut(&leader) {
+            r.motion.grant_grace();
+        }
+    }
+
+    fn enter_v_from_line(&mut self) {
+        let pos = self.healthy_positions();
+        let Some(c) = centroid(&pos) else { return };
+        let alpha = self
+            .ranks
+            .as_ref()
+            .and_then(|r| r.healthy().first())
+            .and_then(|l| self.robots.get(l))
+            .map_or(self.heading.heading_rad(), |r| r.heading_rad);
+        let offsets: Vec<Vector2<f64>> = self.slots.iter().map(|s| s.offset_in_leader_m()).collect();
+        let oc = centroid(&offsets).unwrap_or_else(Vector2::zeros);
+        let (s, co) = alpha.sin_cos();
+        self.vl_m = c - Vector2::new(co * oc.x - s * oc.y, s * oc.x + co * oc.y);
+        self.heading.reset(self.vl_m, alpha);
+        self.vl_paused = true;
+        self.holds.clear();
+    }
+
+    fn worst_v_error(&self) -> f64 {
+        let Some(ranks) = &self.ranks else { return 0.0 };
+        let alpha = self.heading.heading_rad();
+        ranks
+            .healthy()
+            .iter()
+            .enumerate()
+            .filter_map(|(k, id)| {
+                let s = self.slots.get(k)?;
+                let r = self.robots.get(id)?;
+                Some((slot_target(&self.vl_m, s, alpha) - r.position_m).norm())
+            })
+            .fold(0.0, f64::max)
+    }
+
+    fn advance_virtual_leader(&mut self, now: i64, dt_s: f64) {
+        if self.mode() != Mode::V || self.vl_paused || dt_s <= 0.0 {
+            return;
+        }
+        let Some(goal) = self.goal else { return };
+        let e = self.worst_v_error();
+        let c = &self.cfg;
+        let frac = if e <= c.vl_slowdown_error_m {
+            1.0
+        } else {
+            let x = ((e - c.vl_slowdown_error_m) / (c.vl_crawl_error_m - c.vl_slowdown_error_m)).clamp(0.0, 1.0);
+            1.0 - x * (1.0 - c.vl_min_speed_fraction)
+        };
+        let step = c.vl_speed_m_s * frac * dt_s;
+        let next = match self.path_is_fresh(now) {
+            Some(p) => polyline::advance_along(&p.waypoints_m, &self.vl_m, step),
+            None => polyline::move_toward(&self.vl_m, &goal.position_m, step),
+        };
+        self.vl_m = next;
+        self.heading.update(next);
+    }
+
+    /// Formation targets (before separation filters) and commands (after).
+    fn compute_commands(&mut self) -> (BTreeMap<i32, Vector2<f64>>, BTreeMap<i32, Command>) {
+        let mut targets = BTreeMap::new();
+        let mut commands = BTreeMap::new();
+        let Some(ranks) = self.ranks.clone() else { return (targets, commands) };
+        let positions = self.positions();
+        let leader = self.real_leader();
+        let alpha = self.heading.heading_rad();
+        let spacing = self.cfg.line_spacing_m;
+        let line_like = leader.is_some();
+        if line_like && self.mode() == Mode::Line {
+            self.release.update(&ranks, &positions, self.cfg.mode.release_distance_m);
+        }
+        // Desired formation targets, and whether the robot must hold.
+        let mut desired: BTreeMap<i32, (Option<Vector2<f64>>, f64)> = BTreeMap::new();
+        for (k, &id) in ranks.healthy().iter().enumerate() {
+            let Some(me) = positions.get(&id) else { continue };
+            if line_like {
+                if Some(id) == leader {
+                    targets.insert(id, *me);
+                    continue;
+                }
+                let pred = ranks.predecessor_of(id);
+                let pt = pred.and_then(|p| {
+                    let pr = self.robots.get(&p)?;
+                    let t = pr.trail.point_behind(&pr.position_m, spacing)?;
+                    let d = pr.position_m - t;
+                    let h = if d.norm() > 1e-6 { d.y.atan2(d.x) } else { pr.heading_rad };
+                    Some((t, h))
+                });
+                let released = self.release.is_released(id);
+                match pt {
+                    Some((t, h)) => {
+                        targets.insert(id, t);
+                        desired.insert(id, (released.then_some(t), h));
+                    }
+                    None => {
+                        targets.insert(id, *me);
+                        desired.insert(id, (None, self.robots.get(&id).map_or(0.0, |r| r.heading_rad)));
+                    }
+                }
+            } else if let Some(s) = self.slots.get(k) {
+                let t = slot_target(&self.vl_m, s, alpha);
+                targets.insert(id, t);
+                desired.insert(id, (Some(t), alpha));
+            } else {
+                targets.insert(id, *me);
+                desired.insert(id, (None, alpha));
+            }
+        }
+        // Static disks: stopped robots and obstacles.
+        let sep = self.cfg.min_separation_m;
+        let mut disks: Vec<Disk> = ranks
+            .faulty()
+            .iter()
+            .filter_map(|id| positions.get(id))
+            .map(|p| Disk { center_m: *p, radius_m: sep })
+            .collect();
+        disks.extend(self.obstacles.values().map(|o| Disk {
+            center_m: o.center_m,
+            radius_m: o.radius_m.max(0.0) + 0.5 * sep,
+        }));
+        for (&id, &(want, heading)) in &desired {
+            let Some(me) = positions.get(&id).copied() else { continue };
+            let Some(want) = want else {
+                let at = *self.holds.entry(id).or_insert(me);
+                commands.insert(id, Command::Hold { at_m: at });
+                continue;
+            };
+            let via = detour_around(&me, &want, &disks);
+            let others = positions.iter().filter(|(o, _)| **o != id).map(|(_, p)| *p);
+            let sp = limit_to_clearance(&me, &via, others, sep);
+            if (sp - me).norm() < 1e-9 && (want - me).norm() > self.cfg.faults.target_tolerance_m {
+                // Blocked by a neighbour: hold until the way clears.
+                let at = *self.holds.entry(id).or_insert(me);
+                commands.insert(id, Command::Hold { at_m: at });
+                continue;
+            }
+            self.holds.remove(&id);
+            let travel = sp - me;
+            let heading_rad = if travel.norm() > 0.5 { travel.y.atan2(travel.x) } else { heading };
+            commands.insert(
+                id,
+                Command::Position {
+                    target_m: sp,
+                    heading_rad,
+                    max_speed_m_s: self.cfg.follower_max_speed_m_s,
+                },
+            );
+        }
+        for &id in ranks.faulty() {
+            let me = positions.get(&id).copied().unwrap_or_else(Vector2::zeros);
+            let at = *self.holds.entry(id).or_insert(me);
+            targets.insert(id, at);
+            commands.insert(id, Command::Hold { at_m: at });
+        }
+        (targets, commands)
+    }
+
+    fn record_metrics(&mut self, targets: &BTreeMap<i32, Vector2<f64>>) {
+        let Some(ranks) = self.ranks.clone() else { return };
+        let mode = self.mode();
+        let alpha = self.heading.heading_rad();
+        let leader_track = self
+            .real_leader()
+            .and_then(|l| self.robots.get(&l))
+            .map(|r| self.leader_track.polyline_from(&r.position_m))
+            .unwrap_or_default();
+        for (k, &id) in ranks.healthy().iter().enumerate() {
+            let Some(me) = self.robots.get(&id).map(|r| r.position_m) else { continue };
+            let m = self.metrics.entry(id).or_default();
+            match mode {
+                Mode::V if !self.vl_paused => {
+                    if let Some(s) = self.slots.get(k) {
+                        m.push_v(&v_error(&self.vl_m, alpha, s, &me));
+                    }
+                }
+                Mode::Line if self.release.is_released(id) && targets.contains_key(&id) => {
+                    if let Some(pred) = ranks.predecessor_of(id).and_then(|p| self.robots.get(&p)) {
+                        if let Some(e) = line_error(&me, &pred.position_m, &pred.trail, self.cfg.line_spacing_m, &leader_track) {
+                            m.push_line(&e);
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn snapshot(&self, now: i64, targets: &BTreeMap<i32, Vector2<f64>>) -> Snapshot {
+        let ranks: Vec<i32> = self.ranks.as_ref().map(|r| r.all().collect()).unwrap_or_default();
+        let leader = self.real_leader();
+        let (vl, vh) = match leader.and_then(|l| self.robots.get(&l)) {
+            Some(r) => (r.position_m, r.heading_rad),
+            None => (self.vl_m, self.heading.heading_rad()),
+        };
+        let mut t = Vec::with_capacity(ranks.len());
+        let mut e = Vec::with_capacity(ranks.len());
+        let mut f = Vec::with_capacity(ranks.len());
+        for id in &ranks {
+            let pos = self.robots.get(id).map_or_else(Vector2::zeros, |r| r.position_m);
+            let tgt = targets.get(id).copied().unwrap_or(pos);
+            t.push(tgt);
+            e.push((tgt - pos).norm());
+            let mut flags = 0;
+            if let Some(r) = self.robots.get(id) {
+                if r.motion.is_faulty() {
+                    flags |= FAULT_MOTION;
+                }
+                if r.heartbeat.is_lost() {
+                    flags |= FAULT_HEARTBEAT;
+                }
+            }
+            f.push(flags);
+        }
+        Snapshot {
+            utime: now,
+            shape: self.cfg.shape.code(),
+            mode: self.mode(),
+            leader_id: leader.unwrap_or(-1),
+            virtual_leader_m: vl,
+            virtual_leader_heading_rad: vh,
+            ranks,
+            targets_m: t,
+            error_m: e,
+            fault_flags: f,
+            reason: self.reason.clone(),
+        }
+    }
+}
