@@ -1,0 +1,187 @@
+//! Counters kept by the dispatcher, per channel and per subscription.
+//!
+//! A packet is counted once for every subscription it is delivered to: with two subscriptions
+//! matching `SHOAL_POSE_0`, each packet adds 2 to that channel's `received`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+
+use lcm_types::DecodeError;
+
+/// A snapshot of one channel's counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ChannelStats {
+    /// Deliveries to subscriptions (one per matching subscription per packet).
+    pub received: u64,
+    /// Payload bytes of those deliveries.
+    pub bytes: u64,
+    /// Packets whose fingerprint is not the subscribed type's.
+    pub wrong_fingerprint: u64,
+    /// Packets with the right fingerprint but a broken body (truncated, bad lengths, ...).
+    pub corrupt: u64,
+    /// Messages dropped because a subscription queue was full.
+    pub dropped: u64,
+}
+
+impl ChannelStats {
+    /// All decode errors.
+    pub fn decode_errors(&self) -> u64 {
+        self.wrong_fingerprint + self.corrupt
+    }
+}
+
+/// A snapshot of one subscription's counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SubscriptionStats {
+    /// Packets handed to this subscription by liblcm.
+    pub received: u64,
+    /// Messages put on the queue.
+    pub queued: u64,
+    /// Messages dropped because the queue was full (newest dropped).
+    pub dropped: u64,
+    /// Packets with a foreign fingerprint.
+    pub wrong_fingerprint: u64,
+    /// Packets with a broken body.
+    pub corrupt: u64,
+}
+
+impl SubscriptionStats {
+    /// All decode errors.
+    pub fn decode_errors(&self) -> u64 {
+        self.wrong_fingerprint + self.corrupt
+    }
+}
+
+/// A snapshot of a whole [`crate::Lcm`].
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct BusStats {
+    /// Per-channel counters, by channel name.
+    pub channels: BTreeMap<String, ChannelStats>,
+    /// `lcm_handle_timeout` calls that returned an error.
+    pub handle_errors: u64,
+    /// Panics caught inside the message callback (should stay 0).
+    pub callback_panics: u64,
+}
+
+impl BusStats {
+    /// Counters of `channel` (zero if never seen).
+    pub fn channel(&self, channel: &str) -> ChannelStats {
+        self.channels.get(channel).copied().unwrap_or_default()
+    }
+    /// Sum over all channels.
+    pub fn total(&self) -> ChannelStats {
+        self.channels
+            .values()
+            .fold(ChannelStats::default(), |a, c| ChannelStats {
+                received: a.received + c.received,
+                bytes: a.bytes + c.bytes,
+                wrong_fingerprint: a.wrong_fingerprint + c.wrong_fingerprint,
+                corrupt: a.corrupt + c.corrupt,
+                dropped: a.dropped + c.dropped,
+            })
+    }
+}
+
+/// Lock-free counters; snapshots are per-field consistent.
+#[derive(Debug, Default)]
+pub(crate) struct Counters {
+    received: AtomicU64,
+    bytes: AtomicU64,
+    queued: AtomicU64,
+    dropped: AtomicU64,
+    wrong_fingerprint: AtomicU64,
+    corrupt: AtomicU64,
+}
+
+/// What happened to one delivery.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Outcome {
+    Queued,
+    Dropped,
+    WrongFingerprint,
+    Corrupt,
+}
+
+impl Outcome {
+    pub(crate) fn of_decode_error(e: &DecodeError) -> Self {
+        match e {
+            DecodeError::WrongFingerprint { .. } => Outcome::WrongFingerprint,
+            _ => Outcome::Corrupt,
+        }
+    }
+}
+
+impl Counters {
+    pub(crate) fn record(&self, bytes: usize, outcome: Outcome) {
+        self.received.fetch_add(1, Ordering::Relaxed);
+        self.bytes
+            .fetch_add(u64::try_from(bytes).unwrap_or(u64::MAX), Ordering::Relaxed);
+        let field = match outcome {
+            Outcome::Queued => &self.queued,
+            Outcome::Dropped => &self.dropped,
+            Outcome::WrongFingerprint => &self.wrong_fingerprint,
+            Outcome::Corrupt => &self.corrupt,
+        };
+        field.fetch_add(1, Ordering::Relaxed);
+    }
+
+    fn load(a: &AtomicU64) -> u64 {
+        a.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn channel_snapshot(&self) -> ChannelStats {
+        ChannelStats {
+            received: Self::load(&self.received),
+            bytes: Self::load(&self.bytes),
+            wrong_fingerprint: Self::load(&self.wrong_fingerprint),
+            corrupt: Self::load(&self.corrupt),
+            dropped: Self::load(&self.dropped),
+        }
+    }
+
+    pub(crate) fn subscription_snapshot(&self) -> SubscriptionStats {
+        SubscriptionStats {
+            received: Self::load(&self.received),
+            queued: Self::load(&self.queued),
+            dropped: Self::load(&self.dropped),
+            wrong_fingerprint: Self::load(&self.wrong_fingerprint),
+            corrupt: Self::load(&self.corrupt),
+        }
+    }
+}
+
+/// Per-channel counters of one `Lcm`, plus instance-wide ones.
+#[derive(Debug, Default)]
+pub(crate) struct StatsRegistry {
+    channels: Mutex<HashMap<String, Arc<Counters>>>,
+    pub(crate) handle_errors: AtomicU64,
+    pub(crate) callback_panics: AtomicU64,
+}
+
+impl StatsRegistry {
+    /// The counters of `channel`, created on first use.
+    pub(crate) fn channel(&self, channel: &str) -> Arc<Counters> {
+        // A panic while holding this lock cannot leave the map inconsistent, so poisoning is
+        // ignored.
+        let mut map = self.channels.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(c) = map.get(channel) {
+            return Arc::clone(c);
+        }
+        let c = Arc::new(Counters::default());
+        map.insert(channel.to_owned(), Arc::clone(&c));
+        c
+    }
+
+    pub(crate) fn snapshot(&self) -> BusStats {
+        let map = self.channels.lock().unwrap_or_else(PoisonError::into_inner);
+        BusStats {
+            channels: map
+                .iter()
+                .map(|(k, v)| (k.clone(), v.channel_snapshot()))
+                .collect(),
+            handle_errors: self.handle_errors.load(Ordering::Relaxed),
+            callback_panics: self.callback_panics.load(Ordering::Relaxed),
+        }
+    }
+}

@@ -1,0 +1,3 @@
+/* Everything bus binds from liblcm: the core API and the event log API. */
+#include <lcm/lcm.h>
+#include <lcm/eventlog.h>
