@@ -83,7 +83,7 @@ pub struct SimConfig {
     /// Scheduled faults.
     pub faults: Vec<FaultSpec>,
     /// Resolve contacts physically (push-out); off, robots pass through each other and
-    /// obstacles, but events are still reported.
+    /// obstacles, but events are still reported. Walls, floor and surface always hold.
     pub collision_response: bool,
 }
 

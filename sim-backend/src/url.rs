@@ -1,9 +1,11 @@
 //! `sim://` backend URLs: which robot of which simulated world a driver should drive.
 //!
-//! Form: `sim://?robot=N[&config=PATH][&seed=S][&robots=K][&advance=self|external]`.
+//! Form: `sim://[CONFIG_PATH]?robot=N[&config=PATH][&seed=S][&robots=K][&advance=self|external]`
+//! (hal's `BackendUrl` passes target and query through unchanged).
+//! - `CONFIG_PATH` or `config`: a [`crate::SimConfig`] TOML file (`sim://scenarios/tank.toml`
+//!   is relative, `sim:///abs/tank.toml` absolute; percent-encoding allowed; default:
+//!   built-in defaults). Giving both is an error;
 //! - `robot`: robot index (default 0);
-//! - `config`: a [`crate::SimConfig`] TOML file (percent-encoding allowed; default: built-in
-//!   defaults);
 //! - `seed`: overrides the config's seed;
 //! - `robots`: replaces the config's robots by K robots on a 1.5 m grid;
 //! - `advance`: `self` makes the backend step the world itself (a single driver, no
@@ -70,12 +72,10 @@ impl SimUrl {
             .or_else(|| url.strip_prefix("sim:"))
             .ok_or_else(|| Error::Url(format!("{url:?} is not a sim:// URL")))?;
         let (path, query) = rest.split_once('?').unwrap_or((rest, ""));
-        if !path.is_empty() && path != "/" {
-            return Err(Error::Url(format!(
-                "unexpected path {path:?} in {url:?}; use ?config=PATH"
-            )));
-        }
         let mut out = SimUrl::default();
+        if !path.is_empty() {
+            out.config = Some(PathBuf::from(percent_decode(path)?));
+        }
         for pair in query.split('&').filter(|p| !p.is_empty()) {
             let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
             let v = percent_decode(v)?;
@@ -85,6 +85,9 @@ impl SimUrl {
                 "config" => {
                     if v.is_empty() {
                         return Err(bad("empty path"));
+                    }
+                    if out.config.is_some() {
+                        return Err(bad("config given twice (target and key)"));
                     }
                     out.config = Some(PathBuf::from(v));
                 }
@@ -147,6 +150,10 @@ mod tests {
         assert_eq!(u.config, Some(PathBuf::from("/tmp/a b.toml")));
         assert_eq!(u.num_robots, Some(5));
         assert!(!u.self_advancing);
+        let t = SimUrl::parse("sim://scenarios/tank.toml?robot=1").unwrap();
+        assert_eq!(t.config, Some(PathBuf::from("scenarios/tank.toml")));
+        let a = SimUrl::parse("sim:///abs/tank.toml").unwrap();
+        assert_eq!(a.config, Some(PathBuf::from("/abs/tank.toml")));
     }
 
     #[test]
@@ -158,7 +165,7 @@ mod tests {
             "sim://?config=%2",
             "sim://?robots=0",
             "sim://?advance=maybe",
-            "sim://somewhere?robot=1",
+            "sim://a.toml?config=b.toml",
             "udpm://239.255.76.67:7667",
         ] {
             assert!(SimUrl::parse(bad).is_err(), "{bad}");

@@ -199,12 +199,7 @@ impl World {
             let p = &r.state.position_in_world_m;
             let large = field.velocity_m_s(&Vector2::new(p.x, p.y), t_s);
             let water = Vector3::new(large.x, large.y, 0.0) + r.turbulence.step();
-            let mut next = dynamics.step_rk4(&r.state, &wrench, &water, dt);
-            // The surface: the sphere's centre does not rise above z = 0.
-            if next.position_in_world_m.z > 0.0 {
-                next.position_in_world_m.z = 0.0;
-                next.velocity_in_world_m_s.z = next.velocity_in_world_m_s.z.min(0.0);
-            }
+            let next = dynamics.step_rk4(&r.state, &wrench, &water, dt);
             r.accel_in_world_m_s2 = (next.velocity_in_world_m_s - r.state.velocity_in_world_m_s) / dt;
             r.water_velocity_in_world_m_s = water;
             r.state = next;
@@ -212,6 +207,7 @@ impl World {
         self.utime += self.cfg.dt_us;
         self.step += 1;
         self.collide();
+        self.enforce_bounds();
         self.apply_due_faults();
         self.update_sensors();
     }
@@ -324,6 +320,47 @@ impl World {
                     if let Some(r) = self.robots.get_mut(c.key.robot) {
                         let s = &mut r.state;
                         resolve_static(&mut s.position_in_world_m, &mut s.velocity_in_world_m_s, c);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Final projection into the water volume: walls, floor and the surface (the sphere's
+    /// centre does not rise above z = 0) are hard limits, even after robots pushed each
+    /// other. Velocity out of the volume is removed.
+    fn enforce_bounds(&mut self) {
+        let r = self.cfg.params.radius_m;
+        let floor = self.cfg.water_depth_m.map(|d| -d + r);
+        let tank = match &self.cfg.bounds {
+            crate::collision::Bounds::Tank {
+                min_in_world_m,
+                max_in_world_m,
+            } => Some((*min_in_world_m, *max_in_world_m)),
+            crate::collision::Bounds::OpenWater => None,
+        };
+        for robot in &mut self.robots {
+            let p = &mut robot.state.position_in_world_m;
+            let v = &mut robot.state.velocity_in_world_m_s;
+            if p.z > 0.0 {
+                p.z = 0.0;
+                v.z = v.z.min(0.0);
+            }
+            if let Some(f) = floor {
+                if p.z < f {
+                    p.z = f;
+                    v.z = v.z.max(0.0);
+                }
+            }
+            if let Some((min, max)) = tank {
+                for axis in 0..2 {
+                    let (lo, hi) = (min[axis] + r, max[axis] - r);
+                    if p[axis] < lo {
+                        p[axis] = lo;
+                        v[axis] = v[axis].max(0.0);
+                    } else if p[axis] > hi {
+                        p[axis] = hi;
+                        v[axis] = v[axis].min(0.0);
                     }
                 }
             }
