@@ -242,9 +242,10 @@ impl FormationEngine {
         self.robot_mut(robot_id).heartbeat.observe(utime);
     }
 
-    /// An obstacle report (ids are the feed's stable obstacle ids).
-    pub fn observe_obstacle(&mut self, obstacle_id: i32, center_m: Vector2<f64>, radius_m: f64) {
-        self.obstacles.insert(obstacle_id, Obstacle { center_m, radius_m });
+    /// An obstacle report (ids are the feed's stable obstacle ids); returns true when the
+    /// obstacle is new.
+    pub fn observe_obstacle(&mut self, obstacle_id: i32, center_m: Vector2<f64>, radius_m: f64) -> bool {
+        self.obstacles.insert(obstacle_id, Obstacle { center_m, radius_m }).is_none()
     }
 
     /// A new path from the planner (replaces the previous one).

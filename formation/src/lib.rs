@@ -13,6 +13,7 @@
 //! - [`faults`]: motion and heartbeat fault state machines.
 //! - [`metrics`]: formation, spacing and cross-track errors with running RMS / max.
 //! - [`engine`]: all of the above combined, fed with plain observations, stepped in message time.
+//! - [`node`]: the bus node (`bus::node::Node`) around the engine.
 //! - [`config`]: TOML configuration.
 
 pub mod breadcrumbs;
@@ -23,6 +24,7 @@ pub mod faults;
 pub mod geometry;
 pub mod metrics;
 pub mod mode;
+pub mod node;
 pub mod polyline;
 pub mod separation;
 

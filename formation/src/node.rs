@@ -1,0 +1,371 @@
+//! The formation node: LCM messages in, `SHOAL_FORMATION` and follower setpoints out.
+//!
+//! Subscribes to `SHOAL_POSE_<id>`, `SHOAL_OBSTACLE_<id>`, `SHOAL_OBSTACLES`, `SHOAL_PATH`,
+//! `SHOAL_GOAL` and `SHOAL_STATUS_<id>`. Its clock is the largest `utime` of any accepted
+//! message; it steps the [`FormationEngine`] every control period of that clock (10 Hz by
+//! default) and also right away when a new obstacle, goal or plan arrives, publishing
+//! `SHOAL_FORMATION` at every step (10 Hz, and on change).
+//!
+//! ## Setpoint ownership (exactly one publisher per `SHOAL_SETPOINT_<id>` at a time)
+//! - mode FORMING or V (and DONE reached from V): this node publishes the setpoints of **every**
+//!   team robot; `leader_id` is -1 and the planner publishes none.
+//! - mode LINE (and DONE reached from LINE): the planner publishes `SHOAL_SETPOINT_<leader_id>`;
+//!   this node publishes every other team robot's setpoints and never the leader's.
+//! - a robot flagged `FAULT_MOTION` is never the leader and gets HOLD from this node.
+//!
+//! Bad input never panics: undecodable messages, non-finite numbers, channel/robot id
+//! mismatches and utimes that are negative or jump more than `max_clock_jump_s` ahead of the
+//! clock are counted ([`NodeCounters`]) and ignored.
+
+use bus::node::{Node, Outbox};
+use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, RobotStatus, Setpoint};
+use lcm_types::Message;
+use nalgebra::Vector2;
+
+use crate::config::FormationConfig;
+use crate::engine::{Command, FormationEngine, GoalInfo, PlanInfo, PlanStatus, StepOutput};
+use crate::error::Result;
+
+/// Channel of the formation state.
+pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
+
+/// What the node has ignored, by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NodeCounters {
+    /// Messages handled (all channels).
+    pub handled: u64,
+    /// Messages that failed to decode.
+    pub decode_errors: u64,
+    /// Messages with non-finite or out-of-range values.
+    pub invalid_values: u64,
+    /// Messages whose `robot_id` differs from the id in the channel name.
+    pub id_mismatches: u64,
+    /// Messages with a negative utime or one too far ahead of the clock.
+    pub bad_utimes: u64,
+    /// Messages on channels this node does not handle.
+    pub unknown_channels: u64,
+    /// Steps run.
+    pub steps: u64,
+}
+
+/// The formation node (see the module docs).
+pub struct FormationNode {
+    engine: FormationEngine,
+    clock_utime: Option<i64>,
+    next_tick_utime: i64,
+    period_us: i64,
+    max_jump_us: i64,
+    goal_z_m: f64,
+    last_plan_key: Option<(i32, i8, i32)>,
+    counters: NodeCounters,
+    last_output: Option<StepOutput>,
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// Robot id from a `PREFIX<digits>` channel name.
+fn channel_id(channel: &str, prefix: &str) -> Option<i32> {
+    let rest = channel.strip_prefix(prefix)?;
+    if rest.is_empty() || rest.len() > 9 || !rest.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    rest.parse().ok()
+}
+
+impl FormationNode {
+    /// A node with a validated configuration.
+    pub fn new(cfg: FormationConfig) -> Result<Self> {
+        let period_us = ((cfg.control_period_s * 1e6).round() as i64).max(1);
+        let max_jump_us = (cfg.max_clock_jump_s * 1e6).round() as i64;
+        Ok(FormationNode {
+            engine: FormationEngine::new(cfg)?,
+            clock_utime: None,
+            next_tick_utime: 0,
+            period_us,
+            max_jump_us,
+            goal_z_m: 0.0,
+            last_plan_key: None,
+            counters: NodeCounters::default(),
+            last_output: None,
+        })
+    }
+
+    /// Counters of ignored input.
+    pub fn counters(&self) -> NodeCounters {
+        self.counters
+    }
+
+    /// The engine (read-only: metrics, mode).
+    pub fn engine(&self) -> &FormationEngine {
+        &self.engine
+    }
+
+    /// The result of the last step.
+    pub fn last_output(&self) -> Option<&StepOutput> {
+        self.last_output.as_ref()
+    }
+
+    /// The node's clock: the largest accepted utime.
+    pub fn clock_utime(&self) -> Option<i64> {
+        self.clock_utime
+    }
+
+    fn accept_utime(&mut self, utime: i64) -> bool {
+        let ok = utime >= 0 && self.clock_utime.is_none_or(|c| utime <= c.saturating_add(self.max_jump_us));
+        if ok {
+            self.clock_utime = Some(self.clock_utime.map_or(utime, |c| c.max(utime)));
+        } else {
+            self.counters.bad_utimes += 1;
+        }
+        ok
+    }
+
+    /// Handle one message; returns true if it may change the mode (step right away).
+    fn ingest(&mut self, channel: &str, data: &[u8]) -> bool {
+        macro_rules! decode {
+            ($t:ty) => {
+                match <$t>::decode(data) {
+                    Ok(m) => m,
+                    Err(e) => {
+                        self.counters.decode_errors += 1;
+                        tracing::debug!(channel, error = %e, "decode failed");
+                        return false;
+                    }
+                }
+            };
+        }
+        if let Some(id) = channel_id(channel, "SHOAL_POSE_") {
+            let m = decode!(Pose);
+            if m.robot_id != id {
+                self.counters.id_mismatches += 1;
+                return false;
+            }
+            if !finite(&m.position_in_world_m) || !m.heading_rad.is_finite() {
+                self.counters.invalid_values += 1;
+                return false;
+            }
+            if self.accept_utime(m.utime) {
+                let p = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
+                self.engine.observe_pose(id, m.utime, p, m.heading_rad);
+            }
+            false
+        } else if let Some(id) = channel_id(channel, "SHOAL_STATUS_") {
+            let m = decode!(RobotStatus);
+            if m.robot_id != id {
+                self.counters.id_mismatches += 1;
+                return false;
+            }
+            if self.accept_utime(m.utime) {
+                self.engine.observe_status(id, m.utime);
+            }
+            false
+        } else if let Some(id) = channel_id(channel, "SHOAL_OBSTACLE_") {
+            let m = decode!(ObstacleReport);
+            if m.robot_id != id {
+                self.counters.id_mismatches += 1;
+                return false;
+            }
+            self.ingest_obstacle(&m)
+        } else if channel == "SHOAL_OBSTACLES" {
+            let m = decode!(ObstacleList);
+            let mut any = false;
+            for o in &m.obstacles {
+                any |= self.ingest_obstacle(o);
+            }
+            any
+        } else if channel == "SHOAL_PATH" {
+            let m = decode!(Path);
+            let wp_ok = m.waypoints_in_world_m.iter().all(|w| finite(w));
+            if !wp_ok || !(0..=5).contains(&m.status) || !finite(&[m.cost_m]) {
+                self.counters.invalid_values += 1;
+                return false;
+            }
+            if !self.accept_utime(m.utime) {
+                return false;
+            }
+            let status = if m.status == Path::OK {
+                PlanStatus::Ok
+            } else {
+                PlanStatus::Waiting(m.status)
+            };
+            self.engine.observe_path(PlanInfo {
+                utime: m.utime,
+                robot_id: m.robot_id,
+                status,
+                waypoints_m: m.waypoints_in_world_m.iter().map(|w| Vector2::new(w[0], w[1])).collect(),
+            });
+            let key = (m.robot_id, m.status, m.plan_seq);
+            let changed = self.last_plan_key.is_none_or(|(r, s, _)| (r, s) != (key.0, key.1));
+            self.last_plan_key = Some(key);
+            changed
+        } else if channel == "SHOAL_GOAL" {
+            let m = decode!(Goal);
+            if !finite(&m.position_in_world_m) || m.tolerance_m.is_nan() {
+                self.counters.invalid_values += 1;
+                return false;
+            }
+            if !self.accept_utime(m.utime) {
+                return false;
+            }
+            self.goal_z_m = m.position_in_world_m[2];
+            self.engine.observe_goal(GoalInfo {
+                position_m: Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]),
+                tolerance_m: m.tolerance_m,
+            });
+            true
+        } else {
+            self.counters.unknown_channels += 1;
+            false
+        }
+    }
+
+    fn ingest_obstacle(&mut self, m: &ObstacleReport) -> bool {
+        if !finite(&m.position_in_world_m) || !(m.radius_m.is_finite() && (0.0..=1000.0).contains(&m.radius_m)) {
+            self.counters.invalid_values += 1;
+            return false;
+        }
+        if !self.accept_utime(m.utime) {
+            return false;
+        }
+        let c = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
+        self.engine.observe_obstacle(m.obstacle_id, c, m.radius_m)
+    }
+
+    fn step_and_publish(&mut self, now: i64, out: &mut Outbox) {
+        let o = self.engine.step(now);
+        self.counters.steps += 1;
+        let s = &o.snapshot;
+        let n = s.ranks.len();
+        let state = FormationState {
+            utime: s.utime,
+            shape: s.shape,
+            mode: s.mode.code(),
+            leader_id: s.leader_id,
+            virtual_leader_in_world_m: [s.virtual_leader_m.x, s.virtual_leader_m.y],
+            virtual_leader_heading_rad: s.virtual_leader_heading_rad,
+            num_robots: i32::try_from(n).unwrap_or(i32::MAX),
+            ranks: s.ranks.clone(),
+            targets_in_world_m: s.targets_m.iter().map(|t| [t.x, t.y]).collect(),
+            error_m: s.error_m.clone(),
+            fault_flags: s.fault_flags.clone(),
+            reason: s.reason.replace('\0', " "),
+        };
+        out.publish(FORMATION_CHANNEL, &state);
+        // Ownership: the engine never emits a command for the line leader (the planner's).
+        for (&id, cmd) in &o.commands {
+            if Some(id) == self.engine.real_leader() {
+                continue;
+            }
+            let sp = match *cmd {
+                Command::Position {
+                    target_m,
+                    heading_rad,
+                    max_speed_m_s,
+                } => Setpoint {
+                    utime: now,
+                    robot_id: id,
+                    mode: Setpoint::POSITION,
+                    position_in_world_m: [target_m.x, target_m.y, self.goal_z_m],
+                    velocity_in_world_m_s: [0.0; 3],
+                    heading_rad,
+                    max_speed_m_s,
+                },
+                Command::Hold { at_m } => Setpoint {
+                    utime: now,
+                    robot_id: id,
+                    mode: Setpoint::HOLD,
+                    position_in_world_m: [at_m.x, at_m.y, self.goal_z_m],
+                    velocity_in_world_m_s: [0.0; 3],
+                    heading_rad: 0.0,
+                    max_speed_m_s: 0.0,
+                },
+            };
+            let values = [
+                sp.position_in_world_m[0],
+                sp.position_in_world_m[1],
+                sp.position_in_world_m[2],
+                sp.heading_rad,
+                sp.max_speed_m_s,
+            ];
+            if !finite(&values) || sp.max_speed_m_s < 0.0 {
+                // Cannot happen with finite inputs; never let it reach an actuator anyway.
+                tracing::error!(robot = id, "non-finite setpoint suppressed");
+                continue;
+            }
+            out.publish(&format!("SHOAL_SETPOINT_{id}"), &sp);
+        }
+        self.last_output = Some(o);
+    }
+}
+
+impl Node for FormationNode {
+    fn name(&self) -> &str {
+        "formation"
+    }
+
+    fn subscriptions(&self) -> Vec<String> {
+        [
+            "SHOAL_POSE_[0-9]+",
+            "SHOAL_OBSTACLE_[0-9]+",
+            "SHOAL_OBSTACLES",
+            "SHOAL_PATH",
+            "SHOAL_GOAL",
+            "SHOAL_STATUS_[0-9]+",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    }
+
+    fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
+        self.counters.handled += 1;
+        let urgent = self.ingest(channel, data);
+        let Some(now) = self.clock_utime else { return };
+        let due = now >= self.next_tick_utime;
+        if due || urgent {
+            self.step_and_publish(now, out);
+        }
+        if due {
+            self.next_tick_utime = (now / self.period_us + 1) * self.period_us;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channel_ids() {
+        assert_eq!(channel_id("SHOAL_POSE_12", "SHOAL_POSE_"), Some(12));
+        assert_eq!(channel_id("SHOAL_POSE_", "SHOAL_POSE_"), None);
+        assert_eq!(channel_id("SHOAL_POSE_1a", "SHOAL_POSE_"), None);
+        assert_eq!(channel_id("SHOAL_POSE_99999999999", "SHOAL_POSE_"), None);
+        assert_eq!(channel_id("SHOAL_GOAL", "SHOAL_POSE_"), None);
+    }
+
+    #[test]
+    fn garbage_is_counted_not_fatal() {
+        let mut n = FormationNode::new(FormationConfig::default()).unwrap();
+        let mut out = Outbox::new();
+        n.on_message("SHOAL_POSE_1", b"\x00\x01garbage", &mut out);
+        let bad = Pose {
+            robot_id: 1,
+            position_in_world_m: [f64::NAN, 0.0, 0.0],
+            ..Pose::default()
+        };
+        n.on_message("SHOAL_POSE_1", &bad.encode().unwrap(), &mut out);
+        let wrong_id = Pose {
+            robot_id: 2,
+            ..Pose::default()
+        };
+        n.on_message("SHOAL_POSE_1", &wrong_id.encode().unwrap(), &mut out);
+        n.on_message("SOMETHING_ELSE", b"", &mut out);
+        let c = n.counters();
+        assert_eq!((c.decode_errors, c.invalid_values, c.id_mismatches, c.unknown_channels), (1, 1, 1, 1));
+        assert!(out.is_empty());
+        assert_eq!(n.clock_utime(), None);
+    }
+}
