@@ -34,7 +34,9 @@ pub enum DecodeError {
         offset: usize,
     },
     /// An array or string claims more elements than the bytes left could hold.
-    #[error("impossible length {length} for `{field}` at offset {offset}: only {available} bytes left")]
+    #[error(
+        "impossible length {length} for `{field}` at offset {offset}: only {available} bytes left"
+    )]
     ImpossibleLength {
         field: &'static str,
         length: i64,
@@ -47,6 +49,13 @@ pub enum DecodeError {
     /// A string's bytes are not UTF-8.
     #[error("string `{field}` at offset {offset} is not valid UTF-8")]
     InvalidUtf8 { field: &'static str, offset: usize },
+    /// Recursive types nested deeper than [`MAX_NESTING`] (guards the decoder's stack).
+    #[error("{type_name} nested more than {max} levels deep at offset {offset}")]
+    NestingTooDeep {
+        type_name: &'static str,
+        max: u32,
+        offset: usize,
+    },
     /// Bytes were left over after a complete message.
     #[error("{extra} trailing bytes after a complete {type_name}")]
     TrailingBytes {
@@ -143,6 +152,25 @@ macro_rules! put_num {
     };
 }
 
+macro_rules! put_nums {
+    ($($name:ident: $t:ty),* $(,)?) => {
+        $(
+            /// Writes a slice of numbers big-endian (arrays are copied in bulk).
+            #[inline]
+            pub fn $name(&mut self, v: &[$t]) {
+                const N: usize = std::mem::size_of::<$t>();
+                let start = self.buf.len();
+                self.buf.resize(start + v.len() * N, 0);
+                if let Some(dst) = self.buf.get_mut(start..) {
+                    for (d, x) in dst.chunks_exact_mut(N).zip(v) {
+                        d.copy_from_slice(&x.to_be_bytes());
+                    }
+                }
+            }
+        )*
+    };
+}
+
 impl Writer {
     pub fn new() -> Self {
         Self::default()
@@ -174,13 +202,28 @@ impl Writer {
     pub fn put_bytes(&mut self, v: &[u8]) {
         self.buf.extend_from_slice(v);
     }
+    put_nums!(
+        put_i16s: i16, put_i32s: i32, put_i64s: i64, put_f32s: f32, put_f64s: f64
+    );
+    /// Writes `int8_t`s, one byte each.
+    #[inline]
+    pub fn put_i8s(&mut self, v: &[i8]) {
+        self.buf.extend(v.iter().map(|&x| x.to_be_bytes()[0]));
+    }
+    /// Writes booleans, one byte each.
+    #[inline]
+    pub fn put_bools(&mut self, v: &[bool]) {
+        self.buf.extend(v.iter().map(|&x| u8::from(x)));
+    }
     /// Writes an LCM string: length including NUL, bytes, NUL.
     pub fn put_string(&mut self, field: &'static str, s: &str) -> Result<(), EncodeError> {
         if s.as_bytes().contains(&0) {
             return Err(EncodeError::StringContainsNul { field });
         }
-        let len = i32::try_from(s.len() + 1)
-            .map_err(|_| EncodeError::StringTooLong { field, len: s.len() })?;
+        let len = i32::try_from(s.len() + 1).map_err(|_| EncodeError::StringTooLong {
+            field,
+            len: s.len(),
+        })?;
         self.put_i32(len);
         self.buf.extend_from_slice(s.as_bytes());
         self.buf.push(0);
@@ -215,6 +258,25 @@ pub fn check_len(field: &'static str, declared: i64, actual: usize) -> Result<()
 pub struct Reader<'a> {
     buf: &'a [u8],
     pos: usize,
+    depth: u32,
+    zero_size_budget: usize,
+}
+
+/// How deep recursive types (e.g. a tree of `node_t`) may nest when decoding.
+pub const MAX_NESTING: u32 = 256;
+
+/// How many array elements with an encoded size of zero (empty structs, rows whose inner
+/// dimensions are zero) one decode may create: they take no input bytes, so the input
+/// cannot bound them.
+pub const ZERO_SIZE_ELEMENTS: usize = 1 << 16;
+
+/// Smallest encoded size of an array row: `fixed` times every variable inner dimension
+/// (negative dimensions count as zero; they are rejected when their own level is read).
+#[inline]
+pub fn row_size(var_dims: &[i64], fixed: usize) -> usize {
+    var_dims.iter().fold(fixed, |acc, &d| {
+        acc.saturating_mul(usize::try_from(d.max(0)).unwrap_or(usize::MAX))
+    })
 }
 
 macro_rules! get_num {
@@ -232,9 +294,33 @@ macro_rules! get_num {
     };
 }
 
+macro_rules! get_nums {
+    ($($name:ident: $t:ty),* $(,)?) => {
+        $(
+            /// Fills `out` with big-endian numbers (arrays are copied in bulk).
+            #[inline]
+            pub fn $name(&mut self, out: &mut [$t]) -> Result<(), DecodeError> {
+                const N: usize = std::mem::size_of::<$t>();
+                let bytes = self.take(out.len() * N)?;
+                for (d, c) in out.iter_mut().zip(bytes.chunks_exact(N)) {
+                    let mut a = [0u8; N];
+                    a.copy_from_slice(c);
+                    *d = <$t>::from_be_bytes(a);
+                }
+                Ok(())
+            }
+        )*
+    };
+}
+
 impl<'a> Reader<'a> {
     pub fn new(buf: &'a [u8]) -> Self {
-        Self { buf, pos: 0 }
+        Self {
+            buf,
+            pos: 0,
+            depth: 0,
+            zero_size_budget: ZERO_SIZE_ELEMENTS,
+        }
     }
     /// Bytes not yet read.
     #[inline]
@@ -304,6 +390,82 @@ impl<'a> Reader<'a> {
             });
         }
         Ok(n)
+    }
+    /// Validates the element count of an array level whose elements take at least
+    /// `elem_wire_size` bytes each. Elements of size zero draw on a per-decode budget
+    /// ([`ZERO_SIZE_ELEMENTS`]) instead, so a decode never allocates more than a fixed
+    /// multiple of its input.
+    #[inline]
+    pub fn check_count(
+        &mut self,
+        field: &'static str,
+        len: i64,
+        elem_wire_size: usize,
+    ) -> Result<usize, DecodeError> {
+        if elem_wire_size > 0 || len <= 0 {
+            return self.check_array_len(field, len, elem_wire_size);
+        }
+        let n = usize::try_from(len).unwrap_or(usize::MAX);
+        if n > self.zero_size_budget {
+            return Err(DecodeError::ImpossibleLength {
+                field,
+                length: len,
+                offset: self.pos,
+                available: self.remaining(),
+            });
+        }
+        self.zero_size_budget -= n;
+        Ok(n)
+    }
+
+    /// Runs `f` one nesting level deeper, failing past [`MAX_NESTING`]. Generated decoders of
+    /// recursive types wrap their body in this.
+    #[inline]
+    pub fn nested<T>(
+        &mut self,
+        type_name: &'static str,
+        f: impl FnOnce(&mut Self) -> Result<T, DecodeError>,
+    ) -> Result<T, DecodeError> {
+        if self.depth >= MAX_NESTING {
+            return Err(DecodeError::NestingTooDeep {
+                type_name,
+                max: MAX_NESTING,
+                offset: self.pos,
+            });
+        }
+        self.depth += 1;
+        let out = f(self);
+        self.depth -= 1;
+        out
+    }
+
+    get_nums!(
+        get_i16s_into: i16, get_i32s_into: i32, get_i64s_into: i64,
+        get_f32s_into: f32, get_f64s_into: f64
+    );
+    /// Fills `out` with raw bytes.
+    #[inline]
+    pub fn get_bytes_into(&mut self, out: &mut [u8]) -> Result<(), DecodeError> {
+        out.copy_from_slice(self.take(out.len())?);
+        Ok(())
+    }
+    /// Fills `out` with `int8_t`s.
+    #[inline]
+    pub fn get_i8s_into(&mut self, out: &mut [i8]) -> Result<(), DecodeError> {
+        let bytes = self.take(out.len())?;
+        for (d, &b) in out.iter_mut().zip(bytes) {
+            *d = i8::from_be_bytes([b]);
+        }
+        Ok(())
+    }
+    /// Fills `out` with booleans (non-zero is true).
+    #[inline]
+    pub fn get_bools_into(&mut self, out: &mut [bool]) -> Result<(), DecodeError> {
+        let bytes = self.take(out.len())?;
+        for (d, &b) in out.iter_mut().zip(bytes) {
+            *d = b != 0;
+        }
+        Ok(())
     }
     /// Reads an LCM string.
     pub fn get_string(&mut self, field: &'static str) -> Result<String, DecodeError> {
