@@ -130,8 +130,7 @@ impl Geometry {
             return Err(Error::Config {
                 field: "geometry.mount_azimuth_rad",
                 value: format!("{:?}", self.mount_azimuth_rad),
-                reason: "thrusters cannot produce every force and torque (collinear mounts)"
-                    .into(),
+                reason: "thrusters cannot produce every force and torque (collinear mounts)".into(),
             });
         }
         Ok(())
@@ -313,7 +312,9 @@ impl Allocator {
     /// `servo_rate_rad_s * dt_s`, thrusts are projected onto the axes actually reached.
     pub fn allocate(&mut self, wrench: &Wrench, dt_s: f64) -> Result<Allocation> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(Error::NonFinite { what: "allocation dt" });
+            return Err(Error::NonFinite {
+                what: "allocation dt",
+            });
         }
         self.step(wrench, self.geometry.servo_rate_rad_s * dt_s)
     }
@@ -446,7 +447,9 @@ mod tests {
     fn pure_yaw_torque_is_tangential() {
         let g = Geometry::default();
         let mut a = Allocator::new(g.clone()).unwrap();
-        let out = a.allocate_settled(&Wrench::new(Vector3::zeros(), 0.8)).unwrap();
+        let out = a
+            .allocate_settled(&Wrench::new(Vector3::zeros(), 0.8))
+            .unwrap();
         // 0.8 N m over 4 thrusters at 0.2 m = 1 N each.
         for t in out.thrust_n {
             assert!((t.abs() - 1.0).abs() < 1e-12, "{out:?}");

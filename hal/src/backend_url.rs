@@ -123,8 +123,8 @@ impl BackendUrl {
                         }
                     }
                 }
-                let robot_id = robot_id
-                    .ok_or_else(|| bad("replay needs the robot to play: ?robot=N"))?;
+                let robot_id =
+                    robot_id.ok_or_else(|| bad("replay needs the robot to play: ?robot=N"))?;
                 Ok(BackendUrl::Replay {
                     path: PathBuf::from(body),
                     robot_id,

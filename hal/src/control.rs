@@ -278,7 +278,8 @@ impl Controller {
         let accel = v_error * c.velocity_gain_1_s + self.integral * c.velocity_integral_gain_1_s2;
         let heading_error = wrap_angle(heading - pose.heading_rad);
         let wn = c.heading_natural_freq_rad_s;
-        let yaw_accel = wn * wn * heading_error - 2.0 * c.heading_damping * wn * pose.yaw_rate_rad_s;
+        let yaw_accel =
+            wn * wn * heading_error - 2.0 * c.heading_damping * wn * pose.yaw_rate_rad_s;
         Ok(ControlOutput {
             force_in_world_n: accel * c.mass_kg,
             yaw_torque_nm: yaw_accel * c.yaw_inertia_kg_m2,

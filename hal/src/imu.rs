@@ -41,7 +41,10 @@ impl ImuReading {
     pub fn is_finite(&self) -> bool {
         let q = self.orientation_body_to_world.coords;
         q.iter().all(|v| v.is_finite())
-            && self.angular_rate_in_body_rad_s.iter().all(|v| v.is_finite())
+            && self
+                .angular_rate_in_body_rad_s
+                .iter()
+                .all(|v| v.is_finite())
             && self.linear_accel_in_body_m_s2.iter().all(|v| v.is_finite())
             && self.position_in_world_m.iter().all(|v| v.is_finite())
             && self.position_cov_m2.iter().all(|v| v.is_finite())

@@ -305,8 +305,14 @@ mod tests {
         let mut v = SetpointValidator::new(3, SetpointLimits::default());
         assert!(v.validate(&pos(10.0, 0.3)).is_ok());
         assert_eq!(v.validate(&pos(f64::NAN, 0.3)), Err(Rejection::NonFinite));
-        assert_eq!(v.validate(&pos(f64::INFINITY, 0.3)), Err(Rejection::NonFinite));
-        assert_eq!(v.validate(&pos(501.0, 0.3)), Err(Rejection::PositionOutOfBounds));
+        assert_eq!(
+            v.validate(&pos(f64::INFINITY, 0.3)),
+            Err(Rejection::NonFinite)
+        );
+        assert_eq!(
+            v.validate(&pos(501.0, 0.3)),
+            Err(Rejection::PositionOutOfBounds)
+        );
         assert_eq!(v.validate(&pos(1.0, 0.0)), Err(Rejection::BadMaxSpeed));
         assert_eq!(v.validate(&pos(1.0, 0.6)), Err(Rejection::BadMaxSpeed));
         let mut other = pos(1.0, 0.3);

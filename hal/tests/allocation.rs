@@ -1,4 +1,5 @@
 //! Allocation properties: the forward map is the oracle.
+#![allow(clippy::needless_range_loop)] // index arithmetic mirrors the servo layout
 
 use hal::allocation::{Allocator, Geometry, Wrench};
 use nalgebra::Vector3;
@@ -103,8 +104,15 @@ proptest! {
 fn small_reversals_do_not_flip_servos() {
     // Forward then backward: reversing thrust is free, turning the servos is not.
     let mut a = Allocator::new(Geometry::default()).unwrap();
-    let fwd = a.allocate_settled(&Wrench::new(Vector3::new(2.0, 0.0, 0.0), 0.0)).unwrap();
-    let back = a.allocate(&Wrench::new(Vector3::new(-2.0, 0.0, 0.0), 0.0), 0.02).unwrap();
+    let fwd = a
+        .allocate_settled(&Wrench::new(Vector3::new(2.0, 0.0, 0.0), 0.0))
+        .unwrap();
+    let back = a
+        .allocate(&Wrench::new(Vector3::new(-2.0, 0.0, 0.0), 0.0), 0.02)
+        .unwrap();
     assert_eq!(fwd.angle_rad, back.angle_rad);
-    assert!(back.thrust_n.iter().all(|t| (*t + 0.5).abs() < 1e-12), "{back:?}");
+    assert!(
+        back.thrust_n.iter().all(|t| (*t + 0.5).abs() < 1e-12),
+        "{back:?}"
+    );
 }

@@ -1,0 +1,52 @@
+//! The driver's named counters (published in `robot_status_t`).
+
+/// Everything the driver counts. Names in [`Counters::named`] are the status counter names.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub setpoints_accepted: u64,
+    pub setpoint_decode_errors: u64,
+    pub control_ticks: u64,
+    pub saturated_ticks: u64,
+    pub failsafe_entries: u64,
+    pub imu_samples: u64,
+    pub imu_bad_samples: u64,
+    pub imu_errors: u64,
+    pub obstacle_reports: u64,
+    pub obstacle_invalid: u64,
+    pub obstacle_rate_limited: u64,
+    pub obstacle_errors: u64,
+    pub thruster_errors: u64,
+    pub servo_errors: u64,
+    pub backend_errors: u64,
+    pub actuator_guard_trips: u64,
+    pub clock_decode_errors: u64,
+    pub clock_backwards: u64,
+    pub formation_decode_errors: u64,
+}
+
+impl Counters {
+    /// (name, value) pairs in a fixed order.
+    pub fn named(&self) -> Vec<(&'static str, u64)> {
+        vec![
+            ("setpoints_accepted", self.setpoints_accepted),
+            ("setpoint_decode_errors", self.setpoint_decode_errors),
+            ("control_ticks", self.control_ticks),
+            ("saturated_ticks", self.saturated_ticks),
+            ("failsafe_entries", self.failsafe_entries),
+            ("imu_samples", self.imu_samples),
+            ("imu_bad_samples", self.imu_bad_samples),
+            ("imu_errors", self.imu_errors),
+            ("obstacle_reports", self.obstacle_reports),
+            ("obstacle_invalid", self.obstacle_invalid),
+            ("obstacle_rate_limited", self.obstacle_rate_limited),
+            ("obstacle_errors", self.obstacle_errors),
+            ("thruster_errors", self.thruster_errors),
+            ("servo_errors", self.servo_errors),
+            ("backend_errors", self.backend_errors),
+            ("actuator_guard_trips", self.actuator_guard_trips),
+            ("clock_decode_errors", self.clock_decode_errors),
+            ("clock_backwards", self.clock_backwards),
+            ("formation_decode_errors", self.formation_decode_errors),
+        ]
+    }
+}

@@ -1,0 +1,508 @@
+//! The robot driver node: one robot's devices on the bus.
+//!
+//! [`RobotDriver`] is stepped by the time it is given ([`RobotDriver::step`]) and never reads
+//! a clock. Each step it
+//! 1. lets the backend advance ([`Backend::advance_to`]),
+//! 2. reads the newest due IMU sample (published on `SHOAL_IMU_<id>`, fed to the pose filter),
+//! 3. polls the obstacle feed (valid reports published on `SHOAL_OBSTACLE_<id>`, at most
+//!    once per `obstacle_min_interval_us` per obstacle),
+//! 4. on the 50 Hz control grid runs validation-checked setpoint -> controller -> allocation
+//!    -> actuators, publishing what it commanded on `SHOAL_THRUST_<id>` / `SHOAL_SERVO_<id>`,
+//! 5. publishes `SHOAL_POSE_<id>` at 20 Hz and the `SHOAL_STATUS_<id>` heartbeat at 5 Hz.
+//!
+//! Setpoints arrive through [`RobotDriver::handle_setpoint`] (or the [`node`] adapter for the
+//! bus). **Failsafe**: once a setpoint has been accepted, if none is accepted for longer than
+//! `setpoint_timeout_us`, the next control tick commands zero thrust, resets the controller
+//! and the status reports `failsafe = true` with `FAULT_SETPOINT_TIMEOUT`; the first fresh
+//! setpoint resumes control on the next tick. Thrust is also zero while the IMU is stale.
+
+mod config;
+mod counters;
+pub mod node;
+mod status;
+
+pub use config::DriverConfig;
+pub use counters::Counters;
+
+use crate::allocation::{Allocator, Wrench};
+use crate::backend::Backend;
+use crate::control::{Controller, PoseEstimate};
+use crate::convert;
+use crate::error::{DeviceError, Result};
+use crate::imu::Imu;
+use crate::obstacles::ObstacleFeed;
+use crate::pose::{PoseFilter, SampleUse};
+use crate::servos::{Servos, NUM_SERVOS};
+use crate::setpoint::{Rejection, SetpointValidator, ValidSetpoint};
+use crate::thrusters::{Thrusters, NUM_THRUSTERS};
+use lcm_types::shoal::{
+    FormationState, ImuSample, ObstacleReport, Pose, RobotStatus, ServoCommand, Setpoint,
+    ThrusterCommand,
+};
+use lcm_types::{EncodeError, Message};
+use nalgebra::UnitQuaternion;
+use std::collections::HashMap;
+
+/// Transient faults (bad setpoint, device errors) stay flagged this long after the last one.
+pub const FAULT_HOLD_US: i64 = 1_000_000;
+/// Longest control step fed to the controller, s (after a pause in the clock).
+pub const MAX_CONTROL_DT_S: f64 = 0.25;
+/// Most obstacle ids remembered for rate limiting before old ones are forgotten.
+const MAX_TRACKED_OBSTACLES: usize = 4096;
+
+/// One message the driver wants published.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outgoing {
+    Imu(ImuSample),
+    Pose(Pose),
+    Obstacle(ObstacleReport),
+    Status(RobotStatus),
+    Thrust(ThrusterCommand),
+    Servo(ServoCommand),
+}
+
+impl Outgoing {
+    /// The channel for robot `robot_id`.
+    pub fn channel(&self, robot_id: i32) -> String {
+        let prefix = match self {
+            Outgoing::Imu(_) => "SHOAL_IMU_",
+            Outgoing::Pose(_) => "SHOAL_POSE_",
+            Outgoing::Obstacle(_) => "SHOAL_OBSTACLE_",
+            Outgoing::Status(_) => "SHOAL_STATUS_",
+            Outgoing::Thrust(_) => "SHOAL_THRUST_",
+            Outgoing::Servo(_) => "SHOAL_SERVO_",
+        };
+        format!("{prefix}{robot_id}")
+    }
+
+    /// The encoded message.
+    pub fn encode(&self) -> std::result::Result<Vec<u8>, EncodeError> {
+        match self {
+            Outgoing::Imu(m) => m.encode(),
+            Outgoing::Pose(m) => m.encode(),
+            Outgoing::Obstacle(m) => m.encode(),
+            Outgoing::Status(m) => m.encode(),
+            Outgoing::Thrust(m) => m.encode(),
+            Outgoing::Servo(m) => m.encode(),
+        }
+    }
+}
+
+/// Times of the last occurrence of each transient fault.
+#[derive(Debug, Clone, Default)]
+struct FaultTimes {
+    bad_setpoint: Option<i64>,
+    imu_error: Option<i64>,
+    obstacle_error: Option<i64>,
+    thruster_error: Option<i64>,
+    backend_error: Option<i64>,
+}
+
+/// The robot driver node over any [`Backend`]. See the module docs.
+pub struct RobotDriver<B: Backend> {
+    backend: B,
+    config: DriverConfig,
+    validator: SetpointValidator,
+    controller: Controller,
+    allocator: Allocator,
+    pose: PoseFilter,
+    orientation: UnitQuaternion<f64>,
+    setpoint: Option<ValidSetpoint>,
+    last_setpoint_rx_utime: Option<i64>,
+    last_imu_rx_utime: Option<i64>,
+    faults: FaultTimes,
+    failsafe: bool,
+    now_utime: Option<i64>,
+    last_control_utime: Option<i64>,
+    next_control_utime: i64,
+    next_pose_utime: i64,
+    next_status_utime: i64,
+    seq: i64,
+    role: i8,
+    last_obstacle_pub: HashMap<i32, i64>,
+    last_thrust_n: [f64; NUM_THRUSTERS],
+    last_angle_rad: [f64; NUM_SERVOS],
+    counters: Counters,
+    outbox: Vec<Outgoing>,
+}
+
+impl<B: Backend> RobotDriver<B> {
+    /// A driver for `config.robot_id` over `backend`. Validates the whole configuration.
+    pub fn new(backend: B, config: DriverConfig) -> Result<Self> {
+        config.validate()?;
+        let allocator = Allocator::new(config.geometry.clone())?;
+        let controller = Controller::new(config.control.clone())?;
+        Ok(Self {
+            validator: SetpointValidator::new(config.robot_id, config.limits.clone()),
+            pose: PoseFilter::new(config.velocity_time_constant_s),
+            backend,
+            controller,
+            allocator,
+            orientation: UnitQuaternion::identity(),
+            setpoint: None,
+            last_setpoint_rx_utime: None,
+            last_imu_rx_utime: None,
+            faults: FaultTimes::default(),
+            failsafe: false,
+            now_utime: None,
+            last_control_utime: None,
+            next_control_utime: i64::MIN,
+            next_pose_utime: i64::MIN,
+            next_status_utime: i64::MIN,
+            seq: 0,
+            role: RobotStatus::ROLE_IDLE,
+            last_obstacle_pub: HashMap::new(),
+            last_thrust_n: [0.0; NUM_THRUSTERS],
+            last_angle_rad: [0.0; NUM_SERVOS],
+            counters: Counters::default(),
+            outbox: Vec::new(),
+            config,
+        })
+    }
+
+    pub fn config(&self) -> &DriverConfig {
+        &self.config
+    }
+    pub fn robot_id(&self) -> i32 {
+        self.config.robot_id
+    }
+    pub fn backend(&self) -> &B {
+        &self.backend
+    }
+    pub fn backend_mut(&mut self) -> &mut B {
+        &mut self.backend
+    }
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+    pub fn validator(&self) -> &SetpointValidator {
+        &self.validator
+    }
+    /// True while the failsafe holds the thrusters at zero.
+    pub fn failsafe(&self) -> bool {
+        self.failsafe
+    }
+    /// The latest time given to [`Self::step`].
+    pub fn now_utime(&self) -> Option<i64> {
+        self.now_utime
+    }
+    /// The setpoint in force (last accepted), if any.
+    pub fn setpoint(&self) -> Option<&ValidSetpoint> {
+        self.setpoint.as_ref()
+    }
+    /// The pose estimate, if any IMU sample has been used.
+    pub fn pose(&self) -> Option<PoseEstimate> {
+        self.pose.estimate()
+    }
+    /// The thrusts last sent to the thrusters, N.
+    pub fn last_thrust_n(&self) -> [f64; NUM_THRUSTERS] {
+        self.last_thrust_n
+    }
+    /// The angles last sent to the servos, rad.
+    pub fn last_angle_rad(&self) -> [f64; NUM_SERVOS] {
+        self.last_angle_rad
+    }
+
+    /// Checks and (if valid) adopts a setpoint, received at the driver's current time.
+    pub fn handle_setpoint(&mut self, msg: &Setpoint) -> std::result::Result<(), Rejection> {
+        let rx = self.now_utime.unwrap_or(msg.utime);
+        match self.validator.validate(&convert::setpoint_request(msg)) {
+            Ok(sp) => {
+                self.counters.setpoints_accepted += 1;
+                self.setpoint = Some(sp);
+                self.last_setpoint_rx_utime = Some(rx);
+                Ok(())
+            }
+            Err(r) => {
+                tracing::debug!(robot = self.config.robot_id, reason = %r, "setpoint rejected");
+                self.faults.bad_setpoint = Some(rx);
+                Err(r)
+            }
+        }
+    }
+
+    /// Decodes and handles a raw `setpoint_t`; undecodable bytes are counted and skipped.
+    pub fn handle_setpoint_bytes(&mut self, data: &[u8]) {
+        match Setpoint::decode(data) {
+            Ok(m) => {
+                let _ = self.handle_setpoint(&m);
+            }
+            Err(e) => {
+                self.counters.setpoint_decode_errors += 1;
+                tracing::debug!(robot = self.config.robot_id, error = %e, "bad setpoint bytes");
+                self.faults.bad_setpoint = Some(self.now_utime.unwrap_or(0));
+            }
+        }
+    }
+
+    /// Takes this robot's role from the formation state.
+    pub fn handle_formation(&mut self, f: &FormationState) {
+        let id = self.config.robot_id;
+        self.role = match f.ranks.iter().position(|r| *r == id) {
+            None => RobotStatus::ROLE_IDLE,
+            Some(i) if f.fault_flags.get(i).is_some_and(|flags| *flags != 0) => {
+                RobotStatus::ROLE_FAULTY
+            }
+            Some(_) if f.leader_id == id => RobotStatus::ROLE_LEADER,
+            Some(_) => RobotStatus::ROLE_FOLLOWER,
+        };
+    }
+
+    /// Runs everything due at `now_utime` and returns what to publish, in order.
+    /// Time going backwards is counted and the step ignored.
+    pub fn step(&mut self, now_utime: i64) -> Vec<Outgoing> {
+        if self.now_utime.is_some_and(|prev| now_utime < prev) {
+            self.counters.clock_backwards += 1;
+            return Vec::new();
+        }
+        self.now_utime = Some(now_utime);
+        if let Err(e) = self.backend.advance_to(now_utime) {
+            self.counters.backend_errors += 1;
+            self.faults.backend_error = Some(now_utime);
+            tracing::warn!(robot = self.config.robot_id, error = %e, "backend advance failed");
+        }
+        self.read_imu(now_utime);
+        self.read_obstacles(now_utime);
+        if now_utime >= self.next_control_utime {
+            let period_s = self.config.control_period_us as f64 * 1e-6;
+            let dt_s = match self.last_control_utime {
+                Some(last) => ((now_utime - last) as f64 * 1e-6).clamp(1e-6, MAX_CONTROL_DT_S),
+                None => period_s,
+            };
+            self.control_tick(now_utime, dt_s);
+            self.last_control_utime = Some(now_utime);
+            self.next_control_utime = next_slot(
+                self.next_control_utime,
+                self.config.control_period_us,
+                now_utime,
+            );
+        }
+        if now_utime >= self.next_pose_utime {
+            if let Some(p) = self.pose.estimate() {
+                let msg =
+                    convert::pose_to_msg(self.config.robot_id, &p, self.pose.position_std_m());
+                self.outbox.push(Outgoing::Pose(msg));
+            }
+            self.next_pose_utime =
+                next_slot(self.next_pose_utime, self.config.pose_period_us, now_utime);
+        }
+        if now_utime >= self.next_status_utime {
+            let status = self.status(now_utime);
+            self.seq += 1;
+            self.outbox.push(Outgoing::Status(status));
+            self.next_status_utime = next_slot(
+                self.next_status_utime,
+                self.config.status_period_us,
+                now_utime,
+            );
+        }
+        std::mem::take(&mut self.outbox)
+    }
+
+    fn read_imu(&mut self, now: i64) {
+        let result = self.backend.devices().imu.read_sample(now);
+        match result {
+            Ok(Some(reading)) => match self.pose.update(&reading) {
+                SampleUse::Used => {
+                    self.counters.imu_samples += 1;
+                    self.last_imu_rx_utime = Some(now);
+                    self.orientation = reading.orientation_body_to_world;
+                    let msg = convert::imu_to_msg(self.config.robot_id, &reading);
+                    self.outbox.push(Outgoing::Imu(msg));
+                }
+                SampleUse::Stale | SampleUse::NonFinite => {
+                    self.counters.imu_bad_samples += 1;
+                }
+            },
+            Ok(None) => {}
+            Err(e) => {
+                self.counters.imu_errors += 1;
+                self.faults.imu_error = Some(now);
+                tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "imu read failed");
+            }
+        }
+    }
+
+    fn read_obstacles(&mut self, now: i64) {
+        let result = self.backend.devices().obstacles.poll_reports(now);
+        let readings = match result {
+            Ok(r) => r,
+            Err(e) => {
+                self.counters.obstacle_errors += 1;
+                self.faults.obstacle_error = Some(now);
+                tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "obstacle poll failed");
+                return;
+            }
+        };
+        for r in readings {
+            if !r.is_valid() {
+                self.counters.obstacle_invalid += 1;
+                continue;
+            }
+            let due = self
+                .last_obstacle_pub
+                .get(&r.obstacle_id)
+                .is_none_or(|last| now - last >= self.config.obstacle_min_interval_us);
+            if !due {
+                self.counters.obstacle_rate_limited += 1;
+                continue;
+            }
+            if self.last_obstacle_pub.len() >= MAX_TRACKED_OBSTACLES {
+                let keep_after = now - self.config.obstacle_min_interval_us;
+                self.last_obstacle_pub.retain(|_, t| *t >= keep_after);
+            }
+            self.last_obstacle_pub.insert(r.obstacle_id, now);
+            self.counters.obstacle_reports += 1;
+            self.outbox
+                .push(Outgoing::Obstacle(convert::obstacle_to_msg(
+                    self.config.robot_id,
+                    &r,
+                )));
+        }
+    }
+
+    fn control_tick(&mut self, now: i64, dt_s: f64) {
+        self.counters.control_ticks += 1;
+        let fresh = self
+            .last_setpoint_rx_utime
+            .is_some_and(|rx| now - rx <= self.config.setpoint_timeout_us);
+        if self.setpoint.is_some() && !fresh {
+            if !self.failsafe {
+                self.failsafe = true;
+                self.counters.failsafe_entries += 1;
+                tracing::warn!(
+                    robot = self.config.robot_id,
+                    now,
+                    "setpoint timeout: failsafe, thrusters to zero"
+                );
+            }
+        } else if self.failsafe {
+            self.failsafe = false;
+            tracing::info!(
+                robot = self.config.robot_id,
+                now,
+                "setpoints back: failsafe cleared"
+            );
+        }
+        let imu_fresh = self.imu_fresh(now);
+        let active = if self.failsafe || !imu_fresh {
+            None
+        } else {
+            self.setpoint
+        };
+        let pose = self.pose.estimate();
+        let mut thrust_n = [0.0; NUM_THRUSTERS];
+        let mut angle_rad = self.allocator.angles_rad();
+        match (active, pose) {
+            (Some(sp), Some(pose)) => match self.controller.update(Some(&sp), &pose, dt_s) {
+                Ok(out) => {
+                    let force_in_body_n = self.orientation.inverse() * out.force_in_world_n;
+                    let wrench = Wrench::new(force_in_body_n, out.yaw_torque_nm);
+                    match self.allocator.allocate(&wrench, dt_s) {
+                        Ok(a) => {
+                            if a.saturated() {
+                                self.counters.saturated_ticks += 1;
+                            }
+                            self.controller.set_saturated(a.saturated());
+                            thrust_n = a.thrust_n;
+                            angle_rad = a.angle_rad;
+                        }
+                        Err(e) => {
+                            self.counters.actuator_guard_trips += 1;
+                            tracing::warn!(robot = self.config.robot_id, error = %e, "allocation refused");
+                        }
+                    }
+                }
+                Err(e) => {
+                    self.counters.actuator_guard_trips += 1;
+                    tracing::warn!(robot = self.config.robot_id, error = %e, "controller refused");
+                }
+            },
+            _ => self.controller.reset(),
+        }
+        if !self.within_limits(&thrust_n, &angle_rad) {
+            // Cannot happen by construction; the guard makes sure nothing bad reaches a device.
+            self.counters.actuator_guard_trips += 1;
+            thrust_n = [0.0; NUM_THRUSTERS];
+            angle_rad = self.last_angle_rad;
+        }
+        self.command(now, thrust_n, angle_rad);
+    }
+
+    fn within_limits(
+        &self,
+        thrust_n: &[f64; NUM_THRUSTERS],
+        angle_rad: &[f64; NUM_SERVOS],
+    ) -> bool {
+        let g = &self.config.geometry;
+        thrust_n
+            .iter()
+            .all(|t| t.is_finite() && t.abs() <= g.max_thrust_n)
+            && angle_rad.iter().enumerate().all(|(i, a)| {
+                let lim = if i % 2 == 0 {
+                    g.azimuth_limit_rad
+                } else {
+                    g.elevation_limit_rad
+                };
+                a.is_finite() && a.abs() <= lim
+            })
+    }
+
+    fn command(&mut self, now: i64, thrust_n: [f64; NUM_THRUSTERS], angle_rad: [f64; NUM_SERVOS]) {
+        let devices = self.backend.devices();
+        let servo_result = devices.servos.set_angles_rad(angle_rad);
+        let thrust_result = devices.thrusters.set_thrusts_n(thrust_n);
+        if let Err(e) = servo_result {
+            self.counters.servo_errors += 1;
+            self.faults.thruster_error = Some(now);
+            tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "servo command failed");
+        }
+        if let Err(e) = thrust_result {
+            self.counters.thruster_errors += 1;
+            self.faults.thruster_error = Some(now);
+            tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "thruster command failed");
+        }
+        self.last_thrust_n = thrust_n;
+        self.last_angle_rad = angle_rad;
+        let robot_id = self.config.robot_id;
+        self.outbox.push(Outgoing::Thrust(ThrusterCommand {
+            utime: now,
+            robot_id,
+            thrust_n,
+        }));
+        self.outbox.push(Outgoing::Servo(ServoCommand {
+            utime: now,
+            robot_id,
+            angle_rad,
+        }));
+    }
+
+    fn imu_fresh(&self, now: i64) -> bool {
+        self.last_imu_rx_utime
+            .is_some_and(|t| now - t <= self.config.imu_timeout_us)
+    }
+}
+
+/// The first slot of the grid `start + k * period` strictly after `now`
+/// (or `now + period` when there is no grid yet).
+fn next_slot(start: i64, period: i64, now: i64) -> i64 {
+    if start == i64::MIN || now < start {
+        return now.saturating_add(period);
+    }
+    let k = (now - start) / period + 1;
+    start.saturating_add(k.saturating_mul(period))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_slot;
+
+    #[test]
+    fn schedule_keeps_its_grid() {
+        assert_eq!(next_slot(i64::MIN, 20, 5), 25);
+        assert_eq!(next_slot(0, 20, 0), 20);
+        assert_eq!(next_slot(0, 20, 20), 40);
+        assert_eq!(next_slot(0, 20, 39), 40);
+        assert_eq!(next_slot(0, 20, 101), 120);
+    }
+}

@@ -1,0 +1,107 @@
+//! The driver as a [`bus::node::Node`].
+//!
+//! [`DriverNode`] subscribes to `SHOAL_SETPOINT_<id>` and `SHOAL_FORMATION`, and — with
+//! [`TimeSource::BusClock`] — to `SHOAL_CLOCK`, stepping the driver at every clock message
+//! (lockstep and simulated runs). With [`TimeSource::External`] the owner calls
+//! [`DriverNode::step`] with its own (injected) clock, e.g. the wall clock of `shoal robot`.
+
+use super::{Outgoing, RobotDriver};
+use crate::backend::Backend;
+use bus::node::{Node, Outbox};
+use lcm_types::shoal::{FormationState, SimClock};
+use lcm_types::Message;
+
+/// Channel of the simulator clock.
+pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
+/// Channel of the formation state.
+pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
+
+/// Where the driver's time comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeSource {
+    /// Step at every `SHOAL_CLOCK` message, at its `utime`.
+    BusClock,
+    /// The owner calls [`DriverNode::step`].
+    External,
+}
+
+/// A [`RobotDriver`] on the bus.
+pub struct DriverNode<B: Backend> {
+    driver: RobotDriver<B>,
+    name: String,
+    time: TimeSource,
+    setpoint_channel: String,
+}
+
+impl<B: Backend> DriverNode<B> {
+    pub fn new(driver: RobotDriver<B>, time: TimeSource) -> Self {
+        let id = driver.robot_id();
+        Self {
+            name: format!("robot-{id}"),
+            setpoint_channel: format!("SHOAL_SETPOINT_{id}"),
+            driver,
+            time,
+        }
+    }
+
+    pub fn driver(&self) -> &RobotDriver<B> {
+        &self.driver
+    }
+    pub fn driver_mut(&mut self) -> &mut RobotDriver<B> {
+        &mut self.driver
+    }
+    pub fn into_driver(self) -> RobotDriver<B> {
+        self.driver
+    }
+
+    /// Steps the driver at `now_utime` and queues its publications.
+    pub fn step(&mut self, now_utime: i64, out: &mut Outbox) {
+        let msgs = self.driver.step(now_utime);
+        publish_all(self.driver.robot_id(), &msgs, out);
+    }
+}
+
+/// Queues `msgs` of robot `robot_id` into `out` on their channels.
+pub fn publish_all(robot_id: i32, msgs: &[Outgoing], out: &mut Outbox) {
+    for m in msgs {
+        let channel = m.channel(robot_id);
+        match m {
+            Outgoing::Imu(x) => out.publish(&channel, x),
+            Outgoing::Pose(x) => out.publish(&channel, x),
+            Outgoing::Obstacle(x) => out.publish(&channel, x),
+            Outgoing::Status(x) => out.publish(&channel, x),
+            Outgoing::Thrust(x) => out.publish(&channel, x),
+            Outgoing::Servo(x) => out.publish(&channel, x),
+        };
+    }
+}
+
+impl<B: Backend> Node for DriverNode<B> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn subscriptions(&self) -> Vec<String> {
+        let mut subs = vec![self.setpoint_channel.clone(), FORMATION_CHANNEL.to_string()];
+        if self.time == TimeSource::BusClock {
+            subs.push(CLOCK_CHANNEL.to_string());
+        }
+        subs
+    }
+
+    fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
+        if channel == self.setpoint_channel {
+            self.driver.handle_setpoint_bytes(data);
+        } else if channel == FORMATION_CHANNEL {
+            match FormationState::decode(data) {
+                Ok(f) => self.driver.handle_formation(&f),
+                Err(_) => self.driver.counters.formation_decode_errors += 1,
+            }
+        } else if channel == CLOCK_CHANNEL && self.time == TimeSource::BusClock {
+            match SimClock::decode(data) {
+                Ok(c) => self.step(c.utime, out),
+                Err(_) => self.driver.counters.clock_decode_errors += 1,
+            }
+        }
+    }
+}

@@ -1,0 +1,115 @@
+//! The driver as a bus node: SHOAL_CLOCK steps it, setpoints and formation arrive as bytes,
+//! publications land in the outbox on the robot's channels. Also: a boxed backend.
+
+mod common;
+
+use bus::node::{Node, Outbox};
+use common::{fake_backend, position_setpoint, Plant};
+use hal::backend::boxed;
+use hal::driver::node::{DriverNode, TimeSource};
+use hal::driver::{DriverConfig, RobotDriver};
+use lcm_types::shoal::{
+    FormationState, ImuSample, Pose, RobotStatus, ServoCommand, SimClock, ThrusterCommand,
+};
+use lcm_types::Message;
+use nalgebra::Vector3;
+
+fn clock(utime: i64) -> Vec<u8> {
+    SimClock {
+        utime,
+        step: utime / 10_000,
+        dt_us: 10_000,
+        seed: 1,
+    }
+    .encode()
+    .unwrap()
+}
+
+#[test]
+fn clock_driven_node_publishes_on_robot_channels() {
+    let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::BusClock);
+    assert_eq!(
+        node.subscriptions(),
+        vec!["SHOAL_SETPOINT_3", "SHOAL_FORMATION", "SHOAL_CLOCK"]
+    );
+    let mut out = Outbox::new();
+    let formation = FormationState {
+        leader_id: 3,
+        num_robots: 2,
+        ranks: vec![3, 4],
+        targets_in_world_m: vec![[0.0; 2]; 2],
+        error_m: vec![0.0; 2],
+        fault_flags: vec![0, 0],
+        ..Default::default()
+    };
+    node.on_message("SHOAL_FORMATION", &formation.encode().unwrap(), &mut out);
+    node.on_message("SHOAL_FORMATION", b"junk", &mut out);
+    let sp = position_setpoint(3, 0, [5.0, 2.0, -1.0], 0.3, 0.3);
+    node.on_message("SHOAL_SETPOINT_3", &sp.encode().unwrap(), &mut out);
+    for k in 0..10 {
+        node.on_message("SHOAL_CLOCK", &clock(k * 10_000), &mut out);
+    }
+    node.on_message("SHOAL_CLOCK", b"bad", &mut out);
+    let msgs = out.drain();
+    let on = |ch: &str| msgs.iter().filter(|(c, _)| c == ch).count();
+    assert_eq!(on("SHOAL_THRUST_3"), 5);
+    assert_eq!(on("SHOAL_SERVO_3"), 5);
+    assert_eq!(on("SHOAL_STATUS_3"), 1);
+    assert_eq!(on("SHOAL_IMU_3"), 0); // no IMU samples from this fake
+    for (c, data) in &msgs {
+        match c.as_str() {
+            "SHOAL_THRUST_3" => assert_eq!(ThrusterCommand::decode(data).unwrap().robot_id, 3),
+            "SHOAL_SERVO_3" => assert_eq!(ServoCommand::decode(data).unwrap().robot_id, 3),
+            "SHOAL_STATUS_3" => {
+                let s = RobotStatus::decode(data).unwrap();
+                assert_eq!(s.role, RobotStatus::ROLE_LEADER);
+                assert_eq!(s.backend, "fake");
+                // No IMU at all: IMU fault, failed health, thrusters held at zero.
+                assert_ne!(s.fault_flags & RobotStatus::FAULT_IMU, 0);
+                assert_eq!(s.health, RobotStatus::HEALTH_FAILED);
+            }
+            other => panic!("unexpected channel {other}"),
+        }
+    }
+    let c = node.driver().counters();
+    assert_eq!((c.clock_decode_errors, c.formation_decode_errors), (1, 1));
+    assert_eq!(c.setpoints_accepted, 1);
+    assert_eq!(node.driver().last_thrust_n(), [0.0; 4]);
+}
+
+#[test]
+fn external_time_node_ignores_clock_and_publishes_imu_and_pose() {
+    let mut fake = fake_backend();
+    let plant = Plant::new(Vector3::new(1.0, 2.0, -1.0), 0.3);
+    for k in 0..10 {
+        fake.imu.queue.push_back(plant.imu(k * 10_000));
+    }
+    let driver = RobotDriver::new(fake, DriverConfig::new(0)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::External);
+    assert_eq!(
+        node.subscriptions(),
+        vec!["SHOAL_SETPOINT_0", "SHOAL_FORMATION"]
+    );
+    let mut out = Outbox::new();
+    node.on_message("SHOAL_CLOCK", &clock(0), &mut out);
+    assert!(out.is_empty());
+    for k in 0..10 {
+        node.step(k * 10_000, &mut out);
+    }
+    let msgs = out.drain();
+    let imu: Vec<ImuSample> = msgs
+        .iter()
+        .filter(|(c, _)| c == "SHOAL_IMU_0")
+        .map(|(_, d)| ImuSample::decode(d).unwrap())
+        .collect();
+    assert_eq!(imu.len(), 10);
+    let pose: Vec<Pose> = msgs
+        .iter()
+        .filter(|(c, _)| c == "SHOAL_POSE_0")
+        .map(|(_, d)| Pose::decode(d).unwrap())
+        .collect();
+    assert_eq!(pose.len(), 2); // 0 and 50 ms
+    assert!((pose[1].heading_rad - 0.3).abs() < 1e-12);
+    assert_eq!(pose[1].position_in_world_m, [1.0, 2.0, -1.0]);
+}
