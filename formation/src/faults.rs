@@ -193,6 +193,11 @@ impl MotionMonitor {
             self.state = MotionState::Excused(e);
             return false;
         }
+        if matches!(self.state, MotionState::Excused(_)) {
+            // The excuse just ended: the clock starts now, not at the last excused pose.
+            self.anchor_m = Some(self.last_position_m);
+            self.anchor_utime = self.anchor_utime.max(now_utime);
+        }
         let still_us = self.last_pose_utime.saturating_sub(self.anchor_utime);
         let stall_us = (cfg.stall_time_s * 1e6).round() as i64;
         if still_us >= stall_us {
