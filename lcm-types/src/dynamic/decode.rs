@@ -1,0 +1,144 @@
+//! Bytes -> JSON, walking a precompiled layout. Performs the same checks in the same order as
+//! generated decoders, so both fail with the same [`DecodeError`] on the same input.
+
+use super::layout::{DimL, ElemL, Layout, MemberL};
+use crate::codegen::Primitive;
+use crate::runtime::Reader;
+use crate::DecodeError;
+use serde_json::{Map, Number, Value};
+
+/// A JSON number for a float, or `"NaN"`, `"Infinity"`, `"-Infinity"`.
+pub(crate) fn float_json(v: f64) -> Value {
+    match Number::from_f64(v) {
+        Some(n) => Value::Number(n),
+        None if v.is_nan() => Value::String("NaN".into()),
+        None if v > 0.0 => Value::String("Infinity".into()),
+        None => Value::String("-Infinity".into()),
+    }
+}
+
+pub(crate) struct Decoder<'l> {
+    pub layouts: &'l [Layout],
+}
+
+impl Decoder<'_> {
+    pub fn decode_struct(&self, index: usize, r: &mut Reader<'_>) -> Result<Value, DecodeError> {
+        let Some(l) = self.layouts.get(index) else {
+            return Ok(Value::Object(Map::new()));
+        };
+        if l.recursive {
+            r.nested(l.type_name, |r| self.members(l, r))
+        } else {
+            self.members(l, r)
+        }
+    }
+
+    fn members(&self, l: &Layout, r: &mut Reader<'_>) -> Result<Value, DecodeError> {
+        let mut map = Map::new();
+        // Values of integer scalars, for the variable dimensions that name them.
+        let mut ints = vec![0i64; l.members.len()];
+        for (i, m) in l.members.iter().enumerate() {
+            let v = self.level(m, 0, r, &ints)?;
+            if m.dims.is_empty() {
+                if let (ElemL::Prim(p), Some(n)) = (&m.elem, v.as_i64()) {
+                    if p.is_integer() {
+                        ints[i] = n;
+                    }
+                }
+            }
+            map.insert(m.name.clone(), v);
+        }
+        Ok(Value::Object(map))
+    }
+
+    fn level(
+        &self,
+        m: &MemberL,
+        j: usize,
+        r: &mut Reader<'_>,
+        ints: &[i64],
+    ) -> Result<Value, DecodeError> {
+        let Some(dim) = m.dims.get(j) else {
+            return self.scalar(m, r);
+        };
+        let count = match *dim {
+            DimL::Fixed(n) => n,
+            DimL::Var(i) => {
+                let len = ints.get(i).copied().unwrap_or(0);
+                r.check_count(m.err, len, m.row_bytes(j, ints))?
+            }
+        };
+        if m.bulk(j) {
+            if let ElemL::Prim(p) = m.elem {
+                return bulk(p, count, m.inner_fixed(j), &m.dims[j + 1..], r);
+            }
+        }
+        // Never reserve more than the input could fill.
+        let cap = count.min(r.remaining() / m.row_bytes(j, ints).max(1) + 1);
+        let mut out = Vec::with_capacity(cap);
+        for _ in 0..count {
+            out.push(self.level(m, j + 1, r, ints)?);
+        }
+        Ok(Value::Array(out))
+    }
+
+    fn scalar(&self, m: &MemberL, r: &mut Reader<'_>) -> Result<Value, DecodeError> {
+        match m.elem {
+            ElemL::Prim(p) => prim(p, m.err, r),
+            ElemL::Struct { index, .. } => self.decode_struct(index, r),
+        }
+    }
+}
+
+fn prim(p: Primitive, err: &'static str, r: &mut Reader<'_>) -> Result<Value, DecodeError> {
+    Ok(match p {
+        Primitive::Int8 => r.get_i8()?.into(),
+        Primitive::Int16 => r.get_i16()?.into(),
+        Primitive::Int32 => r.get_i32()?.into(),
+        Primitive::Int64 => r.get_i64()?.into(),
+        Primitive::Byte => r.get_u8()?.into(),
+        Primitive::Float => float_json(f64::from(r.get_f32()?)),
+        Primitive::Double => float_json(r.get_f64()?),
+        Primitive::String => Value::String(r.get_string(err)?),
+        Primitive::Boolean => Value::Bool(r.get_bool()?),
+    })
+}
+
+/// Reads `count * inner` fixed-size scalars in one take, then shapes them by `dims`.
+fn bulk(
+    p: Primitive,
+    count: usize,
+    inner: usize,
+    dims: &[DimL],
+    r: &mut Reader<'_>,
+) -> Result<Value, DecodeError> {
+    let size = p.wire_size().unwrap_or(1);
+    let n = count.saturating_mul(inner);
+    let bytes = r.take(n.saturating_mul(size))?;
+    let mut sub = Reader::new(bytes);
+    let mut flat = Vec::with_capacity(n);
+    for _ in 0..n {
+        flat.push(prim(p, "", &mut sub)?);
+    }
+    Ok(shape(flat, count, dims))
+}
+
+/// Nests a flat row-major list: `count` rows, each shaped by the (fixed) `dims`.
+fn shape(flat: Vec<Value>, count: usize, dims: &[DimL]) -> Value {
+    let mut level = flat;
+    for d in dims.iter().rev() {
+        let DimL::Fixed(n) = *d else { continue };
+        let mut rows = Vec::with_capacity(level.len() / n.max(1));
+        let mut it = level.into_iter();
+        loop {
+            let row: Vec<Value> = it.by_ref().take(n).collect();
+            if row.is_empty() {
+                break;
+            }
+            rows.push(Value::Array(row));
+        }
+        level = rows;
+    }
+    debug_assert!(level.len() == count || count == 0);
+    Value::Array(level)
+}
