@@ -1,0 +1,274 @@
+//! Encode/decode speed of the generated Rust code against the C that `lcm-gen -c` emits for the
+//! same schemas, compiled into this bench by `build_c_bench.rs` (feature `c-bench`).
+//!
+//! Run: `cargo bench -p lcm-types --bench codec`. After criterion's own report the bench
+//! prints a Markdown table of Rust/C time ratios (below 1 means Rust is faster), read back
+//! from the estimates criterion just saved.
+//!
+//! Both sides hold the same message: the C struct is decoded once from the bytes Rust encoded,
+//! before timing, and the bench checks that C re-encodes it to exactly those bytes. The timed
+//! C calls then work on that pre-built struct, so no Rust -> C marshalling is measured.
+//! Pairs compared like for like:
+//! - `encode`: Rust `Message::encode() -> Vec<u8>` vs C `encoded_size` + `malloc` + `encode` +
+//!   `free` (what `T_publish` does);
+//! - `encode_into`: C encoding into a caller's buffer, for reference (lcm-gen's fastest path);
+//! - `decode`: Rust `Message::decode` + drop vs C `decode` + `decode_cleanup`.
+
+use std::ffi::{c_int, c_void};
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use criterion::{criterion_group, Criterion, Throughput};
+use lcm_types::shoal::{ObstacleList, ObstacleReport, Path, Pose};
+use lcm_types::Message;
+
+/// The C entry points of `benches/c/shim.c` for one type.
+struct CCodec {
+    from_bytes: unsafe extern "C" fn(*const u8, c_int) -> *mut c_void,
+    free: unsafe extern "C" fn(*mut c_void),
+    encoded_size: unsafe extern "C" fn(*const c_void) -> c_int,
+    encode_into: unsafe extern "C" fn(*const c_void, *mut u8, c_int) -> c_int,
+    encode_alloc: unsafe extern "C" fn(*const c_void) -> c_int,
+    decode: unsafe extern "C" fn(*const u8, c_int) -> c_int,
+}
+
+// Declares the shim's functions for each benchmarked type and a `fn <short>() -> CCodec`.
+macro_rules! declare_c {
+    ($($short:ident: $from:ident, $free:ident, $size:ident, $into:ident, $alloc:ident, $dec:ident;)*) => {
+        extern "C" {
+            $(
+                fn $from(buf: *const u8, len: c_int) -> *mut c_void;
+                fn $free(msg: *mut c_void);
+                fn $size(msg: *const c_void) -> c_int;
+                fn $into(msg: *const c_void, buf: *mut u8, maxlen: c_int) -> c_int;
+                fn $alloc(msg: *const c_void) -> c_int;
+                fn $dec(buf: *const u8, len: c_int) -> c_int;
+            )*
+        }
+        mod c {
+            $(
+                pub fn $short() -> super::CCodec {
+                    super::CCodec {
+                        from_bytes: super::$from,
+                        free: super::$free,
+                        encoded_size: super::$size,
+                        encode_into: super::$into,
+                        encode_alloc: super::$alloc,
+                        decode: super::$dec,
+                    }
+                }
+            )*
+        }
+    };
+}
+
+declare_c! {
+    pose: shoal_cbench_pose_from_bytes, shoal_cbench_pose_free, shoal_cbench_pose_encoded_size,
+        shoal_cbench_pose_encode_into, shoal_cbench_pose_encode_alloc, shoal_cbench_pose_decode;
+    obstacle_list: shoal_cbench_obstacle_list_from_bytes, shoal_cbench_obstacle_list_free,
+        shoal_cbench_obstacle_list_encoded_size, shoal_cbench_obstacle_list_encode_into,
+        shoal_cbench_obstacle_list_encode_alloc, shoal_cbench_obstacle_list_decode;
+    path: shoal_cbench_path_from_bytes, shoal_cbench_path_free, shoal_cbench_path_encoded_size,
+        shoal_cbench_path_encode_into, shoal_cbench_path_encode_alloc, shoal_cbench_path_decode;
+}
+
+/// A C struct built once from bytes, freed on drop.
+struct CMsg<'a> {
+    codec: &'a CCodec,
+    ptr: *mut c_void,
+}
+
+impl<'a> CMsg<'a> {
+    fn from_bytes(codec: &'a CCodec, bytes: &[u8]) -> Self {
+        let len = c_int::try_from(bytes.len()).expect("message fits an int");
+        // SAFETY: the shim reads `len` bytes from `bytes` and returns a heap struct or NULL.
+        let ptr = unsafe { (codec.from_bytes)(bytes.as_ptr(), len) };
+        assert!(!ptr.is_null(), "C could not decode the Rust-encoded bytes");
+        Self { codec, ptr }
+    }
+
+    fn encode_into(&self, buf: &mut [u8]) -> c_int {
+        let len = c_int::try_from(buf.len()).expect("buffer fits an int");
+        // SAFETY: `ptr` is a live struct from `from_bytes`; the shim writes at most `len` bytes.
+        unsafe { (self.codec.encode_into)(self.ptr, buf.as_mut_ptr(), len) }
+    }
+
+    fn encode_alloc(&self) -> c_int {
+        // SAFETY: `ptr` is a live struct from `from_bytes`.
+        unsafe { (self.codec.encode_alloc)(self.ptr) }
+    }
+
+    fn encoded_size(&self) -> usize {
+        // SAFETY: `ptr` is a live struct from `from_bytes`.
+        let n = unsafe { (self.codec.encoded_size)(self.ptr) };
+        usize::try_from(n).expect("non-negative size")
+    }
+}
+
+impl Drop for CMsg<'_> {
+    fn drop(&mut self) {
+        // SAFETY: `ptr` came from `from_bytes` and is freed exactly once.
+        unsafe { (self.codec.free)(self.ptr) }
+    }
+}
+
+fn c_decode(codec: &CCodec, bytes: &[u8]) -> c_int {
+    let len = c_int::try_from(bytes.len()).expect("message fits an int");
+    // SAFETY: the shim reads at most `len` bytes from `bytes`.
+    unsafe { (codec.decode)(bytes.as_ptr(), len) }
+}
+
+fn pose() -> Pose {
+    Pose {
+        utime: 1_734_000_000_123_456,
+        robot_id: 3,
+        position_in_world_m: [12.5, -7.25, -1.5],
+        velocity_in_world_m_s: [0.31, -0.02, 0.001],
+        heading_rad: 1.2345,
+        yaw_rate_rad_s: -0.05,
+        position_std_m: 0.12,
+    }
+}
+
+fn obstacle_list(n: usize) -> ObstacleList {
+    let obstacles: Vec<ObstacleReport> = (0..n)
+        .map(|i| {
+            let x = i as f64;
+            ObstacleReport {
+                utime: 1_734_000_000_000_000 + 1000 * i as i64,
+                robot_id: (i % 5) as i32,
+                obstacle_id: 100 + i as i32,
+                position_in_world_m: [x * 1.5 - 20.0, 30.0 - x * 0.75],
+                radius_m: 0.5 + 0.01 * x,
+            }
+        })
+        .collect();
+    ObstacleList {
+        utime: 1_734_000_000_500_000,
+        num_obstacles: obstacles.len() as i32,
+        obstacles,
+    }
+}
+
+fn path(n: usize) -> Path {
+    let waypoints: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let t = i as f64 * 0.05;
+            [t.cos() * 40.0, t.sin() * 25.0 + t]
+        })
+        .collect();
+    Path {
+        utime: 1_734_000_000_900_000,
+        robot_id: 0,
+        status: Path::OK,
+        plan_seq: 42,
+        cost_m: 187.5,
+        expansions: 12_345,
+        num_waypoints: waypoints.len() as i32,
+        waypoints_in_world_m: waypoints,
+    }
+}
+
+/// Benchmarks one message: Rust and C encode and decode of the same content.
+fn bench_message<T: Message>(c: &mut Criterion, group_name: &str, msg: &T, codec: &CCodec) {
+    let bytes = msg.encode().expect("benchmark message encodes");
+    let cmsg = CMsg::from_bytes(codec, &bytes);
+    assert_eq!(cmsg.encoded_size(), bytes.len(), "C and Rust sizes differ");
+    let mut cbuf = vec![0u8; bytes.len()];
+    assert_eq!(cmsg.encode_into(&mut cbuf), bytes.len() as c_int);
+    assert_eq!(cbuf, bytes, "C and Rust encodings differ");
+    assert_eq!(c_decode(codec, &bytes), bytes.len() as c_int);
+    assert_eq!(&T::decode(&bytes).expect("Rust decodes its own bytes"), msg);
+
+    let mut g = c.benchmark_group(group_name);
+    g.throughput(Throughput::Bytes(bytes.len() as u64));
+    g.bench_function("encode/rust", |b| {
+        b.iter(|| black_box(black_box(msg).encode()))
+    });
+    g.bench_function("encode/c", |b| {
+        b.iter(|| black_box(black_box(&cmsg).encode_alloc()))
+    });
+    g.bench_function("encode_into/c", |b| {
+        b.iter(|| black_box(black_box(&cmsg).encode_into(black_box(&mut cbuf))))
+    });
+    g.bench_function("decode/rust", |b| {
+        b.iter(|| black_box(T::decode(black_box(&bytes))))
+    });
+    g.bench_function("decode/c", |b| {
+        b.iter(|| black_box(c_decode(codec, black_box(&bytes))))
+    });
+    g.finish();
+}
+
+const GROUPS: [&str; 3] = ["codec_pose", "codec_obstacle_list_50", "codec_path_200"];
+
+fn benches(c: &mut Criterion) {
+    let pose_c = c::pose();
+    let obstacles_c = c::obstacle_list();
+    let path_c = c::path();
+    bench_message(c, GROUPS[0], &pose(), &pose_c);
+    bench_message(c, GROUPS[1], &obstacle_list(50), &obstacles_c);
+    bench_message(c, GROUPS[2], &path(200), &path_c);
+}
+
+criterion_group!(codec, benches);
+
+/// Where criterion keeps its estimates (same rule as criterion 0.5).
+fn criterion_dir() -> PathBuf {
+    if let Some(home) = std::env::var_os("CRITERION_HOME") {
+        return PathBuf::from(home);
+    }
+    if let Some(target) = std::env::var_os("CARGO_TARGET_DIR") {
+        return PathBuf::from(target).join("criterion");
+    }
+    // The bench binary lives in <target>/release/deps/.
+    std::env::current_exe()
+        .ok()
+        .and_then(|exe| Some(exe.parent()?.parent()?.parent()?.join("criterion")))
+        .unwrap_or_else(|| PathBuf::from("target/criterion"))
+}
+
+/// Time in ns of one benchmark from criterion's saved estimates: the slope of the linear
+/// regression (the figure criterion prints), or the mean when there is none.
+fn time_ns(group: &str, bench: &str) -> Option<f64> {
+    let file = criterion_dir()
+        .join(group)
+        .join(bench.replace('/', "_"))
+        .join("new/estimates.json");
+    let text = std::fs::read_to_string(file).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    ["slope", "mean"]
+        .iter()
+        .find_map(|k| v.get(k)?.get("point_estimate")?.as_f64())
+}
+
+fn print_ratios() {
+    println!("\nRust/C time ratios (< 1 means Rust is faster):");
+    println!(
+        "| message | Rust encode ns | C encode ns | Rust/C | C encode_into ns | Rust decode ns | C decode ns | Rust/C |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for group in GROUPS {
+        let get = |b: &str| time_ns(group, b);
+        match (
+            get("encode/rust"),
+            get("encode/c"),
+            get("encode_into/c"),
+            get("decode/rust"),
+            get("decode/c"),
+        ) {
+            (Some(er), Some(ec), Some(ei), Some(dr), Some(dc)) => println!(
+                "| {group} | {er:.1} | {ec:.1} | {:.2} | {ei:.1} | {dr:.1} | {dc:.1} | {:.2} |",
+                er / ec,
+                dr / dc
+            ),
+            _ => println!("| {group} | (not measured in this run) |"),
+        }
+    }
+}
+
+fn main() {
+    codec();
+    Criterion::default().configure_from_args().final_summary();
+    print_ratios();
+}
