@@ -51,7 +51,7 @@ impl AStar {
     fn reset<G: Graph>(&mut self, graph: &G) {
         let n = graph.num_nodes();
         if self.g.len() != n {
-            self.g = vec![INF; n];
+            self.g = vec![0; n]; // gated by `stamp`, so zeroed memory will do
             self.parent = vec![0; n];
             self.stamp = vec![0; n];
             self.generation = 0;

@@ -7,7 +7,8 @@
 //! 2. whenever the robot moves, [`DStarLite::set_start`];
 //! 3. whenever edge costs change, change the graph, then pass the changed directed edges
 //!    with their *old* costs to [`DStarLite::update_edges`] (it adds `h(s_last, s_start)`
-//!    to `km` once per batch), then call `compute_shortest_path` again;
+//!    to `km` once per batch, before any vertex update), then call `compute_shortest_path`
+//!    again (it also syncs `km` if the robot moved, so it may be called after any move);
 //! 4. [`DStarLite::path`] extracts the path by greedy descent on `c + g`.
 //!
 //! Costs are exact integers, so key ties are decided soundly.
@@ -54,7 +55,8 @@ pub struct SearchPath {
 /// position (`u32`); the queue adds 12 bytes per queued vertex.
 #[derive(Debug, Clone)]
 pub struct DStarLite {
-    /// `[g, rhs]` per vertex, interleaved for locality.
+    /// `[!g, !rhs]` per vertex, interleaved for locality. Values are stored complemented
+    /// so that INF is 0 and a fresh array is zeroed memory (allocated lazily by the OS).
     gr: Vec<[Cost; 2]>,
     heap: KeyHeap,
     start: NodeId,
@@ -71,7 +73,7 @@ impl DStarLite {
     pub fn new<G: Graph>(graph: &G, start: NodeId, goal: NodeId) -> Self {
         let n = graph.num_nodes();
         let mut s = Self {
-            gr: vec![[INF, INF]; n],
+            gr: vec![[0, 0]; n],
             heap: KeyHeap::new(n),
             start,
             goal,
@@ -86,7 +88,7 @@ impl DStarLite {
 
     fn init_goal<G: Graph>(&mut self, graph: &G) {
         if let Some(v) = self.gr.get_mut(self.goal as usize) {
-            v[1] = 0;
+            v[1] = !0;
             let h = graph.heuristic(self.start, self.goal);
             let gr = &self.gr;
             self.heap.upsert(self.goal, h, &|x| min_gr(gr, x));
@@ -100,7 +102,7 @@ impl DStarLite {
             *self = Self::new(graph, self.start, goal);
             return;
         }
-        self.gr.fill([INF, INF]);
+        self.gr.fill([0, 0]);
         self.heap.clear();
         self.goal = goal;
         self.km = 0;
@@ -129,13 +131,21 @@ impl DStarLite {
     }
 
     /// `g` of a vertex (INF if unknown).
+    #[inline]
     pub fn g(&self, s: NodeId) -> Cost {
-        self.gr.get(s as usize).map_or(INF, |v| v[0])
+        self.gr.get(s as usize).map_or(INF, |v| !v[0])
     }
 
     /// `rhs` of a vertex (INF if unknown).
+    #[inline]
     pub fn rhs(&self, s: NodeId) -> Cost {
-        self.gr.get(s as usize).map_or(INF, |v| v[1])
+        self.gr.get(s as usize).map_or(INF, |v| !v[1])
+    }
+
+    /// `[g, rhs]` of a vertex.
+    #[inline]
+    fn g_rhs(&self, s: NodeId) -> [Cost; 2] {
+        self.gr.get(s as usize).map_or([INF, INF], |v| [!v[0], !v[1]])
     }
 
     /// Cost of a shortest path from the start after `compute_shortest_path` (INF: none).
@@ -174,10 +184,10 @@ impl DStarLite {
     /// UpdateVertex(u) of Fig. 4. Must be called right after any change of `g(u)` or `rhs(u)`.
     #[inline]
     fn update_vertex<G: Graph>(&mut self, graph: &G, u: NodeId) {
-        let [g, rhs] = match self.gr.get(u as usize) {
-            Some(v) => *v,
-            None => return,
-        };
+        if u as usize >= self.gr.len() {
+            return;
+        }
+        let [g, rhs] = self.g_rhs(u);
         let gr = &self.gr;
         if g != rhs {
             let k1 = add(add(g.min(rhs), graph.heuristic(self.start, u)), self.km);
@@ -203,34 +213,45 @@ impl DStarLite {
     #[inline]
     fn set_rhs(&mut self, s: NodeId, v: Cost) {
         if let Some(e) = self.gr.get_mut(s as usize) {
-            e[1] = v;
+            e[1] = !v;
         }
     }
 
     #[inline]
     fn set_g(&mut self, s: NodeId, v: Cost) {
         if let Some(e) = self.gr.get_mut(s as usize) {
-            e[0] = v;
+            e[0] = !v;
+        }
+    }
+
+    /// `km += h(s_last, s_start); s_last = s_start` if the robot moved since the last time.
+    /// Queued keys stay lower bounds of the true keys because `h` obeys the triangle
+    /// inequality.
+    fn sync_start<G: Graph>(&mut self, graph: &G) {
+        if self.last != self.start {
+            self.km = add(self.km, graph.heuristic(self.last, self.start));
+            self.last = self.start;
         }
     }
 
     /// ComputeShortestPath() of Fig. 4. Returns the number of vertices expanded.
+    ///
+    /// If the robot moved since the last batch of changes, `km` is updated first, so this
+    /// may be called after any move (the paper calls it only after changes).
     pub fn compute_shortest_path<G: Graph>(&mut self, graph: &G) -> u64 {
+        self.sync_start(graph);
         let mut expanded = 0u64;
         let mut preds = std::mem::take(&mut self.scratch);
         while let Some((u, k1_old)) = self.heap.top() {
             let start_min = min_gr(&self.gr, self.start);
             let k_start = (add(start_min, self.km), start_min);
             let k_old = (k1_old, min_gr(&self.gr, u));
-            let [g_start, rhs_start] = match self.gr.get(self.start as usize) {
-                Some(v) => *v,
-                None => [INF, INF],
-            };
+            let [g_start, rhs_start] = self.g_rhs(self.start);
             if !(k_old < k_start || rhs_start > g_start) {
                 break;
             }
             let k1_new = self.key1(graph, u);
-            let [g_u, rhs_u] = self.gr.get(u as usize).copied().unwrap_or([INF, INF]);
+            let [g_u, rhs_u] = self.g_rhs(u);
             if k1_old < k1_new {
                 let gr = &self.gr;
                 self.heap.upsert(u, k1_new, &|x| min_gr(gr, x));
@@ -282,8 +303,7 @@ impl DStarLite {
         if changes.is_empty() {
             return;
         }
-        self.km = add(self.km, graph.heuristic(self.last, self.start));
-        self.last = self.start;
+        self.sync_start(graph);
         for ch in changes {
             let (u, v, c_old) = (ch.from, ch.to, ch.old_cost);
             let c_new = graph.cost(u, v);
@@ -305,6 +325,20 @@ impl DStarLite {
                 }
             }
         }
+    }
+
+    /// The successor of `s` minimizing `c(s, s') + g(s')` (first enumerated on ties), the
+    /// robot's next cell in the paper's main loop. `None` if every successor has infinite
+    /// value.
+    pub fn next_step<G: Graph>(&self, graph: &G, s: NodeId) -> Option<NodeId> {
+        let mut best: Option<(Cost, NodeId)> = None;
+        graph.for_each_successor(s, |v, c| {
+            let val = add(c, self.g(v));
+            if val != INF && best.is_none_or(|b| val < b.0) {
+                best = Some((val, v));
+            }
+        });
+        best.map(|b| b.1)
     }
 
     /// Extracts the path from the start by greedy descent on `c(s, s') + g(s')`; ties go to
@@ -344,5 +378,6 @@ impl DStarLite {
 
 #[inline]
 fn min_gr(gr: &[[Cost; 2]], s: NodeId) -> Cost {
-    gr.get(s as usize).map_or(INF, |v| v[0].min(v[1]))
+    // Stored complemented: min(g, rhs) = !max(!g, !rhs).
+    gr.get(s as usize).map_or(INF, |v| !v[0].max(v[1]))
 }

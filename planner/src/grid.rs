@@ -95,6 +95,8 @@ pub struct Grid {
     y_min_m: f64,
     resolution_m: f64,
     inflation_m: f64,
+    /// ceil(2^64 / width) for division by the width without a divide instruction.
+    div_m: u64,
     /// Bit 31: wall; bits 0..31: number of inflated circles covering the centre.
     state: Vec<u32>,
     pub(crate) circles: BTreeMap<u64, Circle>,
@@ -136,6 +138,7 @@ impl Grid {
             y_min_m,
             resolution_m,
             inflation_m,
+            div_m: (u64::MAX / u64::from(width.max(1))).wrapping_add(1),
             state: vec![0; width as usize * height as usize],
             circles: BTreeMap::new(),
             journal: Vec::new(),
@@ -172,7 +175,18 @@ impl Grid {
     /// (x, y) of a cell id.
     #[inline]
     pub fn cell(&self, id: NodeId) -> Cell {
-        (id % self.width, id / self.width)
+        let y = self.div_width(id);
+        (id - y * self.width, y)
+    }
+
+    /// `id / width` by multiplication (Lemire, Kaser & Kurz, "Faster remainder by direct
+    /// computation", 2019: exact for every 32-bit dividend and divisor).
+    #[inline]
+    fn div_width(&self, id: NodeId) -> u32 {
+        if self.width == 1 {
+            return id;
+        }
+        ((u128::from(self.div_m) * u128::from(id)) >> 64) as u32
     }
 
     /// Whether `id` is a cell of this grid.
@@ -354,7 +368,8 @@ impl Graph for Grid {
             return;
         }
         let w = self.width as usize;
-        let (x, y) = (ui % w, ui / w);
+        let (x, y) = self.cell(u);
+        let (x, y) = (x as usize, y as usize);
         let free = |i: usize| st.get(i) == Some(&0);
         let e = x + 1 < w && free(ui + 1);
         let wst = x > 0 && free(ui - 1);
@@ -429,6 +444,16 @@ mod tests {
         assert_eq!(g.cell_at(2.0, 0.0), None);
         assert_eq!(g.cell_at(f64::NAN, 0.0), None);
         assert_eq!(g.cell_at(-2.0, -1.0), Some(0));
+    }
+
+    #[test]
+    fn fast_division_is_exact() {
+        for w in [1u32, 2, 3, 7, 100, 511, 512, 513, 4095, 65_537] {
+            let g = Grid::with_size(w, 1, 1.0).unwrap();
+            for id in (0..2_000_000u32).step_by(997).chain([u32::MAX, u32::MAX - 1, w - 1, w, w + 1]) {
+                assert_eq!(g.div_width(id), id / w, "{id} / {w}");
+            }
+        }
     }
 
     #[test]

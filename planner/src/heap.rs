@@ -10,7 +10,8 @@
 
 use crate::graph::NodeId;
 
-const ABSENT: u32 = u32::MAX;
+/// `pos` holds index + 1; 0 means "not queued", so a fresh array is zeroed memory.
+const ABSENT: u32 = 0;
 
 /// One queue entry: 12 bytes (packed to 4-byte alignment).
 #[derive(Clone, Copy, Debug)]
@@ -90,7 +91,7 @@ impl KeyHeap {
             self.set_pos(node, i);
             self.sift_up(i, k2);
         } else {
-            let i = p as usize;
+            let i = p as usize - 1;
             if let Some(e) = self.entries.get_mut(i) {
                 e.k1 = k1;
             }
@@ -107,11 +108,13 @@ impl KeyHeap {
         if p == ABSENT {
             return;
         }
-        let i = p as usize;
+        let i = p as usize - 1;
         let last = self.entries.len() - 1;
         self.entries.swap(i, last);
         self.entries.pop();
-        self.set_pos(node, ABSENT as usize);
+        if let Some(p) = self.pos.get_mut(node as usize) {
+            *p = ABSENT;
+        }
         if i < self.entries.len() {
             let moved = self.entries[i].node;
             self.set_pos(moved, i);
@@ -123,7 +126,7 @@ impl KeyHeap {
     #[inline]
     fn set_pos(&mut self, node: NodeId, i: usize) {
         if let Some(p) = self.pos.get_mut(node as usize) {
-            *p = i as u32;
+            *p = i as u32 + 1;
         }
     }
 

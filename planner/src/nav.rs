@@ -7,12 +7,13 @@
 //! next cell of a path is always known before the robot enters it).
 
 use crate::astar::AStar;
-use crate::dstar::{DStarLite, SearchPath};
+use crate::cost::INF;
+use crate::dstar::DStarLite;
 use crate::grid::Grid;
 use crate::graph::NodeId;
 use crate::Result;
 
-/// Brackets each replanning call; the benchmarks time them, tests count them.
+/// Brackets each planning call (replans and next-step queries); the benchmarks time them.
 pub trait PlanTimer {
     fn begin(&mut self) {}
     fn end(&mut self) {}
@@ -22,21 +23,26 @@ pub trait PlanTimer {
 pub struct NoTimer;
 impl PlanTimer for NoTimer {}
 
-/// Something that plans on the known grid from the robot's cell.
+/// Something that plans on the known grid and tells the robot where to go next.
 pub trait Replanner {
-    /// Plans from `start` on `known` (whose pending changes it must take). Returns the path
-    /// (or `None`) and the number of expansions.
-    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(Option<SearchPath>, u64)>;
+    /// Plans (or repairs the plan) from `start` on `known`, whose pending changes it must
+    /// take. Returns whether a path exists and the number of expansions.
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)>;
+
+    /// The cell to move to from `pos` (the start of the last replan or a cell the robot
+    /// reached since by following `next_cell`).
+    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId>;
 }
 
-/// D* Lite, repaired incrementally.
+/// D* Lite, repaired incrementally; the robot moves to `argmin c(s, s') + g(s')` (the main
+/// loop of the paper), so no full path is extracted.
 #[derive(Default)]
 pub struct DStarReplanner {
     dstar: Option<DStarLite>,
 }
 
 impl Replanner for DStarReplanner {
-    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(Option<SearchPath>, u64)> {
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)> {
         let changes = known.take_changes();
         let d = match self.dstar.as_mut() {
             Some(d) if d.goal() == goal => {
@@ -48,21 +54,43 @@ impl Replanner for DStarReplanner {
             _ => self.dstar.insert(DStarLite::new(known, start, goal)),
         };
         let exp = d.compute_shortest_path(known);
-        Ok((d.path(known)?, exp))
+        Ok((d.cost_to_goal() != INF, exp))
+    }
+
+    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
+        let d = self.dstar.as_mut()?;
+        d.set_start(pos);
+        d.next_step(known, pos)
     }
 }
 
-/// A* from scratch at every change.
+/// A* from scratch at every change; the robot follows the returned path.
 #[derive(Default)]
 pub struct AStarReplanner {
     astar: AStar,
+    path: Vec<NodeId>,
+    idx: usize,
 }
 
 impl Replanner for AStarReplanner {
-    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(Option<SearchPath>, u64)> {
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)> {
         known.take_changes();
         let p = self.astar.search(known, start, goal);
-        Ok((p, self.astar.expansions()))
+        let found = p.is_some();
+        self.path = p.map(|p| p.nodes).unwrap_or_default();
+        self.idx = 0;
+        Ok((found, self.astar.expansions()))
+    }
+
+    fn next_cell(&mut self, _known: &Grid, pos: NodeId) -> Option<NodeId> {
+        while self.path.get(self.idx).is_some_and(|&c| c != pos) {
+            self.idx += 1;
+        }
+        let next = self.path.get(self.idx + 1).copied();
+        if next.is_some() {
+            self.idx += 1;
+        }
+        next
     }
 }
 
@@ -90,8 +118,7 @@ pub fn navigate<R: Replanner, T: PlanTimer>(
     let r = i64::from(sensor_radius_cells.max(1));
     let mut pos = start;
     let mut stats = NavStats { trajectory: vec![start], ..Default::default() };
-    let mut path: Option<SearchPath> = None;
-    let mut idx = 0usize;
+    let mut planned = false;
     let max_steps = 4 * truth.num_cells() as u64 + 16;
     loop {
         let (px, py) = truth.cell(pos);
@@ -110,26 +137,26 @@ pub fn navigate<R: Replanner, T: PlanTimer>(
             stats.reached = true;
             return Ok(stats);
         }
-        if known.has_pending_changes() || path.is_none() {
-            timer.begin();
-            let (p, exp) = replanner.replan(&mut known, pos, goal)?;
-            timer.end();
+        timer.begin();
+        if known.has_pending_changes() || !planned {
+            let (found, exp) = replanner.replan(&mut known, pos, goal)?;
             stats.replans += 1;
             stats.expansions += exp;
-            path = p;
-            idx = 0;
-            if path.is_none() {
+            planned = true;
+            if !found {
+                timer.end();
                 return Ok(stats);
             }
         }
-        let Some(next) = path.as_ref().and_then(|p| p.nodes.get(idx + 1).copied()) else {
+        let next = replanner.next_cell(&known, pos);
+        timer.end();
+        let Some(next) = next else {
             return Ok(stats);
         };
         if truth.is_wall(next) || stats.steps >= max_steps {
             return Ok(stats);
         }
         pos = next;
-        idx += 1;
         stats.steps += 1;
         stats.trajectory.push(pos);
     }

@@ -1,0 +1,290 @@
+//! `cargo bench -p planner`: initial plans (D* Lite vs A* vs the `pathfinding` crate) and
+//! navigation in unknown terrain (D* Lite vs A* from scratch at every change) on 512 x 512
+//! seeded maps. After the criterion runs a summary with ratios, ns per expansion and bytes
+//! per cell is printed (means over every timed criterion iteration). Times are thread CPU
+//! time (`CLOCK_THREAD_CPUTIME_ID`), so other processes on a shared machine inflate them
+//! much less than wall time.
+
+use std::cell::Cell;
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, SamplingMode};
+use planner::astar::AStar;
+use planner::cost::Cost;
+use planner::dstar::DStarLite;
+use planner::graph::{Graph, NodeId};
+use planner::grid::Grid;
+use planner::mapgen;
+use planner::movingai::MovingAiMap;
+use planner::nav::{self, AStarReplanner, DStarReplanner, NavStats, PlanTimer};
+
+const SIZE: u32 = 512;
+const PROBLEMS: usize = 12;
+
+/// (total time, iterations) per benchmark id, from every criterion iteration.
+static TIMES: Mutex<BTreeMap<String, (Duration, u64)>> = Mutex::new(BTreeMap::new());
+
+fn record(id: &str, d: Duration, iters: u64) {
+    if let Ok(mut t) = TIMES.lock() {
+        let e = t.entry(id.to_string()).or_insert((Duration::ZERO, 0));
+        e.0 += d;
+        e.1 += iters;
+    }
+}
+
+fn mean_ns(id: &str) -> f64 {
+    TIMES.lock().ok().and_then(|t| t.get(id).map(|&(d, n)| d.as_nanos() as f64 / n.max(1) as f64)).unwrap_or(f64::NAN)
+}
+
+fn maps() -> Vec<(&'static str, MovingAiMap)> {
+    vec![
+        ("random10", mapgen::random_map(SIZE, SIZE, 0.10, 10)),
+        ("random20", mapgen::random_map(SIZE, SIZE, 0.20, 20)),
+        ("random30", mapgen::random_map(SIZE, SIZE, 0.30, 30)),
+        ("rooms32", mapgen::room_map(SIZE, SIZE, 31, 4, 0.1, 32)),
+    ]
+}
+
+/// Long problems: the generated problems with the largest optimal lengths.
+fn problems(map: &MovingAiMap, seed: u64) -> Vec<(NodeId, NodeId)> {
+    let mut ps = mapgen::problems(map, "bench", PROBLEMS * 4, seed).unwrap_or_default();
+    ps.sort_by(|a, b| b.optimal.total_cmp(&a.optimal));
+    ps.truncate(PROBLEMS);
+    ps.iter().map(|p| (p.start.1 * map.width + p.start.0, p.goal.1 * map.width + p.goal.0)).collect()
+}
+
+fn dstar_solve(g: &Grid, ps: &[(NodeId, NodeId)]) -> (Cost, u64) {
+    let (mut total, mut exp) = (0, 0);
+    for &(s, t) in ps {
+        let mut d = DStarLite::new(g, s, t);
+        exp += d.compute_shortest_path(g);
+        total += d.path(g).ok().flatten().map_or(0, |p| p.cost);
+    }
+    (total, exp)
+}
+
+fn astar_solve(a: &mut AStar, g: &Grid, ps: &[(NodeId, NodeId)]) -> (Cost, u64) {
+    let (mut total, mut exp) = (0, 0);
+    for &(s, t) in ps {
+        total += a.search(g, s, t).map_or(0, |p| p.cost);
+        exp += a.expansions();
+    }
+    (total, exp)
+}
+
+fn pathfinding_solve(g: &Grid, ps: &[(NodeId, NodeId)]) -> (Cost, u64) {
+    let (mut total, exp) = (0, Cell::new(0u64));
+    for &(s, t) in ps {
+        let r = pathfinding::directed::astar::astar(
+            &s,
+            |&u| {
+                exp.set(exp.get() + 1);
+                let mut v: [(NodeId, Cost); 8] = [(0, 0); 8];
+                let mut n = 0;
+                g.for_each_successor(u, |x, c| {
+                    v[n] = (x, c);
+                    n += 1;
+                });
+                v.into_iter().take(n)
+            },
+            |&u| g.heuristic(u, t),
+            |&u| u == t,
+        );
+        total += r.map_or(0, |(_, c)| c);
+    }
+    (total, exp.get())
+}
+
+/// CPU time of the calling thread: other processes on a shared machine do not inflate it.
+fn thread_cpu() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// Sums thread CPU time between `begin` and `end`.
+struct Timer {
+    start: Option<Duration>,
+    total: Duration,
+}
+impl PlanTimer for Timer {
+    fn begin(&mut self) {
+        self.start = Some(thread_cpu());
+    }
+    fn end(&mut self) {
+        if let Some(s) = self.start.take() {
+            self.total += thread_cpu().saturating_sub(s);
+        }
+    }
+}
+
+/// Start and goal near opposite corners, walls cleared around them.
+fn nav_setup(map: &MovingAiMap) -> (Grid, NodeId, NodeId) {
+    let mut g = map.to_grid().expect("grid");
+    for (cx, cy) in [(8u32, 8u32), (SIZE - 9, SIZE - 9)] {
+        for y in cy - 2..=cy + 2 {
+            for x in cx - 2..=cx + 2 {
+                g.set_wall(g.index(x, y), false);
+            }
+        }
+    }
+    g.take_changes();
+    let (s, t) = (g.index(8, 8), g.index(SIZE - 9, SIZE - 9));
+    (g, s, t)
+}
+
+fn run_nav(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32, timer: &mut Timer) -> NavStats {
+    let res = if kind == "dstar" {
+        nav::navigate(g, s, t, r, &mut DStarReplanner::default(), timer)
+    } else {
+        nav::navigate(g, s, t, r, &mut AStarReplanner::default(), timer)
+    };
+    res.expect("navigation")
+}
+
+struct InitialRow {
+    map: &'static str,
+    exp: [u64; 3],
+}
+
+struct NavRow {
+    map: &'static str,
+    radius: u32,
+    replans: u64,
+    steps: u64,
+    exp: [u64; 2],
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    let maps = maps();
+    let mut initial_rows = Vec::new();
+    let mut nav_rows = Vec::new();
+
+    // Initial plans.
+    for (name, map) in &maps {
+        let g = map.to_grid().expect("grid");
+        let ps = problems(map, 99);
+        let mut a = AStar::new();
+        let d = dstar_solve(&g, &ps);
+        let ar = astar_solve(&mut a, &g, &ps);
+        let pf = pathfinding_solve(&g, &ps);
+        assert_eq!(d.0, ar.0, "{name}: D* Lite and A* disagree");
+        assert_eq!(pf.0, ar.0, "{name}: pathfinding and A* disagree");
+        initial_rows.push(InitialRow { map: name, exp: [d.1, ar.1, pf.1] });
+        let mut grp = c.benchmark_group(format!("initial/{name}"));
+        grp.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
+        grp.sampling_mode(SamplingMode::Flat);
+        for method in ["dstar", "astar", "pathfinding"] {
+            let id = format!("initial/{name}/{method}");
+            grp.bench_function(BenchmarkId::from_parameter(method), |b| {
+                b.iter_custom(|iters| {
+                    let t0 = thread_cpu();
+                    for _ in 0..iters {
+                        let r = match method {
+                            "dstar" => dstar_solve(&g, &ps),
+                            "astar" => astar_solve(&mut a, &g, &ps),
+                            _ => pathfinding_solve(&g, &ps),
+                        };
+                        std::hint::black_box(r);
+                    }
+                    let dt = thread_cpu().saturating_sub(t0);
+                    record(&id, dt, iters);
+                    dt
+                })
+            });
+        }
+        grp.finish();
+    }
+
+    // Navigation in unknown terrain.
+    for (name, map) in &maps {
+        let (g, s, t) = nav_setup(map);
+        for r in [1u32, 3, 7] {
+            let mut tm = Timer { start: None, total: Duration::ZERO };
+            let ds = run_nav("dstar", &g, s, t, r, &mut tm);
+            let asx = run_nav("astar", &g, s, t, r, &mut tm);
+            assert_eq!(ds.reached, asx.reached, "{name} r={r}");
+            nav_rows.push(NavRow { map: name, radius: r, replans: ds.replans, steps: ds.steps, exp: [ds.expansions, asx.expansions] });
+            let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
+            grp.sample_size(10).warm_up_time(Duration::from_millis(200)).measurement_time(Duration::from_secs(2));
+            grp.sampling_mode(SamplingMode::Flat);
+            for kind in ["dstar", "astar"] {
+                let id = format!("navigate/{name}/r{r}/{kind}");
+                grp.bench_function(BenchmarkId::from_parameter(kind), |b| {
+                    b.iter_custom(|iters| {
+                        let mut tm = Timer { start: None, total: Duration::ZERO };
+                        for _ in 0..iters {
+                            std::hint::black_box(run_nav(kind, &g, s, t, r, &mut tm));
+                        }
+                        record(&id, tm.total, iters);
+                        tm.total
+                    })
+                });
+            }
+            grp.finish();
+        }
+    }
+    c.final_summary();
+    summary(&initial_rows, &nav_rows);
+}
+
+fn summary(initial: &[InitialRow], navs: &[NavRow]) {
+    println!("\n## planner benchmark summary ({SIZE}x{SIZE} maps, {PROBLEMS} problems per map)\n");
+    println!("### initial plan (time per problem; expansions per problem; ns per expansion)\n");
+    println!("| map | D* Lite | A* | pathfinding astar | D*/A* time | D*/A* expansions | ns/exp D* | ns/exp A* | ns/exp pathfinding |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let p = PROBLEMS as f64;
+    for r in initial {
+        let t: Vec<f64> = ["dstar", "astar", "pathfinding"].iter().map(|m| mean_ns(&format!("initial/{}/{m}", r.map))).collect();
+        println!(
+            "| {} | {:.2} ms / {} | {:.2} ms / {} | {:.2} ms / {} | {:.2}x | {:.2}x | {:.0} | {:.0} | {:.0} |",
+            r.map,
+            t[0] / p / 1e6,
+            r.exp[0] / PROBLEMS as u64,
+            t[1] / p / 1e6,
+            r.exp[1] / PROBLEMS as u64,
+            t[2] / p / 1e6,
+            r.exp[2] / PROBLEMS as u64,
+            t[0] / t[1],
+            r.exp[0] as f64 / r.exp[1] as f64,
+            t[0] / r.exp[0] as f64,
+            t[1] / r.exp[1] as f64,
+            t[2] / r.exp[2] as f64,
+        );
+    }
+    println!("\n### navigation in unknown terrain (freespace assumption; total replanning per run)\n");
+    println!("| map | sensor r | steps | replans | D* Lite time | A* time | time ratio A*/D* | D* exp | A* exp | exp ratio A*/D* | ns/exp D* | ns/exp A* |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in navs {
+        let d = mean_ns(&format!("navigate/{}/r{}/dstar", r.map, r.radius));
+        let a = mean_ns(&format!("navigate/{}/r{}/astar", r.map, r.radius));
+        println!(
+            "| {} | {} | {} | {} | {:.2} ms | {:.2} ms | {:.1}x | {} | {} | {:.1}x | {:.0} | {:.0} |",
+            r.map,
+            r.radius,
+            r.steps,
+            r.replans,
+            d / 1e6,
+            a / 1e6,
+            a / d,
+            r.exp[0],
+            r.exp[1],
+            r.exp[1] as f64 / r.exp[0] as f64,
+            d / r.exp[0] as f64,
+            a / r.exp[1] as f64,
+        );
+    }
+    println!(
+        "\nD* Lite state: {} bytes per cell (g, rhs: u64; heap position: u32) + {} bytes per queued cell = at most {} bytes per cell.",
+        DStarLite::STATE_BYTES_PER_NODE,
+        planner::heap::KeyHeap::ENTRY_BYTES,
+        DStarLite::MAX_BYTES_PER_NODE
+    );
+}
