@@ -46,6 +46,9 @@ pub enum DecodeError {
     /// A string's last byte is not NUL (or its length is zero, which leaves no room for one).
     #[error("string `{field}` at offset {offset} is not NUL-terminated")]
     StringMissingNul { field: &'static str, offset: usize },
+    /// A string holds a NUL before its terminator (it could not be encoded again).
+    #[error("string `{field}` at offset {offset} contains a NUL byte before its end")]
+    StringInteriorNul { field: &'static str, offset: usize },
     /// A string's bytes are not UTF-8.
     #[error("string `{field}` at offset {offset} is not valid UTF-8")]
     InvalidUtf8 { field: &'static str, offset: usize },
@@ -486,6 +489,12 @@ impl<'a> Reader<'a> {
                 offset: start,
             });
         }
+        if body.contains(&0) {
+            return Err(DecodeError::StringInteriorNul {
+                field,
+                offset: start,
+            });
+        }
         String::from_utf8(body.to_vec()).map_err(|_| DecodeError::InvalidUtf8 {
             field,
             offset: start,
@@ -522,6 +531,12 @@ mod tests {
         assert!(matches!(
             r.get_string("s"),
             Err(DecodeError::StringMissingNul { .. })
+        ));
+        // A NUL inside the string.
+        let mut r = Reader::new(&[0, 0, 0, 3, b'a', 0, 0]);
+        assert!(matches!(
+            r.get_string("s"),
+            Err(DecodeError::StringInteriorNul { offset: 0, .. })
         ));
         // Invalid UTF-8.
         let mut r = Reader::new(&[0, 0, 0, 2, 0xff, 0]);
