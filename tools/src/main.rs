@@ -15,6 +15,8 @@ struct Cli {
 enum Command {
     /// Generate Rust code from LCM schemas.
     LcmGen(cmd::lcm_gen::Args),
+    /// Run the formation node (V/triangle, line, fault handling) on a live bus.
+    Formation(cmd::formation::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -28,5 +30,6 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::LcmGen(a) => cmd::lcm_gen::run(a),
+        Command::Formation(a) => cmd::formation::run(a),
     }
 }

@@ -1,1 +1,2 @@
 pub mod lcm_gen;
+pub mod formation;
