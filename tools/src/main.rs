@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod backend;
 mod cmd;
 
 #[derive(Parser)]
@@ -15,6 +16,8 @@ struct Cli {
 enum Command {
     /// Generate Rust code from LCM schemas.
     LcmGen(cmd::lcm_gen::Args),
+    /// Run one robot's driver node on a live bus.
+    Robot(cmd::robot::Args),
     /// Run the formation node (V/triangle, line, fault handling) on a live bus.
     Formation(cmd::formation::Args),
 }
@@ -30,6 +33,7 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::LcmGen(a) => cmd::lcm_gen::run(a),
+        Command::Robot(a) => cmd::robot::run(a),
         Command::Formation(a) => cmd::formation::run(a),
     }
 }

@@ -1,2 +1,3 @@
 pub mod lcm_gen;
 pub mod formation;
+pub mod robot;

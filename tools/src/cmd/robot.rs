@@ -1,0 +1,137 @@
+//! `shoal robot`: one robot's driver node on a live bus.
+//!
+//! The driver logic never reads a clock; this command is the edge where a clock is injected:
+//! `--clock wall` (default) paces a loop with the system clock and steps the driver with its
+//! time, `--clock bus` steps the driver at every `SHOAL_CLOCK` message (a simulator's clock).
+
+use crate::backend;
+use anyhow::Context;
+use bus::node::{Node, Outbox};
+use bus::{Clock, Lcm, SystemClock};
+use clap::{Args as ClapArgs, ValueEnum};
+use hal::driver::node::{DriverNode, TimeSource};
+use hal::driver::{DriverConfig, RobotDriver};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ClockArg {
+    /// The host's wall clock, paced at --step-hz.
+    Wall,
+    /// `SHOAL_CLOCK` messages on the bus.
+    Bus,
+}
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// Robot id: channels are SHOAL_*_<ID>.
+    #[arg(long)]
+    pub id: i32,
+    /// Backend URL: sim://?robot=N[&advance=self], serial:///dev/ttyUSB0?baud=115200,
+    /// replay://FILE.lcmlog?robot=N.
+    #[arg(long)]
+    pub backend: String,
+    /// LCM URL of the bus.
+    #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
+    pub lcm_url: String,
+    /// Time source of the driver.
+    #[arg(long, value_enum, default_value_t = ClockArg::Wall)]
+    pub clock: ClockArg,
+    /// Loop rate with --clock wall, Hz (the controller runs at 50 Hz within it).
+    #[arg(long, default_value_t = 100.0)]
+    pub step_hz: f64,
+    /// Failsafe timeout: thrusters to zero without a fresh setpoint for this long, ms.
+    #[arg(long, default_value_t = 300)]
+    pub setpoint_timeout_ms: i64,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(implied) = backend::implied_robot_id(&args.backend) {
+        if implied != args.id {
+            tracing::warn!(
+                id = args.id,
+                backend_robot = implied,
+                "--id differs from the robot the backend URL names; publishing as --id"
+            );
+        }
+    }
+    anyhow::ensure!(
+        args.step_hz.is_finite() && args.step_hz > 0.0 && args.step_hz <= 10_000.0,
+        "--step-hz must be in (0, 10000]"
+    );
+    let mut config = DriverConfig::new(args.id);
+    config.setpoint_timeout_us = args.setpoint_timeout_ms.saturating_mul(1000);
+    let backend = backend::open(&args.backend)?;
+    let driver = RobotDriver::new(backend, config).context("configuring the robot driver")?;
+    let lcm = Arc::new(
+        Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
+    );
+    let deadline = match args.duration_s {
+        Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
+        Some(_) => anyhow::bail!("--duration-s must be a non-negative number"),
+        None => None,
+    };
+    tracing::info!(id = args.id, backend = %args.backend, lcm = %args.lcm_url, clock = ?args.clock, "robot driver running");
+    match args.clock {
+        ClockArg::Bus => {
+            let node = DriverNode::new(driver, TimeSource::BusClock);
+            let handle = bus::node::spawn_node(Arc::clone(&lcm), Box::new(node))?;
+            while !handle.is_finished() && deadline.is_none_or(|d| Instant::now() < d) {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let stats = handle.stop()?;
+            tracing::info!(?stats, "robot driver stopped");
+        }
+        ClockArg::Wall => {
+            run_wall_clock(&lcm, driver, &SystemClock, args.step_hz, deadline)?;
+        }
+    }
+    Ok(())
+}
+
+/// The wall-clock loop: drain setpoints, step the driver at `clock`'s time, publish, sleep.
+fn run_wall_clock<B: hal::Backend>(
+    lcm: &Lcm,
+    driver: RobotDriver<B>,
+    clock: &dyn Clock,
+    step_hz: f64,
+    deadline: Option<Instant>,
+) -> anyhow::Result<()> {
+    let mut node = DriverNode::new(driver, TimeSource::External);
+    let subs = node
+        .subscriptions()
+        .iter()
+        .map(|regex| lcm.subscribe_raw(regex, 256))
+        .collect::<Result<Vec<_>, _>>()?;
+    let period = Duration::from_secs_f64(1.0 / step_hz);
+    let mut out = Outbox::new();
+    let mut next = Instant::now();
+    let mut publish_errors = 0u64;
+    while deadline.is_none_or(|d| Instant::now() < d) {
+        for sub in &subs {
+            for m in sub.try_iter() {
+                node.on_message(&m.channel, &m.msg, &mut out);
+            }
+        }
+        node.step(clock.now_utime(), &mut out);
+        for (channel, data) in out.drain() {
+            if let Err(e) = lcm.publish_raw(&channel, &data) {
+                publish_errors += 1;
+                tracing::warn!(channel, error = %e, "publish failed");
+            }
+        }
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else {
+            next = now; // overran: do not try to catch up with a burst
+        }
+    }
+    let c = node.driver().counters();
+    tracing::info!(control_ticks = c.control_ticks, setpoints = c.setpoints_accepted, failsafe_entries = c.failsafe_entries, publish_errors, "robot driver stopped");
+    Ok(())
+}
