@@ -36,6 +36,21 @@ fn ind(n: usize) -> String {
     "    ".repeat(n)
 }
 
+/// `{pad}{head}(args){tail}` on one line when it fits in 100 columns, else one argument per
+/// line (as rustfmt lays calls out).
+fn call(pad: &str, head: &str, args: &[String], tail: &str) -> String {
+    let one = format!("{pad}{head}({}){tail}\n", args.join(", "));
+    if one.chars().count() <= 101 {
+        return one;
+    }
+    let mut s = format!("{pad}{head}(\n");
+    for a in args {
+        s.push_str(&format!("{pad}    {a},\n"));
+    }
+    s.push_str(&format!("{pad}){tail}\n"));
+    s
+}
+
 impl MemberCode<'_> {
     fn k(&self) -> usize {
         self.member.dims.len()
@@ -185,10 +200,15 @@ impl MemberCode<'_> {
             return;
         }
         if self.fixed(j).is_none() {
-            out.push_str(&format!(
-                "{pad}{rt}::runtime::check_len({:?}, {}, {expr}.len())?;\n",
-                self.err_name,
-                self.len_expr(j, true)
+            out.push_str(&call(
+                &pad,
+                &format!("{rt}::runtime::check_len"),
+                &[
+                    format!("{:?}", self.err_name),
+                    self.len_expr(j, true),
+                    format!("{expr}.len()"),
+                ],
+                "?;",
             ));
         }
         if self.bulk(j) {
@@ -280,10 +300,11 @@ impl MemberCode<'_> {
         let mut s = String::from("{\n");
         let var = self.fixed(j).is_none();
         if var {
-            s.push_str(&format!(
-                "{p1}let {n} = r.check_count({err}, {}, {})?;\n",
-                self.len_expr(j, false),
-                self.row_bytes(j)
+            s.push_str(&call(
+                &p1,
+                &format!("let {n} = r.check_count"),
+                &[err.clone(), self.len_expr(j, false), self.row_bytes(j)],
+                "?;",
             ));
         }
         if self.bulk(j) {

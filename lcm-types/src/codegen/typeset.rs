@@ -208,47 +208,65 @@ fn check_infinite_recursion(
     structs: &[StructDef],
     edges: &[Vec<(usize, bool, Pos)>],
 ) -> Result<()> {
-    // 0 = unvisited, 1 = on the stack, 2 = done.
+    // 0 = unvisited, 1 = on the stack, 2 = done. `stack` holds (node, edge index taken).
     fn visit(
         i: usize,
         edges: &[Vec<(usize, bool, Pos)>],
         state: &mut [u8],
-        stack: &mut Vec<(usize, Pos)>,
-    ) -> Option<(usize, Pos)> {
+        stack: &mut Vec<(usize, usize)>,
+    ) -> Option<Vec<(usize, usize)>> {
         state[i] = 1;
-        for &(j, var, pos) in &edges[i] {
+        for (k, &(j, var, _)) in edges[i].iter().enumerate() {
             if var {
                 continue;
             }
+            stack.push((i, k));
             if state[j] == 1 {
-                return Some((i, pos));
+                let from = stack.iter().position(|&(n, _)| n == j).unwrap_or(0);
+                return Some(stack[from..].to_vec());
             }
             if state[j] == 0 {
-                stack.push((i, pos));
-                if let Some(hit) = visit(j, edges, state, stack) {
-                    return Some(hit);
+                if let Some(cycle) = visit(j, edges, state, stack) {
+                    return Some(cycle);
                 }
-                stack.pop();
             }
+            stack.pop();
         }
         state[i] = 2;
         None
     }
     let mut state = vec![0u8; structs.len()];
     for i in 0..structs.len() {
-        if state[i] == 0 {
-            if let Some((k, pos)) = visit(i, edges, &mut state, &mut Vec::new()) {
-                let s = &structs[k];
-                return Err(Error::at(
-                    &s.file,
-                    pos,
-                    format!(
-                        "{} contains itself through this member without a variable-length array, so it would have infinite size",
-                        s.full_name()
-                    ),
-                ));
-            }
+        if state[i] != 0 {
+            continue;
         }
+        let Some(cycle) = visit(i, edges, &mut state, &mut Vec::new()) else {
+            continue;
+        };
+        let (start, first_edge) = cycle[0];
+        let s = &structs[start];
+        let via: Vec<String> = cycle
+            .iter()
+            .map(|&(n, k)| {
+                let target = edges[n][k].0;
+                let member = structs[n]
+                    .members
+                    .iter()
+                    .filter(|m| matches!(m.ty, TypeRef::Struct(_)))
+                    .nth(k)
+                    .map_or("?", |m| m.name.as_str());
+                format!("{member} ({})", structs[target].full_name())
+            })
+            .collect();
+        return Err(Error::at(
+            &s.file,
+            edges[start][first_edge].2,
+            format!(
+                "{} contains itself via {} without a variable-length array, so it would have infinite size",
+                s.full_name(),
+                via.join(" -> ")
+            ),
+        ));
     }
     Ok(())
 }
