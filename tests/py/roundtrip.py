@@ -43,9 +43,9 @@ class Peer:
     def cls(self, type_name):
         c = self.classes.get(type_name)
         if c is None:
-            pkg, _, name = type_name.rpartition(".")
-            module = importlib.import_module(pkg if pkg else name)
-            c = getattr(module, name)
+            # lcm-gen writes one module per type: package path + short name.
+            module = importlib.import_module(type_name)
+            c = getattr(module, type_name.rpartition(".")[2])
             self.classes[type_name] = c
         return c
 

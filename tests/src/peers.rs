@@ -211,46 +211,75 @@ pub fn run(cmd: &mut Command) -> Result<Output> {
     Ok(out)
 }
 
+/// Runs lcm-gen once per schema file with the given back-end arguments. One file at a time
+/// because lcm-gen 1.3.1 carries the package of one file over to the next file of the same
+/// invocation when that one has no `package` line (`nopkg_t` would become `lcmtest2.nopkg_t`).
+fn lcm_gen_each(schemas: &[PathBuf], args: &[&std::ffi::OsStr]) -> Result<()> {
+    let lcm_gen = lcm_gen()?;
+    for schema in schemas {
+        run(Command::new(&lcm_gen).args(args).arg(schema))?;
+    }
+    Ok(())
+}
+
 /// `lcm-gen -c --c-no-pubsub` into `out` (.c and .h side by side). Without pub/sub the code
 /// needs only the liblcm headers, not `-llcm`.
 pub fn lcm_gen_c(schemas: &[PathBuf], out: &Path) -> Result<()> {
-    let mut cmd = Command::new(lcm_gen()?);
-    cmd.args(["-c", "--c-no-pubsub", "--c-cpath"])
-        .arg(out)
-        .arg("--c-hpath")
-        .arg(out)
-        .args(schemas);
-    run(&mut cmd).map(drop)
+    lcm_gen_each(
+        schemas,
+        &[
+            "-c".as_ref(),
+            "--c-no-pubsub".as_ref(),
+            "--c-cpath".as_ref(),
+            out.as_os_str(),
+            "--c-hpath".as_ref(),
+            out.as_os_str(),
+        ],
+    )
 }
 
 /// `lcm-gen --python` into `out` (one package directory per LCM package).
 pub fn lcm_gen_python(schemas: &[PathBuf], out: &Path) -> Result<()> {
-    let mut cmd = Command::new(lcm_gen()?);
-    cmd.args(["--python", "--ppath"]).arg(out).args(schemas);
-    run(&mut cmd).map(drop)
+    lcm_gen_each(
+        schemas,
+        &["--python".as_ref(), "--ppath".as_ref(), out.as_os_str()],
+    )
 }
 
 /// `lcm-gen --java` into `out`.
 pub fn lcm_gen_java(schemas: &[PathBuf], out: &Path) -> Result<()> {
-    let mut cmd = Command::new(lcm_gen()?);
-    cmd.args(["--java", "--jpath"]).arg(out).args(schemas);
-    run(&mut cmd).map(drop)
+    lcm_gen_each(
+        schemas,
+        &["--java".as_ref(), "--jpath".as_ref(), out.as_os_str()],
+    )
 }
 
-/// Compiles C `sources` into the executable `exe` with `gcc -O1 -Wall` and the given include
-/// directories (liblcm's headers are found on the default path).
-pub fn compile_c(sources: &[PathBuf], include_dirs: &[&Path], exe: &Path) -> Result<()> {
-    let mut cmd = Command::new(gcc()?);
-    cmd.args(["-std=gnu99", "-O1", "-Wall", "-o"]).arg(exe);
-    for dir in include_dirs {
-        cmd.arg("-I").arg(dir);
-    }
-    cmd.args(sources);
+fn gcc_command(include_dirs: &[&Path]) -> Result<Command> {
     if !Path::new("/usr/include/lcm/lcm_coretypes.h").is_file() {
         return Err(PeerError::new(format!(
             "liblcm headers (lcm/lcm_coretypes.h) not installed (Debian package liblcm-dev); {SETUP_HINT}"
         )));
     }
+    let mut cmd = Command::new(gcc()?);
+    cmd.args(["-std=gnu99", "-O1", "-Wall"]);
+    for dir in include_dirs {
+        cmd.arg("-I").arg(dir);
+    }
+    Ok(cmd)
+}
+
+/// Compiles one C file into the object `obj` (`gcc -c`), with the given include directories
+/// (liblcm's headers are found on the default path).
+pub fn compile_c_object(source: &Path, include_dirs: &[&Path], obj: &Path) -> Result<()> {
+    let mut cmd = gcc_command(include_dirs)?;
+    cmd.arg("-c").arg(source).arg("-o").arg(obj);
+    run(&mut cmd).map(drop)
+}
+
+/// Compiles and links C sources and objects into the executable `exe`.
+pub fn compile_c(inputs: &[PathBuf], include_dirs: &[&Path], exe: &Path) -> Result<()> {
+    let mut cmd = gcc_command(include_dirs)?;
+    cmd.arg("-o").arg(exe).args(inputs);
     run(&mut cmd).map(drop)
 }
 
