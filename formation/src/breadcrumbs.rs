@@ -25,7 +25,11 @@ use nalgebra::{RealField, Vector2};
 /// assert!((p - Vector2::new(0.0, 1.5)).norm() < 1e-12); // around the corner, not across it
 /// assert!(point_behind(&head, crumbs, 5.0).is_none());
 /// ```
-pub fn point_behind<T, I>(head_m: &Vector2<T>, crumbs_newest_first: I, arc_m: T) -> Option<Vector2<T>>
+pub fn point_behind<T, I>(
+    head_m: &Vector2<T>,
+    crumbs_newest_first: I,
+    arc_m: T,
+) -> Option<Vector2<T>>
 where
     T: RealField + Copy,
     I: IntoIterator<Item = Vector2<T>>,
@@ -165,7 +169,11 @@ impl Trail {
     }
 
     /// Project `point_m` on the trail that ends at `head_m`; `None` for an empty trail.
-    pub fn project(&self, head_m: &Vector2<f64>, point_m: &Vector2<f64>) -> Option<TrailProjection> {
+    pub fn project(
+        &self,
+        head_m: &Vector2<f64>,
+        point_m: &Vector2<f64>,
+    ) -> Option<TrailProjection> {
         if self.crumbs.is_empty() {
             return None;
         }
@@ -179,7 +187,8 @@ impl Trail {
 
     fn prune(&mut self) {
         while self.crumbs.len() > 2 && self.length_m > self.max_length_m {
-            let (Some(a), Some(b)) = (self.crumbs.front().copied(), self.crumbs.get(1).copied()) else {
+            let (Some(a), Some(b)) = (self.crumbs.front().copied(), self.crumbs.get(1).copied())
+            else {
                 break;
             };
             let first = (b - a).norm();
@@ -216,9 +225,15 @@ mod tests {
         let mut t = Trail::new(0.1, 10.0);
         t.record(Vector2::new(f64::NAN, 0.0));
         assert!(t.is_empty());
-        t.seed([Vector2::new(0.0, 0.0), Vector2::new(0.0, 0.0), Vector2::new(1.0, 0.0)]);
+        t.seed([
+            Vector2::new(0.0, 0.0),
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 0.0),
+        ]);
         assert_eq!(t.len(), 2);
-        let pr = t.project(&Vector2::new(2.0, 0.0), &Vector2::new(0.5, 0.3)).unwrap();
+        let pr = t
+            .project(&Vector2::new(2.0, 0.0), &Vector2::new(0.5, 0.3))
+            .unwrap();
         assert!((pr.arc_behind_head_m - 1.5).abs() < 1e-12);
         assert!((pr.cross_track_m - 0.3).abs() < 1e-12);
     }

@@ -121,7 +121,10 @@ impl FormationConfig {
             ("default_goal_tolerance_m", self.default_goal_tolerance_m),
             ("path_timeout_s", self.path_timeout_s),
             ("max_clock_jump_s", self.max_clock_jump_s),
-            ("heading_min_displacement_m", self.heading_min_displacement_m),
+            (
+                "heading_min_displacement_m",
+                self.heading_min_displacement_m,
+            ),
             ("mode.switch_distance_m", self.mode.switch_distance_m),
             ("mode.clear_time_s", self.mode.clear_time_s),
             ("mode.forming_tolerance_m", self.mode.forming_tolerance_m),
@@ -129,11 +132,16 @@ impl FormationConfig {
             ("faults.stall_distance_m", self.faults.stall_distance_m),
             ("faults.stall_time_s", self.faults.stall_time_s),
             ("faults.target_tolerance_m", self.faults.target_tolerance_m),
-            ("faults.heartbeat_timeout_s", self.faults.heartbeat_timeout_s),
+            (
+                "faults.heartbeat_timeout_s",
+                self.faults.heartbeat_timeout_s,
+            ),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::InvalidConfig(format!("{name} must be finite and > 0, got {v}")));
+                return Err(Error::InvalidConfig(format!(
+                    "{name} must be finite and > 0, got {v}"
+                )));
             }
         }
         let non_negative = [
@@ -143,10 +151,13 @@ impl FormationConfig {
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidConfig(format!("{name} must be finite and >= 0, got {v}")));
+                return Err(Error::InvalidConfig(format!(
+                    "{name} must be finite and >= 0, got {v}"
+                )));
             }
         }
-        if !(self.vl_crawl_error_m.is_finite() && self.vl_crawl_error_m > self.vl_slowdown_error_m) {
+        if !(self.vl_crawl_error_m.is_finite() && self.vl_crawl_error_m > self.vl_slowdown_error_m)
+        {
             return Err(Error::InvalidConfig(format!(
                 "vl_crawl_error_m ({}) must exceed vl_slowdown_error_m ({})",
                 self.vl_crawl_error_m, self.vl_slowdown_error_m
@@ -221,7 +232,10 @@ mod tests {
             "no_such_key = 1",
             "[shape]\nkind = \"v\"\ncount = 3\narm_angle_rad = 3.0\nspacing_m = 1.0",
         ] {
-            assert!(FormationConfig::from_toml_str(bad).is_err(), "accepted {bad}");
+            assert!(
+                FormationConfig::from_toml_str(bad).is_err(),
+                "accepted {bad}"
+            );
         }
     }
 }

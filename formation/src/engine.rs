@@ -16,7 +16,9 @@ use nalgebra::Vector2;
 use crate::breadcrumbs::Trail;
 use crate::config::FormationConfig;
 use crate::error::Result;
-use crate::faults::{Duty, Excuse, HeartbeatEvent, HeartbeatMonitor, MotionMonitor, FAULT_HEARTBEAT, FAULT_MOTION};
+use crate::faults::{
+    Duty, Excuse, HeartbeatEvent, HeartbeatMonitor, MotionMonitor, FAULT_HEARTBEAT, FAULT_MOTION,
+};
 use crate::geometry::{centroid, slot_target, HeadingEstimator, Slot};
 use crate::metrics::{line_error, v_error, RobotMetrics};
 use crate::mode::{obstacle_near, Mode, ModeInputs, ModeMachine, Obstacle, Ranks, ReleaseSchedule};
@@ -217,7 +219,13 @@ impl FormationEngine {
     }
 
     /// A robot's pose (callers have checked that the values are finite).
-    pub fn observe_pose(&mut self, robot_id: i32, utime: i64, position_m: Vector2<f64>, heading_rad: f64) {
+    pub fn observe_pose(
+        &mut self,
+        robot_id: i32,
+        utime: i64,
+        position_m: Vector2<f64>,
+        heading_rad: f64,
+    ) {
         if !self.in_team(robot_id) {
             return;
         }
@@ -244,8 +252,15 @@ impl FormationEngine {
 
     /// An obstacle report (ids are the feed's stable obstacle ids); returns true when the
     /// obstacle is new.
-    pub fn observe_obstacle(&mut self, obstacle_id: i32, center_m: Vector2<f64>, radius_m: f64) -> bool {
-        self.obstacles.insert(obstacle_id, Obstacle { center_m, radius_m }).is_none()
+    pub fn observe_obstacle(
+        &mut self,
+        obstacle_id: i32,
+        center_m: Vector2<f64>,
+        radius_m: f64,
+    ) -> bool {
+        self.obstacles
+            .insert(obstacle_id, Obstacle { center_m, radius_m })
+            .is_none()
     }
 
     /// A new path from the planner (replaces the previous one).
@@ -260,7 +275,10 @@ impl FormationEngine {
         } else {
             self.cfg.default_goal_tolerance_m
         };
-        self.goal = Some(GoalInfo { tolerance_m, ..goal });
+        self.goal = Some(GoalInfo {
+            tolerance_m,
+            ..goal
+        });
     }
 
     /// The current mode (FORMING before the formation has started).
@@ -278,14 +296,19 @@ impl FormationEngine {
         let lines = matches!(self.mode(), Mode::Line)
             || (self.mode() == Mode::Done && self.driver == Driver::Real);
         if lines {
-            self.ranks.as_ref().and_then(|r| r.healthy().first().copied())
+            self.ranks
+                .as_ref()
+                .and_then(|r| r.healthy().first().copied())
         } else {
             None
         }
     }
 
     fn positions(&self) -> BTreeMap<i32, Vector2<f64>> {
-        self.robots.iter().map(|(&id, r)| (id, r.position_m)).collect()
+        self.robots
+            .iter()
+            .map(|(&id, r)| (id, r.position_m))
+            .collect()
     }
 
     fn path_is_fresh(&self, now: i64) -> Option<&PlanInfo> {
@@ -307,7 +330,11 @@ impl FormationEngine {
         if ids.is_empty() || !ids.iter().all(|id| self.robots.contains_key(id)) {
             return;
         }
-        let pos: Vec<Vector2<f64>> = ids.iter().filter_map(|id| self.robots.get(id)).map(|r| r.position_m).collect();
+        let pos: Vec<Vector2<f64>> = ids
+            .iter()
+            .filter_map(|id| self.robots.get(id))
+            .map(|r| r.position_m)
+            .collect();
         let Some(c) = centroid(&pos) else { return };
         // Initial heading: toward the first path point ahead, else toward the goal.
         let aim = self
@@ -328,7 +355,11 @@ impl FormationEngine {
         };
         let n = slots.len().min(ids.len());
         if n < ids.len() {
-            tracing::warn!(slots = slots.len(), robots = ids.len(), "more robots than slots; extra robots left out");
+            tracing::warn!(
+                slots = slots.len(),
+                robots = ids.len(),
+                "more robots than slots; extra robots left out"
+            );
         }
         let team: Vec<i32> = ids.into_iter().take(n).collect();
         // Place the virtual leader so the slots' centroid sits on the team's centroid.
@@ -410,13 +441,23 @@ impl FormationEngine {
             Mode::Done => Some(Excuse::Done),
             _ => None,
         };
-        let healthy: Vec<i32> = self.ranks.as_ref().map(|r| r.healthy().to_vec()).unwrap_or_default();
-        let all: Vec<i32> = self.ranks.as_ref().map(|r| r.all().collect()).unwrap_or_default();
+        let healthy: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.healthy().to_vec())
+            .unwrap_or_default();
+        let all: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.all().collect())
+            .unwrap_or_default();
         let faults = self.cfg.faults;
         let mut newly_faulty = Vec::new();
         for &id in &all {
             let commanded = self.last_commands.get(&id).map(|c| c.target_m());
-            let Some(r) = self.robots.get_mut(&id) else { continue };
+            let Some(r) = self.robots.get_mut(&id) else {
+                continue;
+            };
             match r.heartbeat.evaluate(now, &faults) {
                 Some(HeartbeatEvent::Lost) => {
                     self.reason = format!("robot {id}: heartbeat lost");
@@ -446,9 +487,14 @@ impl FormationEngine {
         }
         for id in newly_faulty {
             let was_leader = Some(id) == leader;
-            let Some(ranks) = self.ranks.as_mut() else { break };
+            let Some(ranks) = self.ranks.as_mut() else {
+                break;
+            };
             ranks.mark_faulty(id);
-            let pos = self.robots.get(&id).map_or_else(Vector2::zeros, |r| r.position_m);
+            let pos = self
+                .robots
+                .get(&id)
+                .map_or_else(Vector2::zeros, |r| r.position_m);
             self.holds.insert(id, pos);
             let new_leader = ranks.healthy().first().copied();
             if was_leader {
@@ -476,7 +522,13 @@ impl FormationEngine {
     fn healthy_positions(&self) -> Vec<Vector2<f64>> {
         self.ranks
             .as_ref()
-            .map(|r| r.healthy().iter().filter_map(|id| self.robots.get(id)).map(|s| s.position_m).collect())
+            .map(|r| {
+                r.healthy()
+                    .iter()
+                    .filter_map(|id| self.robots.get(id))
+                    .map(|s| s.position_m)
+                    .collect()
+            })
             .unwrap_or_default()
     }
 
@@ -492,7 +544,11 @@ impl FormationEngine {
             Some(g) => {
                 let d = g.position_m - from_m;
                 let n = d.norm();
-                let end = if n > look { from_m + d * (look / n) } else { g.position_m };
+                let end = if n > look {
+                    from_m + d * (look / n)
+                } else {
+                    g.position_m
+                };
                 vec![*from_m, end]
             }
             None => vec![*from_m],
@@ -500,12 +556,15 @@ impl FormationEngine {
     }
 
     fn formed(&self) -> bool {
-        let Some(ranks) = &self.ranks else { return false };
+        let Some(ranks) = &self.ranks else {
+            return false;
+        };
         let alpha = self.heading.heading_rad();
         ranks.healthy().iter().enumerate().all(|(k, id)| {
             match (self.slots.get(k), self.robots.get(id)) {
                 (Some(s), Some(r)) => {
-                    (slot_target(&self.vl_m, s, alpha) - r.position_m).norm() <= self.cfg.mode.forming_tolerance_m
+                    (slot_target(&self.vl_m, s, alpha) - r.position_m).norm()
+                        <= self.cfg.mode.forming_tolerance_m
                 }
                 _ => true,
             }
@@ -526,7 +585,9 @@ impl FormationEngine {
             &ahead,
             self.cfg.mode.switch_distance_m,
         );
-        let at_goal = self.goal.is_some_and(|g| (anchor - g.position_m).norm() <= g.tolerance_m);
+        let at_goal = self
+            .goal
+            .is_some_and(|g| (anchor - g.position_m).norm() <= g.tolerance_m);
         let formed = self.formed();
         if self.vl_paused && formed {
             self.vl_paused = false;
@@ -555,10 +616,14 @@ impl FormationEngine {
 
     fn enter_line(&mut self) {
         self.driver = Driver::Real;
-        let Some(ranks) = self.ranks.clone() else { return };
+        let Some(ranks) = self.ranks.clone() else {
+            return;
+        };
         let positions = self.positions();
         let healthy = ranks.healthy();
-        let Some(&leader) = healthy.first() else { return };
+        let Some(&leader) = healthy.first() else {
+            return;
+        };
         // Seed each predecessor's trail with the segment from its follower to it: a follower
         // first closes up straight behind its predecessor, then follows its track.
         for w in healthy.windows(2) {
@@ -589,7 +654,8 @@ impl FormationEngine {
             .and_then(|r| r.healthy().first())
             .and_then(|l| self.robots.get(l))
             .map_or(self.heading.heading_rad(), |r| r.heading_rad);
-        let offsets: Vec<Vector2<f64>> = self.slots.iter().map(|s| s.offset_in_leader_m()).collect();
+        let offsets: Vec<Vector2<f64>> =
+            self.slots.iter().map(|s| s.offset_in_leader_m()).collect();
         let oc = centroid(&offsets).unwrap_or_else(Vector2::zeros);
         let (s, co) = alpha.sin_cos();
         self.vl_m = c - Vector2::new(co * oc.x - s * oc.y, s * oc.x + co * oc.y);
@@ -623,7 +689,8 @@ impl FormationEngine {
         let frac = if e <= c.vl_slowdown_error_m {
             1.0
         } else {
-            let x = ((e - c.vl_slowdown_error_m) / (c.vl_crawl_error_m - c.vl_slowdown_error_m)).clamp(0.0, 1.0);
+            let x = ((e - c.vl_slowdown_error_m) / (c.vl_crawl_error_m - c.vl_slowdown_error_m))
+                .clamp(0.0, 1.0);
             1.0 - x * (1.0 - c.vl_min_speed_fraction)
         };
         let step = c.vl_speed_m_s * frac * dt_s;
@@ -639,19 +706,24 @@ impl FormationEngine {
     fn compute_commands(&mut self) -> (BTreeMap<i32, Vector2<f64>>, BTreeMap<i32, Command>) {
         let mut targets = BTreeMap::new();
         let mut commands = BTreeMap::new();
-        let Some(ranks) = self.ranks.clone() else { return (targets, commands) };
+        let Some(ranks) = self.ranks.clone() else {
+            return (targets, commands);
+        };
         let positions = self.positions();
         let leader = self.real_leader();
         let alpha = self.heading.heading_rad();
         let spacing = self.cfg.line_spacing_m;
         let line_like = leader.is_some();
         if line_like && self.mode() == Mode::Line {
-            self.release.update(&ranks, &positions, self.cfg.mode.release_distance_m);
+            self.release
+                .update(&ranks, &positions, self.cfg.mode.release_distance_m);
         }
         // Desired formation targets, and whether the robot must hold.
         let mut desired: BTreeMap<i32, (Option<Vector2<f64>>, f64)> = BTreeMap::new();
         for (k, &id) in ranks.healthy().iter().enumerate() {
-            let Some(me) = positions.get(&id) else { continue };
+            let Some(me) = positions.get(&id) else {
+                continue;
+            };
             if line_like {
                 if Some(id) == leader {
                     targets.insert(id, *me);
@@ -662,7 +734,11 @@ impl FormationEngine {
                     let pr = self.robots.get(&p)?;
                     let t = pr.trail.point_behind(&pr.position_m, spacing)?;
                     let d = pr.position_m - t;
-                    let h = if d.norm() > 1e-6 { d.y.atan2(d.x) } else { pr.heading_rad };
+                    let h = if d.norm() > 1e-6 {
+                        d.y.atan2(d.x)
+                    } else {
+                        pr.heading_rad
+                    };
                     Some((t, h))
                 });
                 let released = self.release.is_released(id);
@@ -673,7 +749,10 @@ impl FormationEngine {
                     }
                     None => {
                         targets.insert(id, *me);
-                        desired.insert(id, (None, self.robots.get(&id).map_or(0.0, |r| r.heading_rad)));
+                        desired.insert(
+                            id,
+                            (None, self.robots.get(&id).map_or(0.0, |r| r.heading_rad)),
+                        );
                     }
                 }
             } else if let Some(s) = self.slots.get(k) {
@@ -691,14 +770,19 @@ impl FormationEngine {
             .faulty()
             .iter()
             .filter_map(|id| positions.get(id))
-            .map(|p| Disk { center_m: *p, radius_m: sep })
+            .map(|p| Disk {
+                center_m: *p,
+                radius_m: sep,
+            })
             .collect();
         disks.extend(self.obstacles.values().map(|o| Disk {
             center_m: o.center_m,
             radius_m: o.radius_m.max(0.0) + 0.5 * sep,
         }));
         for (&id, &(want, heading)) in &desired {
-            let Some(me) = positions.get(&id).copied() else { continue };
+            let Some(me) = positions.get(&id).copied() else {
+                continue;
+            };
             let Some(want) = want else {
                 let at = *self.holds.entry(id).or_insert(me);
                 commands.insert(id, Command::Hold { at_m: at });
@@ -715,7 +799,11 @@ impl FormationEngine {
             }
             self.holds.remove(&id);
             let travel = sp - me;
-            let heading_rad = if travel.norm() > 0.5 { travel.y.atan2(travel.x) } else { heading };
+            let heading_rad = if travel.norm() > 0.5 {
+                travel.y.atan2(travel.x)
+            } else {
+                heading
+            };
             commands.insert(
                 id,
                 Command::Position {
@@ -735,7 +823,9 @@ impl FormationEngine {
     }
 
     fn record_metrics(&mut self, targets: &BTreeMap<i32, Vector2<f64>>) {
-        let Some(ranks) = self.ranks.clone() else { return };
+        let Some(ranks) = self.ranks.clone() else {
+            return;
+        };
         let mode = self.mode();
         let alpha = self.heading.heading_rad();
         let leader_track = self
@@ -744,7 +834,9 @@ impl FormationEngine {
             .map(|r| self.leader_track.polyline_from(&r.position_m))
             .unwrap_or_default();
         for (k, &id) in ranks.healthy().iter().enumerate() {
-            let Some(me) = self.robots.get(&id).map(|r| r.position_m) else { continue };
+            let Some(me) = self.robots.get(&id).map(|r| r.position_m) else {
+                continue;
+            };
             let m = self.metrics.entry(id).or_default();
             match mode {
                 Mode::V if !self.vl_paused => {
@@ -754,7 +846,13 @@ impl FormationEngine {
                 }
                 Mode::Line if self.release.is_released(id) && targets.contains_key(&id) => {
                     if let Some(pred) = ranks.predecessor_of(id).and_then(|p| self.robots.get(&p)) {
-                        if let Some(e) = line_error(&me, &pred.position_m, &pred.trail, self.cfg.line_spacing_m, &leader_track) {
+                        if let Some(e) = line_error(
+                            &me,
+                            &pred.position_m,
+                            &pred.trail,
+                            self.cfg.line_spacing_m,
+                            &leader_track,
+                        ) {
                             m.push_line(&e);
                         }
                     }
@@ -765,7 +863,11 @@ impl FormationEngine {
     }
 
     fn snapshot(&self, now: i64, targets: &BTreeMap<i32, Vector2<f64>>) -> Snapshot {
-        let ranks: Vec<i32> = self.ranks.as_ref().map(|r| r.all().collect()).unwrap_or_default();
+        let ranks: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.all().collect())
+            .unwrap_or_default();
         let leader = self.real_leader();
         let (vl, vh) = match leader.and_then(|l| self.robots.get(&l)) {
             Some(r) => (r.position_m, r.heading_rad),
@@ -775,7 +877,10 @@ impl FormationEngine {
         let mut e = Vec::with_capacity(ranks.len());
         let mut f = Vec::with_capacity(ranks.len());
         for id in &ranks {
-            let pos = self.robots.get(id).map_or_else(Vector2::zeros, |r| r.position_m);
+            let pos = self
+                .robots
+                .get(id)
+                .map_or_else(Vector2::zeros, |r| r.position_m);
             let tgt = targets.get(id).copied().unwrap_or(pos);
             t.push(tgt);
             e.push((tgt - pos).norm());

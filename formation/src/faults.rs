@@ -173,7 +173,10 @@ impl MotionMonitor {
     /// Advance the state machine at tick time `now_utime`; returns `true` exactly once, when the
     /// robot is declared faulty.
     pub fn evaluate(&mut self, now_utime: i64, duty: &Duty, cfg: &FaultConfig) -> bool {
-        if matches!(self.state, MotionState::Faulty { .. } | MotionState::Unknown) {
+        if matches!(
+            self.state,
+            MotionState::Faulty { .. } | MotionState::Unknown
+        ) {
             return false;
         }
         let excuse = match *duty {
@@ -229,7 +232,10 @@ impl MotionMonitor {
 
     /// Give the robot a fresh `T` (e.g. when its role changes).
     pub fn grant_grace(&mut self) {
-        if !matches!(self.state, MotionState::Faulty { .. } | MotionState::Unknown) {
+        if !matches!(
+            self.state,
+            MotionState::Faulty { .. } | MotionState::Unknown
+        ) {
             self.anchor_m = Some(self.last_position_m);
             self.anchor_utime = self.last_pose_utime;
             self.target_ref_m = None;
@@ -323,7 +329,7 @@ mod tests {
             }
         }
         let d = declared.expect("never declared");
-        assert!(d >= 2 * S + 5 * S && d <= 2 * S + 5 * S + S / 10, "{d}");
+        assert!((7 * S..=7 * S + S / 10).contains(&d), "{d}");
         assert!(m.is_faulty());
     }
 
@@ -335,7 +341,11 @@ mod tests {
         for k in 0..100 {
             let t = k * S / 10;
             m.observe(t, Vector2::zeros(), &cfg);
-            let excuse = if t < 8 * S { Some(Excuse::PlannerWaiting) } else { None };
+            let excuse = if t < 8 * S {
+                Some(Excuse::PlannerWaiting)
+            } else {
+                None
+            };
             let f = m.evaluate(t, &Duty::Leader { excuse }, &cfg);
             // Excused until 8 s, so no fault before 8 + 5 = 13 s (the loop ends at 9.9 s).
             assert!(!f, "false alarm at {t}");
@@ -379,7 +389,7 @@ mod tests {
         }
         let d = declared.expect("never declared");
         // The target leaves the epsilon ball at 3.2 s; fault within [T, T + one tick] after that.
-        assert!(d >= 8 * S && d <= 8 * S + 3 * S / 10, "{d}");
+        assert!((8 * S..=8 * S + 3 * S / 10).contains(&d), "{d}");
     }
 
     #[test]

@@ -325,7 +325,11 @@ impl Shape {
     /// let s = Shape::InitialPositions.slots_for(&p, 0.0).unwrap();
     /// assert!((s[0].angle_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     /// ```
-    pub fn slots_for(&self, positions_m: &[Vector2<f64>], heading_rad: f64) -> Result<Vec<Slot<f64>>> {
+    pub fn slots_for(
+        &self,
+        positions_m: &[Vector2<f64>],
+        heading_rad: f64,
+    ) -> Result<Vec<Slot<f64>>> {
         match self {
             Shape::InitialPositions => {
                 if positions_m.is_empty() {
@@ -494,14 +498,8 @@ mod tests {
         let offsets: Vec<_> = slots.iter().map(|s| s.offset_in_leader_m()).collect();
         assert!(centroid(&offsets).unwrap().norm() < 1e-9);
         // Robots 1 and 2 mirror each other, as do 3 and 4.
-        assert!(close(
-            offsets[1],
-            Vector2::new(offsets[2].x, -offsets[2].y)
-        ));
-        assert!(close(
-            offsets[3],
-            Vector2::new(offsets[4].x, -offsets[4].y)
-        ));
+        assert!(close(offsets[1], Vector2::new(offsets[2].x, -offsets[2].y)));
+        assert!(close(offsets[3], Vector2::new(offsets[4].x, -offsets[4].y)));
         // Neighbours along the left arm are `spacing` apart.
         assert!(((offsets[3] - offsets[1]).norm() - 1.2).abs() < 1e-9);
         assert!(((offsets[1] - offsets[0]).norm() - 1.2).abs() < 1e-9);
@@ -576,7 +574,10 @@ mod tests {
             let a = k as f64 * 0.7;
             let w = wrap_angle(a);
             assert!(w > -PI && w <= PI + 1e-12);
-            assert!(((a - w) / (2.0 * PI)).fract().abs() < 1e-9 || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-9);
+            assert!(
+                ((a - w) / (2.0 * PI)).fract().abs() < 1e-9
+                    || ((a - w) / (2.0 * PI)).fract().abs() > 1.0 - 1e-9
+            );
         }
     }
 

@@ -81,7 +81,12 @@ pub struct VError {
 /// assert!((e.distance_m - 2f64.sqrt()).abs() < 1e-12);
 /// assert!((e.bearing_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
 /// ```
-pub fn v_error(vl_m: &Vector2<f64>, alpha_rad: f64, slot: &Slot, position_m: &Vector2<f64>) -> VError {
+pub fn v_error(
+    vl_m: &Vector2<f64>,
+    alpha_rad: f64,
+    slot: &Slot,
+    position_m: &Vector2<f64>,
+) -> VError {
     let target = slot_target(vl_m, slot, alpha_rad);
     let rel = position_m - vl_m;
     let bearing_rad = if slot.distance_m > 0.0 && rel.norm() > 0.0 {

@@ -174,7 +174,11 @@ impl ModeMachine {
                 let timed_out =
                     now_utime.saturating_sub(self.entered_utime) >= us(self.cfg.forming_timeout_s);
                 if inputs.formed || timed_out {
-                    let why = if inputs.formed { "formed" } else { "forming timeout" };
+                    let why = if inputs.formed {
+                        "formed"
+                    } else {
+                        "forming timeout"
+                    };
                     match inputs.obstacle_near {
                         Some(id) => Some((Mode::Line, format!("{why}; obstacle {id} near"))),
                         None => Some((Mode::V, format!("{why}; open water"))),
@@ -197,7 +201,8 @@ impl ModeMachine {
                     Some((Mode::Done, "leader at goal".to_string()))
                 } else if self.cfg.switch_back
                     && inputs.obstacle_near.is_none()
-                    && now_utime.saturating_sub(self.last_obstacle_utime.unwrap_or(self.entered_utime))
+                    && now_utime
+                        .saturating_sub(self.last_obstacle_utime.unwrap_or(self.entered_utime))
                         >= us(self.cfg.clear_time_s)
                     && now_utime.saturating_sub(self.entered_utime) >= us(self.cfg.clear_time_s)
                 {
@@ -350,14 +355,20 @@ mod tests {
     fn forming_then_v_then_line_then_done() {
         let mut m = ModeMachine::new(ModeConfig::default(), 0);
         assert_eq!(m.update(S, &inputs(false, None, false)), None);
-        assert_eq!(m.update(2 * S, &inputs(true, None, false)).unwrap().to, Mode::V);
+        assert_eq!(
+            m.update(2 * S, &inputs(true, None, false)).unwrap().to,
+            Mode::V
+        );
         assert_eq!(m.update(3 * S, &inputs(true, None, false)), None);
         let t = m.update(4 * S, &inputs(true, Some(3), false)).unwrap();
         assert_eq!((t.from, t.to), (Mode::V, Mode::Line));
         assert!(t.reason.contains("obstacle 3"));
         // No switch back by default, however long it is clear.
         assert_eq!(m.update(400 * S, &inputs(true, None, false)), None);
-        assert_eq!(m.update(401 * S, &inputs(true, None, true)).unwrap().to, Mode::Done);
+        assert_eq!(
+            m.update(401 * S, &inputs(true, None, true)).unwrap().to,
+            Mode::Done
+        );
         assert_eq!(m.update(402 * S, &inputs(true, Some(1), false)), None);
     }
 
@@ -374,7 +385,10 @@ mod tests {
         assert_eq!(m.mode(), Mode::Line);
         m.update(5 * S, &inputs(true, Some(1), false)); // still near at 5 s
         assert_eq!(m.update(14 * S, &inputs(true, None, false)), None);
-        assert_eq!(m.update(15 * S, &inputs(true, None, false)).unwrap().to, Mode::V);
+        assert_eq!(
+            m.update(15 * S, &inputs(true, None, false)).unwrap().to,
+            Mode::V
+        );
     }
 
     #[test]

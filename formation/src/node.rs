@@ -18,7 +18,9 @@
 //! clock are counted ([`NodeCounters`]) and ignored.
 
 use bus::node::{Node, Outbox};
-use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, RobotStatus, Setpoint};
+use lcm_types::shoal::{
+    FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, RobotStatus, Setpoint,
+};
 use lcm_types::Message;
 use nalgebra::Vector2;
 
@@ -113,7 +115,10 @@ impl FormationNode {
     }
 
     fn accept_utime(&mut self, utime: i64) -> bool {
-        let ok = utime >= 0 && self.clock_utime.is_none_or(|c| utime <= c.saturating_add(self.max_jump_us));
+        let ok = utime >= 0
+            && self
+                .clock_utime
+                .is_none_or(|c| utime <= c.saturating_add(self.max_jump_us));
         if ok {
             self.clock_utime = Some(self.clock_utime.map_or(utime, |c| c.max(utime)));
         } else {
@@ -194,10 +199,16 @@ impl FormationNode {
                 utime: m.utime,
                 robot_id: m.robot_id,
                 status,
-                waypoints_m: m.waypoints_in_world_m.iter().map(|w| Vector2::new(w[0], w[1])).collect(),
+                waypoints_m: m
+                    .waypoints_in_world_m
+                    .iter()
+                    .map(|w| Vector2::new(w[0], w[1]))
+                    .collect(),
             });
             let key = (m.robot_id, m.status, m.plan_seq);
-            let changed = self.last_plan_key.is_none_or(|(r, s, _)| (r, s) != (key.0, key.1));
+            let changed = self
+                .last_plan_key
+                .is_none_or(|(r, s, _)| (r, s) != (key.0, key.1));
             self.last_plan_key = Some(key);
             changed
         } else if channel == "SHOAL_GOAL" {
@@ -222,7 +233,8 @@ impl FormationNode {
     }
 
     fn ingest_obstacle(&mut self, m: &ObstacleReport) -> bool {
-        if !finite(&m.position_in_world_m) || !(m.radius_m.is_finite() && (0.0..=1000.0).contains(&m.radius_m)) {
+        let radius_ok = m.radius_m.is_finite() && (0.0..=1000.0).contains(&m.radius_m);
+        if !(finite(&m.position_in_world_m) && radius_ok) {
             self.counters.invalid_values += 1;
             return false;
         }
@@ -364,7 +376,15 @@ mod tests {
         n.on_message("SHOAL_POSE_1", &wrong_id.encode().unwrap(), &mut out);
         n.on_message("SOMETHING_ELSE", b"", &mut out);
         let c = n.counters();
-        assert_eq!((c.decode_errors, c.invalid_values, c.id_mismatches, c.unknown_channels), (1, 1, 1, 1));
+        assert_eq!(
+            (
+                c.decode_errors,
+                c.invalid_values,
+                c.id_mismatches,
+                c.unknown_channels
+            ),
+            (1, 1, 1, 1)
+        );
         assert!(out.is_empty());
         assert_eq!(n.clock_utime(), None);
     }

@@ -131,7 +131,11 @@ pub fn point_at_arc<T: RealField + Copy>(points: &[Vector2<T>], arc_m: T) -> Opt
 /// let s = sub_polyline(&path, 1.0, 3.0);
 /// assert_eq!(s, vec![Vector2::new(1.0, 0.0), Vector2::new(2.0, 0.0), Vector2::new(2.0, 1.0)]);
 /// ```
-pub fn sub_polyline<T: RealField + Copy>(points: &[Vector2<T>], from_arc_m: T, to_arc_m: T) -> Vec<Vector2<T>> {
+pub fn sub_polyline<T: RealField + Copy>(
+    points: &[Vector2<T>],
+    from_arc_m: T,
+    to_arc_m: T,
+) -> Vec<Vector2<T>> {
     let Some(start) = point_at_arc(points, from_arc_m) else {
         return Vec::new();
     };
@@ -183,7 +187,11 @@ pub fn advance_along<T: RealField + Copy>(
 /// let p = move_toward(&Vector2::new(0.0_f64, 0.0), &Vector2::new(3.0, 4.0), 1.0);
 /// assert!((p - Vector2::new(0.6, 0.8)).norm() < 1e-12);
 /// ```
-pub fn move_toward<T: RealField + Copy>(from: &Vector2<T>, to: &Vector2<T>, step_m: T) -> Vector2<T> {
+pub fn move_toward<T: RealField + Copy>(
+    from: &Vector2<T>,
+    to: &Vector2<T>,
+    step_m: T,
+) -> Vector2<T> {
     let d = to - from;
     let n = d.norm();
     if n <= step_m || n <= T::zero() {
@@ -207,7 +215,11 @@ mod tests {
         assert!((c.distance_m - 2f64.sqrt()).abs() < 1e-12);
         assert_eq!(point_at_arc(&one, 5.0).unwrap(), one[0]);
         // Repeated vertices (zero-length segments) are harmless.
-        let rep = [Vector2::new(0.0, 0.0), Vector2::new(0.0, 0.0), Vector2::new(1.0, 0.0)];
+        let rep = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 0.0),
+        ];
         assert_eq!(point_at_arc(&rep, 0.5).unwrap(), Vector2::new(0.5, 0.0));
         assert_eq!(length(&rep), 1.0);
     }

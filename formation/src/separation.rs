@@ -34,7 +34,7 @@ where
 {
     let v = to_m - from_m;
     let a = v.norm_squared();
-    if !(a > 0.0) || !(min_separation_m > 0.0) {
+    if a.is_nan() || a <= 0.0 || min_separation_m.is_nan() || min_separation_m <= 0.0 {
         return *to_m;
     }
     let s2 = min_separation_m * min_separation_m;
@@ -96,7 +96,7 @@ pub struct Disk {
 pub fn detour_around(from_m: &Vector2<f64>, to_m: &Vector2<f64>, disks: &[Disk]) -> Vector2<f64> {
     let v = to_m - from_m;
     let len = v.norm();
-    if !(len > 0.0) {
+    if len.is_nan() || len <= 0.0 {
         return *to_m;
     }
     let u = v / len;
@@ -131,9 +131,17 @@ pub fn detour_around(from_m: &Vector2<f64>, to_m: &Vector2<f64>, disks: &[Disk])
     let r = disk.radius_m * margin;
     if dist <= r {
         // On or inside the (margined) circle: slide along it, tangentially, toward the target.
-        let radial = if dist > 0.0 { rel / dist } else { Vector2::new(-u.y, u.x) };
+        let radial = if dist > 0.0 {
+            rel / dist
+        } else {
+            Vector2::new(-u.y, u.x)
+        };
         let tangent = Vector2::new(-radial.y, radial.x) * side;
-        let tangent = if tangent.dot(&u) < 0.0 { -tangent } else { tangent };
+        let tangent = if tangent.dot(&u) < 0.0 {
+            -tangent
+        } else {
+            tangent
+        };
         let step = disk.radius_m.min(len);
         return disk.center_m + radial * r + tangent * step;
     }
@@ -181,7 +189,10 @@ mod tests {
     fn already_close_may_only_retreat() {
         let from = Vector2::new(0.0, 0.0);
         let other = Vector2::new(0.3, 0.0);
-        assert_eq!(limit_to_clearance(&from, &Vector2::new(1.0, 0.0), [other], 0.5), from);
+        assert_eq!(
+            limit_to_clearance(&from, &Vector2::new(1.0, 0.0), [other], 0.5),
+            from
+        );
         let away = Vector2::new(-1.0, 0.0);
         assert_eq!(limit_to_clearance(&from, &away, [other], 0.5), away);
     }

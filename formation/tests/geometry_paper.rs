@@ -3,11 +3,15 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, SQRT_2};
 
-use formation::geometry::{formation_targets, slots_from_positions, wrap_angle, HeadingEstimator, Shape, Slot};
+use formation::geometry::{
+    formation_targets, slots_from_positions, wrap_angle, HeadingEstimator, Shape, Slot,
+};
 use nalgebra::Vector2;
 use proptest::prelude::*;
 
 const H: f64 = 0.353_553_390_593_273_8; // 0.5 * sqrt(2)/2
+                                        // Written out by hand on purpose: the expected values must not come from the code under test.
+#[allow(clippy::approx_constant)]
 const R: f64 = 1.414_213_562_373_095_1; // sqrt(2)
 
 fn assert_close(got: &[Vector2<f64>], want: &[(f64, f64)]) {
@@ -28,15 +32,31 @@ fn targets_after_move(prev: (f64, f64), now: (f64, f64)) -> Vec<Vector2<f64>> {
     let mut h = HeadingEstimator::new(0.05, 0.0);
     h.update(Vector2::new(prev.0, prev.1));
     let alpha = h.update(Vector2::new(now.0, now.1));
-    formation_targets(&Vector2::new(now.0, now.1), &Shape::PaperTriangle.slots().unwrap(), alpha)
+    formation_targets(
+        &Vector2::new(now.0, now.1),
+        &Shape::PaperTriangle.slots().unwrap(),
+        alpha,
+    )
 }
 
 #[test]
 fn paper_slots() {
     let s = Shape::PaperTriangle.slots().unwrap();
-    assert_eq!(s[0], Slot { distance_m: 0.5, angle_rad: 0.0 });
-    assert!((s[1].distance_m - SQRT_2).abs() < 1e-15 && (s[1].angle_rad - 3.0 * FRAC_PI_4).abs() < 1e-15);
-    assert!((s[2].distance_m - SQRT_2).abs() < 1e-15 && (s[2].angle_rad - 5.0 * FRAC_PI_4).abs() < 1e-15);
+    assert_eq!(
+        s[0],
+        Slot {
+            distance_m: 0.5,
+            angle_rad: 0.0
+        }
+    );
+    assert!(
+        (s[1].distance_m - SQRT_2).abs() < 1e-15
+            && (s[1].angle_rad - 3.0 * FRAC_PI_4).abs() < 1e-15
+    );
+    assert!(
+        (s[2].distance_m - SQRT_2).abs() < 1e-15
+            && (s[2].angle_rad - 5.0 * FRAC_PI_4).abs() < 1e-15
+    );
 }
 
 #[test]
@@ -93,7 +113,11 @@ fn zero_motion_keeps_last_heading() {
 #[test]
 fn initial_positions_reproduce_the_paper_triangle() {
     // Robots placed on the paper's triangle around VL = (5, 5) heading east.
-    let p = [Vector2::new(5.5, 5.0), Vector2::new(4.0, 6.0), Vector2::new(4.0, 4.0)];
+    let p = [
+        Vector2::new(5.5, 5.0),
+        Vector2::new(4.0, 6.0),
+        Vector2::new(4.0, 4.0),
+    ];
     let s = slots_from_positions(&p, Some(Vector2::new(5.0, 5.0)), 0.0);
     let paper = Shape::PaperTriangle.slots().unwrap();
     for (a, b) in s.iter().zip(&paper) {

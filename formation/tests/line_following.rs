@@ -37,9 +37,12 @@ enum Follow {
 /// Max cross-track error (distance to the leader's path) of each follower over the run.
 fn run(mode: Follow) -> Vec<f64> {
     let path = leader_path();
-    let mut pos: Vec<Vector2<f64>> = (0..4).map(|k| Vector2::new(-(k as f64) * SPACING, 0.0)).collect();
+    let mut pos: Vec<Vector2<f64>> = (0..4)
+        .map(|k| Vector2::new(-(k as f64) * SPACING, 0.0))
+        .collect();
     let mut trails: Vec<Trail> = (0..4).map(|_| Trail::new(0.05, 30.0)).collect();
-    let mut headings: Vec<HeadingEstimator> = (0..4).map(|_| HeadingEstimator::new(0.05, 0.0)).collect();
+    let mut headings: Vec<HeadingEstimator> =
+        (0..4).map(|_| HeadingEstimator::new(0.05, 0.0)).collect();
     // Everyone has already driven the first straight.
     for (k, t) in trails.iter_mut().enumerate() {
         t.seed([Vector2::new(-4.0, 0.0), Vector2::new(-(k as f64), 0.0)]);
@@ -89,9 +92,17 @@ fn breadcrumbs_stay_on_the_track_heading_only_cuts_corners() {
     }
     // Breadcrumb followers stay within a few centimetres (crumb spacing, chords of the arc).
     for (i, c) in crumbs.iter().enumerate() {
-        assert!(*c < 0.05, "breadcrumb follower {} off track by {c} m", i + 1);
+        assert!(
+            *c < 0.05,
+            "breadcrumb follower {} off track by {c} m",
+            i + 1
+        );
     }
     // Heading-only followers cut the sharp corner by a large fraction of the spacing.
-    assert!(heading[0] > 0.3, "heading-only follower 1 only {} m off", heading[0]);
+    assert!(
+        heading[0] > 0.3,
+        "heading-only follower 1 only {} m off",
+        heading[0]
+    );
     assert!(heading[2] > 5.0 * crumbs[2]);
 }

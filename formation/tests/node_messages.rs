@@ -44,7 +44,10 @@ impl MsgSim {
             node: FormationNode::new(cfg).unwrap(),
             out: Outbox::new(),
             now_us: 10 * S,
-            pos: start.iter().map(|&(id, (x, y))| (id, Vector2::new(x, y))).collect(),
+            pos: start
+                .iter()
+                .map(|&(id, (x, y))| (id, Vector2::new(x, y)))
+                .collect(),
             dead: vec![],
             silent: vec![],
             state: None,
@@ -116,16 +119,25 @@ impl MsgSim {
 
     fn publish_plan(&mut self) {
         let Some(l) = self.leader() else { return };
-        let Some(p) = self.pos.get(&l).copied() else { return };
+        let Some(p) = self.pos.get(&l).copied() else {
+            return;
+        };
         if self.at_goal_at_path_end
-            && self.leader_path.last().is_some_and(|e| (e - p).norm() < 0.05)
+            && self
+                .leader_path
+                .last()
+                .is_some_and(|e| (e - p).norm() < 0.05)
         {
             self.plan_status = Path::AT_GOAL;
         }
         let mut wp = vec![p];
         if self.plan_status == Path::OK && self.leader_path.len() >= 2 {
             let cp = polyline::closest_point(&self.leader_path, &p).unwrap();
-            wp.extend(polyline::sub_polyline(&self.leader_path, cp.arc_m, polyline::length(&self.leader_path)));
+            wp.extend(polyline::sub_polyline(
+                &self.leader_path,
+                cp.arc_m,
+                polyline::length(&self.leader_path),
+            ));
         }
         self.plan_seq += 1;
         let m = Path {
@@ -185,7 +197,12 @@ impl MsgSim {
             self.send(&format!("SHOAL_POSE_{id}"), &m);
         }
         if self.now_us % (S / 5) == 0 {
-            let ids: Vec<i32> = self.pos.keys().copied().filter(|i| !self.silent.contains(i)).collect();
+            let ids: Vec<i32> = self
+                .pos
+                .keys()
+                .copied()
+                .filter(|i| !self.silent.contains(i))
+                .collect();
             for id in ids {
                 let m = RobotStatus {
                     utime: self.now_us,
@@ -222,7 +239,10 @@ impl MsgSim {
 
     fn flags_of(&self, id: i32) -> i32 {
         let s = self.st();
-        s.ranks.iter().position(|&r| r == id).map_or(0, |k| s.fault_flags[k])
+        s.ranks
+            .iter()
+            .position(|&r| r == id)
+            .map_or(0, |k| s.fault_flags[k])
     }
 
     /// First state utime at which robot `id` has `flag`.
@@ -243,7 +263,11 @@ fn triangle_cfg(ids: Vec<i32>) -> FormationConfig {
 
 /// Three robots on the paper triangle around (0, 0) heading east, goal far east.
 fn triangle_sim(ids: [i32; 3]) -> MsgSim {
-    let start = [(ids[0], (0.5, 0.0)), (ids[1], (-1.0, 1.0)), (ids[2], (-1.0, -1.0))];
+    let start = [
+        (ids[0], (0.5, 0.0)),
+        (ids[1], (-1.0, 1.0)),
+        (ids[2], (-1.0, -1.0)),
+    ];
     let mut sim = MsgSim::new(triangle_cfg(ids.to_vec()), &start);
     sim.run_s(0.5);
     sim.goal(40.0, 0.0, 0.5);
@@ -265,7 +289,11 @@ fn to_line(ids: [i32; 3]) -> MsgSim {
         Vector2::new(40.0, 0.0),
     ];
     sim.obstacle(ids[1], 9, vl[0] + 7.0, 0.3, 0.6);
-    assert_eq!(sim.st().mode, FormationState::MODE_LINE, "switch on the obstacle message itself");
+    assert_eq!(
+        sim.st().mode,
+        FormationState::MODE_LINE,
+        "switch on the obstacle message itself"
+    );
     sim
 }
 
@@ -281,15 +309,25 @@ fn forming_v_line_and_setpoint_ownership() {
     let from = sim.now_us;
     sim.run_s(2.0);
     for id in [5, 3, 8] {
-        let n = sim.setpoint_log.iter().filter(|(t, i, m)| *t > from && *i == id && *m == Setpoint::POSITION).count();
+        let n = sim
+            .setpoint_log
+            .iter()
+            .filter(|(t, i, m)| *t > from && *i == id && *m == Setpoint::POSITION)
+            .count();
         assert!((19..=21).contains(&n), "robot {id}: {n} setpoints in 2 s");
     }
     let n_states = sim.states.iter().filter(|s| s.utime > from).count();
-    assert!((19..=22).contains(&n_states), "{n_states} formation states in 2 s");
+    assert!(
+        (19..=22).contains(&n_states),
+        "{n_states} formation states in 2 s"
+    );
     // The virtual leader moves toward the goal and the targets follow the paper's geometry.
     let s = sim.st().clone();
     assert!(s.virtual_leader_in_world_m[0] > 0.2);
-    let vl = Vector2::new(s.virtual_leader_in_world_m[0], s.virtual_leader_in_world_m[1]);
+    let vl = Vector2::new(
+        s.virtual_leader_in_world_m[0],
+        s.virtual_leader_in_world_m[1],
+    );
     let t0 = Vector2::new(s.targets_in_world_m[0][0], s.targets_in_world_m[0][1]);
     let t1 = Vector2::new(s.targets_in_world_m[1][0], s.targets_in_world_m[1][1]);
     assert!(((t0 - vl).norm() - 0.5).abs() < 1e-6);
@@ -308,9 +346,18 @@ fn forming_v_line_and_setpoint_ownership() {
     assert!(s.reason.contains("obstacle 77"), "{}", s.reason);
     sim.run_s(5.0);
     // From the switch on, nobody but the planner publishes the leader's setpoints.
-    assert!(!sim.setpoint_log.iter().any(|(t, i, _)| *t >= switch_at && *i == 5));
-    assert!(sim.setpoint_log.iter().any(|(t, i, _)| *t > switch_at && *i == 3));
-    assert!(sim.setpoint_log.iter().any(|(t, i, _)| *t > switch_at && *i == 8));
+    assert!(!sim
+        .setpoint_log
+        .iter()
+        .any(|(t, i, _)| *t >= switch_at && *i == 5));
+    assert!(sim
+        .setpoint_log
+        .iter()
+        .any(|(t, i, _)| *t > switch_at && *i == 3));
+    assert!(sim
+        .setpoint_log
+        .iter()
+        .any(|(t, i, _)| *t > switch_at && *i == 8));
     sim.run_s(40.0);
     assert!(sim.min_pair_m > 0.5, "min pair {}", sim.min_pair_m);
     assert_eq!(sim.st().fault_flags, vec![0, 0, 0]);
@@ -339,7 +386,10 @@ fn leader_fault_detected_between_t_and_t_plus_one_period() {
     let t = 5 * S;
     assert!(sim.run_until(10.0, |s| s.flags_of(0) & FS != 0));
     let detected = sim.first_flag_utime(0, FS).unwrap();
-    println!("leader stopped at {t_stop}, fault at {detected} (+{} us after T)", detected - t_stop - t);
+    println!(
+        "leader stopped at {t_stop}, fault at {detected} (+{} us after T)",
+        detected - t_stop - t
+    );
     assert!(detected >= t_stop + t, "early: {detected}");
     assert!(detected <= t_stop + t + S / 10, "late: {detected}");
     // Follower 1 leads; ranks shift; the stopped robot is flagged and put last.
@@ -362,13 +412,25 @@ fn leader_fault_detected_between_t_and_t_plus_one_period() {
     // The node stops commanding the new leader and holds the old one.
     let after = sim.now_us;
     sim.run_s(3.0);
-    assert!(!sim.setpoint_log.iter().any(|(u, i, _)| *u > after && *i == 1));
-    assert!(sim.setpoint_log.iter().any(|(u, i, m)| *u > after && *i == 0 && *m == Setpoint::HOLD));
+    assert!(!sim
+        .setpoint_log
+        .iter()
+        .any(|(u, i, _)| *u > after && *i == 1));
+    assert!(sim
+        .setpoint_log
+        .iter()
+        .any(|(u, i, m)| *u > after && *i == 0 && *m == Setpoint::HOLD));
     // The new leader, driven by the replanned path, moves on; the chain follows it around the
     // stopped robot without collision and without further faults.
     sim.run_s(40.0);
-    assert!(sim.pos[&1].x > sim.pos[&0].x + 5.0, "new leader did not move on");
-    assert!(sim.pos[&2].x > sim.pos[&0].x + 3.0, "follower did not get past the stopped robot");
+    assert!(
+        sim.pos[&1].x > sim.pos[&0].x + 5.0,
+        "new leader did not move on"
+    );
+    assert!(
+        sim.pos[&2].x > sim.pos[&0].x + 3.0,
+        "follower did not get past the stopped robot"
+    );
     assert!(sim.min_pair_m > 0.4, "min pair {}", sim.min_pair_m);
     assert_eq!(sim.st().fault_flags, vec![0, 0, FS]);
 }
@@ -434,14 +496,24 @@ fn no_false_alarm_while_forming() {
     let start = [(0, (0.5, 0.0)), (1, (-1.0, 6.0)), (2, (-1.0, -6.0))];
     let mut sim = MsgSim::new(triangle_cfg(vec![0, 1, 2]), &start);
     sim.run_s(8.0); // no goal yet: nothing starts, nothing is flagged
-    assert!(sim.state.as_ref().is_none_or(|s| s.fault_flags.iter().all(|&f| f == 0)));
+    assert!(sim
+        .state
+        .as_ref()
+        .is_none_or(|s| s.fault_flags.iter().all(|&f| f == 0)));
     sim.goal(40.0, 0.0, 0.5);
     assert_eq!(sim.st().mode, FormationState::MODE_FORMING);
     assert!(sim.run_until(60.0, |s| s.st().mode == FormationState::MODE_V));
     let formed_at = sim.now_us;
-    assert!(formed_at - 10 * S > 6 * S, "forming took only {} us", formed_at - 10 * S);
+    assert!(
+        formed_at - 10 * S > 6 * S,
+        "forming took only {} us",
+        formed_at - 10 * S
+    );
     sim.run_s(10.0);
-    assert!(sim.states.iter().all(|s| s.fault_flags.iter().all(|&f| f == 0)));
+    assert!(sim
+        .states
+        .iter()
+        .all(|s| s.fault_flags.iter().all(|&f| f == 0)));
 }
 
 #[test]
@@ -460,7 +532,10 @@ fn no_false_alarm_while_planner_reports_no_path() {
     sim.publish_plan();
     assert!(sim.run_until(10.0, |s| s.flags_of(0) & FS != 0));
     let d = sim.first_flag_utime(0, FS).unwrap();
-    assert!(d >= back + 5 * S && d <= back + 5 * S + S / 10 + S / 20, "{d} vs {back}");
+    assert!(
+        d >= back + 5 * S && d <= back + 5 * S + S / 10 + S / 20,
+        "{d} vs {back}"
+    );
 }
 
 #[test]
@@ -473,7 +548,10 @@ fn follower_fault_relinks_the_chain() {
     let d = sim.first_flag_utime(1, FS).unwrap();
     assert!(d >= t_stop + 5 * S, "early {d}");
     let s = sim.st().clone();
-    assert_eq!(s.leader_id, 0, "a follower fault does not change the leader");
+    assert_eq!(
+        s.leader_id, 0,
+        "a follower fault does not change the leader"
+    );
     assert_eq!(s.ranks, vec![0, 2, 1]);
     assert_eq!(s.fault_flags, vec![0, 0, FS]);
     assert!(s.reason.contains("robot 1 stopped"), "{}", s.reason);
@@ -510,9 +588,16 @@ fn heartbeat_loss_is_reported_separately_from_motion() {
     let silent_from = sim.now_us;
     assert!(sim.run_until(3.0, |s| s.flags_of(2) & FH != 0));
     let d = sim.first_flag_utime(2, FH).unwrap();
-    assert!(d > silent_from + S - S / 5 && d <= silent_from + S + S / 5 + S / 10, "{d}");
+    assert!(
+        d > silent_from + S - S / 5 && d <= silent_from + S + S / 5 + S / 10,
+        "{d}"
+    );
     sim.run_s(8.0);
-    assert_eq!(sim.flags_of(2), FH, "moving robot must not get a motion fault");
+    assert_eq!(
+        sim.flags_of(2),
+        FH,
+        "moving robot must not get a motion fault"
+    );
     assert_eq!(sim.st().ranks, vec![0, 1, 2]);
     assert!(sim.st().reason.contains("heartbeat"), "{}", sim.st().reason);
     // Status back: flag cleared.

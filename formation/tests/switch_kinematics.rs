@@ -47,21 +47,34 @@ fn switch_scenario(shape: Shape, ids: Vec<i32>, heading_rad: f64, jitter_m: f64)
     let mut sim = Sim::new(c, &start);
     let goal = dir * 60.0;
     sim.goal(goal.x, goal.y, 0.5);
-    assert!(sim.run_until(30.0, |s| s.mode() == Mode::V), "never left FORMING");
+    assert!(
+        sim.run_until(30.0, |s| s.mode() == Mode::V),
+        "never left FORMING"
+    );
     sim.run_s(4.0);
     let vl = sim.last.as_ref().unwrap().snapshot.virtual_leader_m;
     let obstacle = vl + dir * 7.0 + Vector2::new(-dir.y, dir.x) * 0.2;
     sim.leader_path = detour_path(vl, dir, 7.0);
     sim.engine.observe_obstacle(42, obstacle, 0.6);
-    assert!(sim.run_until(1.0, |s| s.mode() == Mode::Line), "no switch to line");
+    assert!(
+        sim.run_until(1.0, |s| s.mode() == Mode::Line),
+        "no switch to line"
+    );
     let out = sim.last.clone().unwrap();
     assert_eq!(out.snapshot.leader_id, ids[0], "follower 1 leads");
     assert_eq!(out.snapshot.ranks, ids);
     assert!(out.snapshot.reason.contains("obstacle 42"));
     // Ordered release: the new leader goes first, the last follower holds.
     let last = *ids.last().unwrap();
-    assert!(matches!(out.commands.get(&last), Some(Command::Hold { .. })), "{:?}", out.commands.get(&last));
-    assert!(!out.commands.contains_key(&ids[0]), "the planner owns the leader's setpoints");
+    assert!(
+        matches!(out.commands.get(&last), Some(Command::Hold { .. })),
+        "{:?}",
+        out.commands.get(&last)
+    );
+    assert!(
+        !out.commands.contains_key(&ids[0]),
+        "the planner owns the leader's setpoints"
+    );
     sim.run_s(60.0);
     sim
 }
@@ -72,7 +85,11 @@ fn assert_no_collision(sim: &Sim, what: &str) {
         sim.min_pair_m,
         sim.min_pair_at_us as f64 * 1e-6
     );
-    assert!(sim.min_pair_m >= COLLISION_M, "{what}: collision ({:.3} m)", sim.min_pair_m);
+    assert!(
+        sim.min_pair_m >= COLLISION_M,
+        "{what}: collision ({:.3} m)",
+        sim.min_pair_m
+    );
 }
 
 fn assert_in_line(sim: &Sim, ids: &[i32], what: &str) {
@@ -86,10 +103,17 @@ fn assert_in_line(sim: &Sim, ids: &[i32], what: &str) {
             m.line_cross_track_m.rms(),
             m.line_cross_track_m.max_abs()
         );
-        assert!(m.line_spacing_m.last().abs() < 0.3, "{what}: robot {id} spacing {}", m.line_spacing_m.last());
+        assert!(
+            m.line_spacing_m.last().abs() < 0.3,
+            "{what}: robot {id} spacing {}",
+            m.line_spacing_m.last()
+        );
     }
     let flags = &sim.last.as_ref().unwrap().snapshot.fault_flags;
-    assert!(flags.iter().all(|&f| f == 0), "{what}: false fault {flags:?}");
+    assert!(
+        flags.iter().all(|&f| f == 0),
+        "{what}: false fault {flags:?}"
+    );
 }
 
 #[test]
@@ -142,7 +166,9 @@ fn targets_keep_min_separation_from_current_positions() {
     let mut checked = 0;
     for (k, out) in sim.history.iter().enumerate() {
         for (&id, cmd) in &out.commands {
-            let Command::Position { target_m, .. } = cmd else { continue };
+            let Command::Position { target_m, .. } = cmd else {
+                continue;
+            };
             let me = sim.tracks[&id][k];
             for (&other, tr) in &sim.tracks {
                 if other == id {

@@ -43,7 +43,10 @@ impl Sim {
     pub fn new(cfg: FormationConfig, start: &[(i32, (f64, f64))]) -> Self {
         Sim {
             engine: FormationEngine::new(cfg).expect("valid config"),
-            pos: start.iter().map(|&(id, (x, y))| (id, Vector2::new(x, y))).collect(),
+            pos: start
+                .iter()
+                .map(|&(id, (x, y))| (id, Vector2::new(x, y)))
+                .collect(),
             dead: Vec::new(),
             silent: Vec::new(),
             now_us: 1_000_000,
@@ -79,10 +82,16 @@ impl Sim {
         if self.leader_path.len() < 2 {
             return;
         }
-        let Some(p) = self.pos.get(&leader) else { return };
+        let Some(p) = self.pos.get(&leader) else {
+            return;
+        };
         // The planner plans from the leader's position: join it to the path's closest point.
         let cp = polyline::closest_point(&self.leader_path, p).expect("path");
-        let rest = polyline::sub_polyline(&self.leader_path, cp.arc_m, polyline::length(&self.leader_path));
+        let rest = polyline::sub_polyline(
+            &self.leader_path,
+            cp.arc_m,
+            polyline::length(&self.leader_path),
+        );
         let mut wp = vec![*p];
         wp.extend(rest);
         self.engine.observe_path(PlanInfo {
@@ -112,9 +121,11 @@ impl Sim {
                 }
             } else {
                 match self.commands.get(&id) {
-                    Some(Command::Position { target_m, max_speed_m_s, .. }) => {
-                        polyline::move_toward(&p, target_m, max_speed_m_s * dt)
-                    }
+                    Some(Command::Position {
+                        target_m,
+                        max_speed_m_s,
+                        ..
+                    }) => polyline::move_toward(&p, target_m, max_speed_m_s * dt),
                     Some(Command::Hold { at_m }) => polyline::move_toward(&p, at_m, 0.4 * dt),
                     None => p,
                 }
@@ -184,5 +195,9 @@ impl Sim {
 pub fn on_slots(cfg: &FormationConfig, vl: (f64, f64), alpha: f64) -> Vec<(i32, (f64, f64))> {
     let slots = cfg.shape.slots().expect("shape");
     let t = formation::geometry::formation_targets(&Vector2::new(vl.0, vl.1), &slots, alpha);
-    cfg.robot_ids.iter().zip(t).map(|(&id, p)| (id, (p.x, p.y))).collect()
+    cfg.robot_ids
+        .iter()
+        .zip(t)
+        .map(|(&id, p)| (id, (p.x, p.y)))
+        .collect()
 }

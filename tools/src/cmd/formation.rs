@@ -28,7 +28,9 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let cfg = match &args.config {
-        Some(p) => FormationConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?,
+        Some(p) => {
+            FormationConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?
+        }
         None => FormationConfig::default(),
     };
     let deadline = match args.duration_s {
@@ -37,7 +39,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     let node = FormationNode::new(cfg).context("configuring the formation node")?;
-    let lcm = Arc::new(Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?);
+    let lcm = Arc::new(
+        Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
+    );
     let handle = bus::node::spawn_node(Arc::clone(&lcm), Box::new(node))?;
     tracing::info!(lcm = %args.lcm_url, "formation node running");
     while !handle.is_finished() && deadline.is_none_or(|d| Instant::now() < d) {
