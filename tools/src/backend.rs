@@ -4,10 +4,24 @@ use anyhow::Context;
 use hal::backend::{boxed, DynBackend};
 use hal::backend_url::BackendUrl;
 
+/// An opened backend and where its time starts.
+pub struct Opened {
+    pub backend: DynBackend,
+    /// The backend's own time origin, µs: `Some(0)` for a fresh simulated world, the first
+    /// logged sample for a replay; `None` when the backend lives in host time (hardware).
+    pub time_origin_utime: Option<i64>,
+}
+
 /// Opens the backend a URL names (`sim://`, `serial://`, `replay://`).
 ///
 /// `serial://` parses but fails here with "serial backend not built yet (issue 8)".
+#[allow(dead_code)] // the entry point for commands that need no time origin (mission runner)
 pub fn open(url: &str) -> anyhow::Result<DynBackend> {
+    Ok(open_with_origin(url)?.backend)
+}
+
+/// Like [`open`], also telling where the backend's time starts.
+pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
     let parsed = BackendUrl::parse(url)?;
     match &parsed {
         BackendUrl::Sim { .. } => {
@@ -16,18 +30,28 @@ pub fn open(url: &str) -> anyhow::Result<DynBackend> {
             let robot = sim
                 .open()
                 .with_context(|| format!("opening sim backend {url}"))?;
-            Ok(boxed(robot))
+            Ok(Opened {
+                backend: boxed(robot),
+                time_origin_utime: Some(0),
+            })
         }
         BackendUrl::Serial {
             device,
             baud,
             obstacles,
-        } => Ok(hal::serial::open(device, *baud, obstacles.as_deref())?),
+        } => Ok(Opened {
+            backend: hal::serial::open(device, *baud, obstacles.as_deref())?,
+            time_origin_utime: None,
+        }),
         BackendUrl::Replay { path, robot_id } => {
             let replay = hal::replay::ReplayBackend::open(path, *robot_id)?;
             let stats = replay.stats();
             tracing::info!(url, ?stats, "replay log loaded");
-            Ok(boxed(replay))
+            let origin = replay.time_span().map_or(0, |(first, _)| first);
+            Ok(Opened {
+                backend: boxed(replay),
+                time_origin_utime: Some(origin),
+            })
         }
     }
 }

@@ -1,8 +1,11 @@
 //! `shoal robot`: one robot's driver node on a live bus.
 //!
 //! The driver logic never reads a clock; this command is the edge where a clock is injected:
-//! `--clock wall` (default) paces a loop with the system clock and steps the driver with its
+//! `--clock wall` (default) paces a loop with the wall clock and steps the driver with its
 //! time, `--clock bus` steps the driver at every `SHOAL_CLOCK` message (a simulator's clock).
+//! With the wall clock, hardware runs in host time (µs since the epoch) while a backend with
+//! its own time origin (a fresh simulated world at 0, a replay log at its first sample) runs
+//! in wall time elapsed since start, offset to that origin.
 
 use crate::backend;
 use anyhow::Context;
@@ -64,7 +67,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let mut config = DriverConfig::new(args.id);
     config.setpoint_timeout_us = args.setpoint_timeout_ms.saturating_mul(1000);
-    let backend = backend::open(&args.backend)?;
+    let opened = backend::open_with_origin(&args.backend)?;
+    let backend = opened.backend;
     let driver = RobotDriver::new(backend, config).context("configuring the robot driver")?;
     let lcm = Arc::new(
         Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
@@ -86,10 +90,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             tracing::info!(?stats, "robot driver stopped");
         }
         ClockArg::Wall => {
-            run_wall_clock(&lcm, driver, &SystemClock, args.step_hz, deadline)?;
+            let clock: Box<dyn Clock> = match opened.time_origin_utime {
+                Some(origin_utime) => Box::new(ElapsedClock {
+                    start: Instant::now(),
+                    origin_utime,
+                }),
+                None => Box::new(SystemClock),
+            };
+            run_wall_clock(&lcm, driver, clock.as_ref(), args.step_hz, deadline)?;
         }
     }
     Ok(())
+}
+
+/// Wall time elapsed since `start`, counted from `origin_utime`.
+struct ElapsedClock {
+    start: Instant,
+    origin_utime: i64,
+}
+
+impl Clock for ElapsedClock {
+    fn now_utime(&self) -> i64 {
+        let us = i64::try_from(self.start.elapsed().as_micros()).unwrap_or(i64::MAX);
+        self.origin_utime.saturating_add(us)
+    }
 }
 
 /// The wall-clock loop: drain setpoints, step the driver at `clock`'s time, publish, sleep.
