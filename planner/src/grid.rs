@@ -274,6 +274,15 @@ impl Grid {
             .collect()
     }
 
+    /// Number of cells whose blocked state differs from the last `take_changes`, without
+    /// taking them.
+    pub fn pending_change_count(&self) -> usize {
+        let mut j = self.journal.clone();
+        j.sort_by_key(|&(id, _)| id);
+        j.dedup_by_key(|&mut (id, _)| id);
+        j.iter().filter(|&&(id, was)| self.is_free(id) == was).count()
+    }
+
     /// Whether changes are waiting in the journal (they may cancel out).
     pub fn has_pending_changes(&self) -> bool {
         !self.journal.is_empty()
@@ -495,8 +504,10 @@ mod tests {
         g.set_wall(6, true);
         g.set_wall(6, false);
         g.set_wall(5, true);
+        assert_eq!(g.pending_change_count(), 1);
         let ch = g.take_changes();
         assert_eq!(ch, vec![CellChange { cell: 5, blocked: true }]);
+        assert_eq!(g.pending_change_count(), 0);
         assert!(g.take_changes().is_empty());
     }
 

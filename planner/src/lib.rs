@@ -8,9 +8,11 @@
 //! - [`grid_planner`]: a grid plus D* Lite with world coordinates and plan statuses;
 //! - [`movingai`]: the Moving AI `.map` / `.scen` benchmark formats;
 //! - [`world`]: the small world TOML used by `shoal plan --scenario`;
-//! - [`mapgen`]: seeded map generators; [`nav`]: navigation in unknown terrain.
+//! - [`mapgen`]: seeded map generators; [`nav`]: navigation in unknown terrain;
+//! - [`node`]: the planner bus node ([`config`]: its TOML configuration).
 
 pub mod astar;
+pub mod config;
 pub mod cost;
 pub mod dstar;
 pub mod graph;
@@ -21,6 +23,8 @@ pub mod inflation;
 pub mod mapgen;
 pub mod movingai;
 pub mod nav;
+pub mod node;
+pub mod polyline;
 pub mod world;
 
 /// Errors of the planner crate.

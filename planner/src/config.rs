@@ -1,0 +1,150 @@
+//! Configuration of the planner node (TOML), see `docs/planner.md`.
+//!
+//! ```
+//! use planner::config::PlannerConfig;
+//! let cfg = PlannerConfig::from_toml_str("c.toml", r#"
+//!     leader_id = 2
+//!     [grid]
+//!     x_min_m = -20.0
+//!     x_max_m = 20.0
+//!     y_min_m = -20.0
+//!     y_max_m = 20.0
+//!     resolution_m = 0.25
+//!     robot_radius_m = 0.15
+//!     safety_margin_m = 0.1
+//! "#).unwrap();
+//! assert_eq!(cfg.leader_id, 2);
+//! assert_eq!(cfg.lookahead_m, 1.0); // default
+//! ```
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::grid::GridConfig;
+use crate::{Error, Result};
+
+fn d_leader() -> i32 {
+    0
+}
+fn d_lookahead() -> f64 {
+    1.0
+}
+fn d_tol() -> f64 {
+    0.5
+}
+fn d_speed() -> f64 {
+    0.3
+}
+fn d_max_radius() -> f64 {
+    10.0
+}
+fn d_faulty_radius() -> f64 {
+    0.15
+}
+fn d_repeat() -> f64 {
+    1.0
+}
+fn d_setpoint() -> f64 {
+    0.1
+}
+fn d_jump() -> f64 {
+    60.0
+}
+fn d_true() -> bool {
+    true
+}
+
+/// Everything the planner node needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerConfig {
+    /// Leader until a `SHOAL_FORMATION` message says otherwise.
+    #[serde(default = "d_leader")]
+    pub leader_id: i32,
+    /// Publish the leader's setpoints before any formation state has arrived (a planner
+    /// running without a formation node).
+    #[serde(default = "d_true")]
+    pub command_leader_before_formation: bool,
+    /// Grid bounds, resolution and inflation.
+    pub grid: GridConfig,
+    /// Setpoints aim this far ahead along the path (arc length), m.
+    #[serde(default = "d_lookahead")]
+    pub lookahead_m: f64,
+    /// Replan when the leader is farther than this from its path, m.
+    #[serde(default = "d_tol")]
+    pub off_path_tolerance_m: f64,
+    /// Speed limit sent with the leader's setpoints, m/s.
+    #[serde(default = "d_speed")]
+    pub max_speed_m_s: f64,
+    /// Obstacle reports with a larger radius are rejected as garbage, m.
+    #[serde(default = "d_max_radius")]
+    pub max_obstacle_radius_m: f64,
+    /// Radius of a faulty robot treated as an obstacle (before inflation), m.
+    #[serde(default = "d_faulty_radius")]
+    pub faulty_robot_radius_m: f64,
+    /// `SHOAL_PATH` is repeated at this period (message time), s.
+    #[serde(default = "d_repeat")]
+    pub path_repeat_s: f64,
+    /// Period of the leader's setpoints (message time), s.
+    #[serde(default = "d_setpoint")]
+    pub setpoint_period_s: f64,
+    /// Messages whose utime is more than this ahead of the clock are rejected, s.
+    #[serde(default = "d_jump")]
+    pub max_clock_jump_s: f64,
+}
+
+impl PlannerConfig {
+    /// A configuration with default values around a grid.
+    pub fn with_grid(grid: GridConfig) -> Self {
+        Self {
+            leader_id: d_leader(),
+            command_leader_before_formation: true,
+            grid,
+            lookahead_m: d_lookahead(),
+            off_path_tolerance_m: d_tol(),
+            max_speed_m_s: d_speed(),
+            max_obstacle_radius_m: d_max_radius(),
+            faulty_robot_radius_m: d_faulty_radius(),
+            path_repeat_s: d_repeat(),
+            setpoint_period_s: d_setpoint(),
+            max_clock_jump_s: d_jump(),
+        }
+    }
+
+    /// Parses and validates TOML text; `file` names the source in errors.
+    pub fn from_toml_str(file: &str, text: &str) -> Result<Self> {
+        let cfg: Self = toml::from_str(text).map_err(|e| Error::InvalidConfig(format!("{file}: {e}")))?;
+        cfg.validate().map_err(|e| Error::InvalidConfig(format!("{file}: {e}")))?;
+        Ok(cfg)
+    }
+
+    /// Loads and validates a TOML file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.display().to_string(), source })?;
+        Self::from_toml_str(&path.display().to_string(), &text)
+    }
+
+    /// Checks every value.
+    pub fn validate(&self) -> Result<()> {
+        self.grid.validate()?;
+        let positive = [
+            ("lookahead_m", self.lookahead_m),
+            ("off_path_tolerance_m", self.off_path_tolerance_m),
+            ("max_speed_m_s", self.max_speed_m_s),
+            ("max_obstacle_radius_m", self.max_obstacle_radius_m),
+            ("path_repeat_s", self.path_repeat_s),
+            ("setpoint_period_s", self.setpoint_period_s),
+            ("max_clock_jump_s", self.max_clock_jump_s),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::InvalidConfig(format!("{name} must be a positive number, got {v}")));
+            }
+        }
+        if !(self.faulty_robot_radius_m.is_finite() && self.faulty_robot_radius_m >= 0.0) {
+            return Err(Error::InvalidConfig("faulty_robot_radius_m must be >= 0".into()));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,450 @@
+//! The planner node: poses, obstacles, goal and formation state in; `SHOAL_PATH`,
+//! `SHOAL_OBSTACLES` and the leader's setpoints out.
+//!
+//! - Subscribes to `SHOAL_POSE_<id>`, `SHOAL_OBSTACLE_<id>`, `SHOAL_GOAL`, `SHOAL_FORMATION`.
+//! - Plans for the leader: `formation_state_t.leader_id`, or the configured `leader_id`
+//!   until a formation state arrives. With `leader_id == -1` (virtual leader, FORMING / V
+//!   mode) it plans from the virtual leader's position and publishes no setpoints.
+//! - Replans only when reported obstacles change grid cells, the leader leaves its path
+//!   (farther than `off_path_tolerance_m`), the goal or the leader changes, the leader
+//!   comes within the goal tolerance (status AT_GOAL), or (without an OK plan) the leader
+//!   reaches another cell. A new leader is planned for with the
+//!   obstacle map already known; the goal search is kept (D* Lite moves its start).
+//! - Robots the formation flags faulty (`fault_flags != 0`, other than the leader) are
+//!   circular obstacles of radius `faulty_robot_radius_m` at their latest pose.
+//! - Publishes `SHOAL_PATH` on every replan and every `path_repeat_s`, `SHOAL_OBSTACLES`
+//!   when the fused obstacle set changes, and `SHOAL_SETPOINT_<leader>` every
+//!   `setpoint_period_s` (POSITION towards the point `lookahead_m` ahead on the path,
+//!   heading along the path; HOLD without a path).
+//! - Time is the largest accepted message `utime`; nothing reads the wall clock.
+//! - Garbage (undecodable bytes, NaN or infinite values, negative or huge radii, channel/id
+//!   mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use bus::node::{Node, Outbox};
+use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, Setpoint};
+use lcm_types::Message;
+
+use crate::config::PlannerConfig;
+use crate::grid::Grid;
+use crate::grid_planner::{GridPlanner, PlanStatus};
+use crate::inflation::Circle;
+use crate::polyline::{self, P2};
+use crate::Result;
+
+pub const PATH_CHANNEL: &str = "SHOAL_PATH";
+pub const OBSTACLES_CHANNEL: &str = "SHOAL_OBSTACLES";
+
+/// Circle ids: reported obstacles use their obstacle id, faulty robots this offset + id.
+const FAULTY_ROBOT_KEY: u64 = 1 << 40;
+
+/// What the node has done and ignored.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct NodeCounters {
+    pub handled: u64,
+    pub decode_errors: u64,
+    /// NaN/infinite values, negative or huge radii, bad tolerances.
+    pub invalid_values: u64,
+    /// `robot_id` differs from the id in the channel name.
+    pub id_mismatches: u64,
+    /// Negative utimes or utimes too far ahead of the clock.
+    pub bad_utimes: u64,
+    pub unknown_channels: u64,
+    pub replans: u64,
+    /// Sum of D* Lite expansions over all replans.
+    pub expansions: u64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct RobotPose {
+    position_m: [f64; 3],
+}
+
+/// The current plan in world coordinates.
+#[derive(Debug, Clone)]
+struct CurrentPlan {
+    status: PlanStatus,
+    robot_id: i32,
+    waypoints_m: Vec<P2>,
+    cost_m: f64,
+    expansions: u64,
+}
+
+/// The planner node (see the module docs).
+pub struct PlannerNode {
+    cfg: PlannerConfig,
+    planner: GridPlanner,
+    poses: BTreeMap<i32, RobotPose>,
+    obstacles: BTreeMap<i32, ObstacleReport>,
+    faulty: BTreeSet<i32>,
+    leader_id: i32,
+    formation_seen: bool,
+    virtual_leader_m: Option<P2>,
+    goal: Option<Goal>,
+    plan: Option<CurrentPlan>,
+    plan_seq: i32,
+    clock: Option<i64>,
+    next_path_utime: i64,
+    next_setpoint_utime: i64,
+    counters: NodeCounters,
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+impl PlannerNode {
+    /// A node for a validated configuration.
+    pub fn new(cfg: PlannerConfig) -> Result<Self> {
+        cfg.validate()?;
+        let grid = Grid::new(&cfg.grid)?;
+        Ok(Self {
+            leader_id: cfg.leader_id,
+            cfg,
+            planner: GridPlanner::new(grid),
+            poses: BTreeMap::new(),
+            obstacles: BTreeMap::new(),
+            faulty: BTreeSet::new(),
+            formation_seen: false,
+            virtual_leader_m: None,
+            goal: None,
+            plan: None,
+            plan_seq: 0,
+            clock: None,
+            next_path_utime: 0,
+            next_setpoint_utime: 0,
+            counters: NodeCounters::default(),
+        })
+    }
+
+    pub fn counters(&self) -> NodeCounters {
+        self.counters
+    }
+
+    /// The robot currently planned for (-1: the virtual leader).
+    pub fn leader_id(&self) -> i32 {
+        self.leader_id
+    }
+
+    /// The grid with every known obstacle.
+    pub fn grid(&self) -> &Grid {
+        self.planner.grid()
+    }
+
+    fn accept_utime(&mut self, utime: i64) -> bool {
+        let max_jump = (self.cfg.max_clock_jump_s * 1e6) as i64;
+        let ok = utime >= 0 && self.clock.is_none_or(|c| utime <= c.saturating_add(max_jump));
+        if !ok {
+            self.counters.bad_utimes += 1;
+            return false;
+        }
+        self.clock = Some(self.clock.map_or(utime, |c| c.max(utime)));
+        true
+    }
+
+    fn channel_id(channel: &str, prefix: &str) -> Option<i32> {
+        channel.strip_prefix(prefix).and_then(|s| s.parse().ok())
+    }
+
+    /// The start position of the current leader.
+    fn leader_position(&self) -> Option<P2> {
+        if self.leader_id < 0 {
+            return self.virtual_leader_m;
+        }
+        self.poses.get(&self.leader_id).map(|p| [p.position_m[0], p.position_m[1]])
+    }
+
+    fn commands_leader(&self) -> bool {
+        self.leader_id >= 0 && (self.formation_seen || self.cfg.command_leader_before_formation)
+    }
+
+    /// Ingests one message; returns whether a replan is needed.
+    fn ingest(&mut self, channel: &str, data: &[u8], out: &mut Outbox) -> bool {
+        macro_rules! decode {
+            ($t:ty) => {
+                match <$t>::decode(data) {
+                    Ok(m) => m,
+                    Err(e) => {
+                        self.counters.decode_errors += 1;
+                        tracing::debug!(channel, error = %e, "undecodable message");
+                        return false;
+                    }
+                }
+            };
+        }
+        if let Some(id) = Self::channel_id(channel, "SHOAL_POSE_") {
+            let m = decode!(Pose);
+            if m.robot_id != id {
+                self.counters.id_mismatches += 1;
+                return false;
+            }
+            if !finite(&m.position_in_world_m) || !finite(&[m.heading_rad]) {
+                self.counters.invalid_values += 1;
+                return false;
+            }
+            if !self.accept_utime(m.utime) {
+                return false;
+            }
+            self.poses.insert(id, RobotPose { position_m: m.position_in_world_m });
+            if self.faulty.contains(&id) {
+                self.update_faulty_circle(id);
+            }
+            return id == self.leader_id && self.leader_moved_off_plan();
+        }
+        if let Some(id) = Self::channel_id(channel, "SHOAL_OBSTACLE_") {
+            let m = decode!(ObstacleReport);
+            if m.robot_id != id {
+                self.counters.id_mismatches += 1;
+                return false;
+            }
+            return self.ingest_obstacle(m, out);
+        }
+        match channel {
+            "SHOAL_GOAL" => {
+                let m = decode!(Goal);
+                if !finite(&m.position_in_world_m) || !(m.tolerance_m.is_finite() && m.tolerance_m >= 0.0) {
+                    self.counters.invalid_values += 1;
+                    return false;
+                }
+                if !self.accept_utime(m.utime) {
+                    return false;
+                }
+                let changed = self.goal.as_ref().is_none_or(|g| {
+                    g.position_in_world_m != m.position_in_world_m || g.tolerance_m != m.tolerance_m
+                });
+                let cell = self.planner.grid().cell_at(m.position_in_world_m[0], m.position_in_world_m[1]);
+                self.goal = Some(m);
+                self.planner.set_goal(cell);
+                changed
+            }
+            "SHOAL_FORMATION" => {
+                let m = decode!(FormationState);
+                if !finite(&m.virtual_leader_in_world_m) || m.ranks.len() != m.fault_flags.len() {
+                    self.counters.invalid_values += 1;
+                    return false;
+                }
+                if !self.accept_utime(m.utime) {
+                    return false;
+                }
+                self.ingest_formation(&m)
+            }
+            _ => {
+                self.counters.unknown_channels += 1;
+                false
+            }
+        }
+    }
+
+    fn ingest_obstacle(&mut self, m: ObstacleReport, out: &mut Outbox) -> bool {
+        let r = m.radius_m;
+        if !finite(&m.position_in_world_m) || !(r.is_finite() && r >= 0.0 && r <= self.cfg.max_obstacle_radius_m) {
+            self.counters.invalid_values += 1;
+            return false;
+        }
+        if !self.accept_utime(m.utime) {
+            return false;
+        }
+        let same = self
+            .obstacles
+            .get(&m.obstacle_id)
+            .is_some_and(|o| o.position_in_world_m == m.position_in_world_m && o.radius_m == m.radius_m);
+        if same {
+            return false;
+        }
+        let key = u64::from(m.obstacle_id as u32);
+        let circle = Circle { x_m: m.position_in_world_m[0], y_m: m.position_in_world_m[1], radius_m: r };
+        if self.planner.grid_mut().upsert_circle(key, circle).is_err() {
+            self.counters.invalid_values += 1;
+            return false;
+        }
+        self.obstacles.insert(m.obstacle_id, m);
+        self.publish_obstacles(out);
+        self.planner.grid().pending_change_count() > 0
+    }
+
+    fn ingest_formation(&mut self, m: &FormationState) -> bool {
+        let first = !self.formation_seen;
+        self.formation_seen = true;
+        let mut replan = false;
+        let vl = [m.virtual_leader_in_world_m[0], m.virtual_leader_in_world_m[1]];
+        let leader_changed = m.leader_id != self.leader_id;
+        if leader_changed {
+            self.leader_id = m.leader_id;
+            replan = true;
+        }
+        self.virtual_leader_m = Some(vl);
+        let faulty: BTreeSet<i32> = m
+            .ranks
+            .iter()
+            .zip(&m.fault_flags)
+            .filter(|&(&id, &f)| f != 0 && id != m.leader_id)
+            .map(|(&id, _)| id)
+            .collect();
+        for &gone in self.faulty.difference(&faulty) {
+            self.planner.grid_mut().remove_circle(FAULTY_ROBOT_KEY + u64::from(gone as u32));
+        }
+        self.faulty = faulty;
+        for id in self.faulty.clone() {
+            self.update_faulty_circle(id);
+        }
+        if self.planner.grid().pending_change_count() > 0 {
+            replan = true;
+        }
+        if self.leader_id < 0 && !leader_changed && self.leader_moved_off_plan() {
+            replan = true;
+        }
+        replan || (first && self.plan.is_none())
+    }
+
+    fn update_faulty_circle(&mut self, id: i32) {
+        let Some(p) = self.poses.get(&id) else { return };
+        let c = Circle { x_m: p.position_m[0], y_m: p.position_m[1], radius_m: self.cfg.faulty_robot_radius_m };
+        let key = FAULTY_ROBOT_KEY + u64::from(id as u32);
+        if self.planner.grid_mut().upsert_circle(key, c).is_err() {
+            self.counters.invalid_values += 1;
+        }
+    }
+
+    /// Whether the leader left its plan: off the path, or (without an OK plan) in a new cell.
+    fn leader_moved_off_plan(&self) -> bool {
+        let Some(pos) = self.leader_position() else { return false };
+        let cell = self.planner.grid().cell_at(pos[0], pos[1]);
+        let at_goal = self.goal.as_ref().is_some_and(|g| {
+            (g.position_in_world_m[0] - pos[0]).hypot(g.position_in_world_m[1] - pos[1]) <= g.tolerance_m
+        });
+        match &self.plan {
+            None => self.goal.is_some(),
+            Some(p) if p.status == PlanStatus::Ok && at_goal => true,
+            Some(p) if p.status == PlanStatus::Ok && p.robot_id == self.leader_id => {
+                polyline::closest(&p.waypoints_m, pos).is_none_or(|(d, _)| d > self.cfg.off_path_tolerance_m)
+            }
+            Some(_) => cell != self.planner.start(),
+        }
+    }
+
+    fn replan(&mut self, now: i64, out: &mut Outbox) {
+        let pos = self.leader_position();
+        let start = pos.and_then(|p| self.planner.grid().cell_at(p[0], p[1]));
+        self.planner.set_start(start);
+        let plan = match self.planner.plan() {
+            Ok(p) => p,
+            Err(e) => {
+                tracing::error!(error = %e, "planner failed");
+                return;
+            }
+        };
+        self.counters.replans += 1;
+        self.counters.expansions += plan.expansions;
+        let mut status = plan.status;
+        if status == PlanStatus::NoGoal && self.goal.is_some() {
+            // A goal outside the grid.
+            status = PlanStatus::GoalBlocked;
+        }
+        let mut waypoints: Vec<P2> = plan.cells.iter().map(|&c| self.planner.grid().center_m(c).into()).collect();
+        let mut cost_m = plan.length_cells * self.planner.grid().resolution_m();
+        if let (Some(g), Some(p)) = (&self.goal, pos) {
+            let goal = [g.position_in_world_m[0], g.position_in_world_m[1]];
+            let d = (goal[0] - p[0]).hypot(goal[1] - p[1]);
+            if d <= g.tolerance_m || status == PlanStatus::AtGoal {
+                status = PlanStatus::AtGoal;
+                waypoints = vec![p, goal];
+                cost_m = d;
+            } else if status == PlanStatus::Ok {
+                if let Some(last) = waypoints.last_mut() {
+                    *last = goal;
+                }
+                waypoints = polyline::simplify(&waypoints);
+            }
+        }
+        if status != PlanStatus::Ok && status != PlanStatus::AtGoal {
+            waypoints.clear();
+            cost_m = 0.0;
+        }
+        self.plan_seq = self.plan_seq.wrapping_add(1);
+        self.plan = Some(CurrentPlan { status, robot_id: self.leader_id, waypoints_m: waypoints, cost_m, expansions: plan.expansions });
+        tracing::debug!(seq = self.plan_seq, status = status.name(), expansions = plan.expansions, "replanned");
+        self.publish_path(now, out);
+    }
+
+    fn publish_path(&mut self, now: i64, out: &mut Outbox) {
+        let (status, robot_id, wps, cost_m, expansions) = match &self.plan {
+            Some(p) => (p.status, p.robot_id, p.waypoints_m.clone(), p.cost_m, p.expansions),
+            None => (PlanStatus::NoGoal, self.leader_id, Vec::new(), 0.0, 0),
+        };
+        let msg = Path {
+            utime: now,
+            robot_id,
+            status: status.code(),
+            plan_seq: self.plan_seq,
+            cost_m,
+            expansions: i32::try_from(expansions).unwrap_or(i32::MAX),
+            num_waypoints: wps.len() as i32,
+            waypoints_in_world_m: wps,
+        };
+        out.publish(PATH_CHANNEL, &msg);
+        self.next_path_utime = now.saturating_add((self.cfg.path_repeat_s * 1e6) as i64);
+    }
+
+    fn publish_obstacles(&mut self, out: &mut Outbox) {
+        let obstacles: Vec<ObstacleReport> = self.obstacles.values().cloned().collect();
+        let msg = ObstacleList { utime: self.clock.unwrap_or(0), num_obstacles: obstacles.len() as i32, obstacles };
+        out.publish(OBSTACLES_CHANNEL, &msg);
+    }
+
+    fn publish_setpoint(&mut self, now: i64, out: &mut Outbox) {
+        self.next_setpoint_utime = now.saturating_add((self.cfg.setpoint_period_s * 1e6) as i64);
+        if !self.commands_leader() {
+            return;
+        }
+        let Some(pose) = self.poses.get(&self.leader_id).copied() else { return };
+        let z = self.goal.as_ref().map_or(pose.position_m[2], |g| g.position_in_world_m[2]);
+        let pos = [pose.position_m[0], pose.position_m[1]];
+        let mut sp = Setpoint { utime: now, robot_id: self.leader_id, max_speed_m_s: self.cfg.max_speed_m_s, ..Setpoint::default() };
+        let target = self.plan.as_ref().filter(|p| p.robot_id == self.leader_id).and_then(|p| match p.status {
+            PlanStatus::Ok => {
+                let (_, s) = polyline::closest(&p.waypoints_m, pos)?;
+                polyline::point_at(&p.waypoints_m, s + self.cfg.lookahead_m)
+            }
+            PlanStatus::AtGoal => p.waypoints_m.last().map(|&g| (g, f64::NAN)),
+            _ => None,
+        });
+        match target {
+            Some((t, heading)) => {
+                sp.mode = Setpoint::POSITION;
+                sp.position_in_world_m = [t[0], t[1], z];
+                let d = [t[0] - pos[0], t[1] - pos[1]];
+                sp.heading_rad = if heading.is_finite() { heading } else { d[1].atan2(d[0]) };
+            }
+            None => {
+                sp.mode = Setpoint::HOLD;
+                sp.position_in_world_m = pose.position_m;
+            }
+        }
+        out.publish(&format!("SHOAL_SETPOINT_{}", self.leader_id), &sp);
+    }
+}
+
+impl Node for PlannerNode {
+    fn name(&self) -> &str {
+        "planner"
+    }
+
+    fn subscriptions(&self) -> Vec<String> {
+        ["SHOAL_POSE_[0-9]+", "SHOAL_OBSTACLE_[0-9]+", "SHOAL_GOAL", "SHOAL_FORMATION"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
+        self.counters.handled += 1;
+        let replan = self.ingest(channel, data, out);
+        let Some(now) = self.clock else { return };
+        if replan && self.goal.is_some() {
+            self.replan(now, out);
+        } else if self.plan.is_some() && now >= self.next_path_utime {
+            self.publish_path(now, out);
+        }
+        if now >= self.next_setpoint_utime {
+            self.publish_setpoint(now, out);
+        }
+    }
+}

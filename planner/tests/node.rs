@@ -1,0 +1,301 @@
+//! The planner node driven directly: encoded messages into `on_message`, decoded outbox out.
+
+use bus::node::{Node, Outbox};
+use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, Setpoint};
+use lcm_types::Message;
+use planner::config::PlannerConfig;
+use planner::grid::GridConfig;
+use planner::node::PlannerNode;
+
+fn cfg() -> PlannerConfig {
+    PlannerConfig::with_grid(GridConfig {
+        x_min_m: 0.0,
+        x_max_m: 20.0,
+        y_min_m: 0.0,
+        y_max_m: 10.0,
+        resolution_m: 0.5,
+        robot_radius_m: 0.2,
+        safety_margin_m: 0.1,
+    })
+}
+
+#[derive(Default, Debug)]
+struct Out {
+    paths: Vec<Path>,
+    obstacles: Vec<ObstacleList>,
+    setpoints: Vec<(String, Setpoint)>,
+}
+
+fn feed(node: &mut PlannerNode, channel: &str, bytes: Vec<u8>) -> Out {
+    let mut ob = Outbox::new();
+    node.on_message(channel, &bytes, &mut ob);
+    let mut o = Out::default();
+    for (ch, data) in ob.drain() {
+        match ch.as_str() {
+            "SHOAL_PATH" => o.paths.push(Path::decode(&data).unwrap()),
+            "SHOAL_OBSTACLES" => o.obstacles.push(ObstacleList::decode(&data).unwrap()),
+            c if c.starts_with("SHOAL_SETPOINT_") => o.setpoints.push((ch.clone(), Setpoint::decode(&data).unwrap())),
+            other => panic!("unexpected channel {other}"),
+        }
+    }
+    o
+}
+
+fn pose(id: i32, utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
+    let p = Pose { utime, robot_id: id, position_in_world_m: [x, y, -1.0], ..Pose::default() };
+    (format!("SHOAL_POSE_{id}"), p.encode().unwrap())
+}
+
+fn goal(utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
+    let g = Goal { utime, position_in_world_m: [x, y, -1.5], tolerance_m: 0.3 };
+    ("SHOAL_GOAL".into(), g.encode().unwrap())
+}
+
+fn obstacle(reporter: i32, utime: i64, id: i32, x: f64, y: f64, r: f64) -> (String, Vec<u8>) {
+    let o = ObstacleReport { utime, robot_id: reporter, obstacle_id: id, position_in_world_m: [x, y], radius_m: r };
+    (format!("SHOAL_OBSTACLE_{reporter}"), o.encode().unwrap())
+}
+
+fn formation(utime: i64, leader: i32, ranks: &[i32], faults: &[i32]) -> (String, Vec<u8>) {
+    let f = FormationState {
+        utime,
+        leader_id: leader,
+        num_robots: ranks.len() as i32,
+        ranks: ranks.to_vec(),
+        targets_in_world_m: vec![[0.0, 0.0]; ranks.len()],
+        error_m: vec![0.0; ranks.len()],
+        fault_flags: faults.to_vec(),
+        virtual_leader_in_world_m: [1.0, 1.0],
+        ..FormationState::default()
+    };
+    ("SHOAL_FORMATION".into(), f.encode().unwrap())
+}
+
+fn send(node: &mut PlannerNode, m: (String, Vec<u8>)) -> Out {
+    feed(node, &m.0, m.1)
+}
+
+/// Distance from a point to the polyline of a path.
+fn dist_to_path(p: &Path, x: f64, y: f64) -> f64 {
+    planner::polyline::closest(&p.waypoints_in_world_m, [x, y]).unwrap().0
+}
+
+fn started() -> (PlannerNode, Path) {
+    let mut n = PlannerNode::new(cfg()).unwrap();
+    assert!(send(&mut n, pose(0, 1_000_000, 1.0, 5.0)).paths.is_empty(), "no path without a goal");
+    let o = send(&mut n, goal(1_000_100, 19.0, 5.0));
+    assert_eq!(o.paths.len(), 1);
+    (n, o.paths[0].clone())
+}
+
+#[test]
+fn plans_to_the_goal_and_steers_the_leader() {
+    let (mut n, p) = started();
+    assert_eq!((p.status, p.robot_id, p.plan_seq), (Path::OK, 0, 1));
+    assert_eq!(p.waypoints_in_world_m.first(), Some(&[1.25, 5.25]));
+    assert_eq!(p.waypoints_in_world_m.last(), Some(&[19.0, 5.0]));
+    assert_eq!(p.num_waypoints as usize, p.waypoints_in_world_m.len());
+    assert!(p.cost_m >= 17.5 && p.cost_m < 18.5, "{}", p.cost_m);
+    assert!(p.expansions > 0);
+    let o = send(&mut n, pose(0, 1_200_000, 1.0, 5.0));
+    assert!(o.paths.is_empty(), "no replan while on the path");
+    let (ch, sp) = &o.setpoints[0];
+    assert_eq!(ch, "SHOAL_SETPOINT_0");
+    assert_eq!(sp.mode, Setpoint::POSITION);
+    assert!(sp.position_in_world_m[0] > 1.5 && (sp.position_in_world_m[1] - 5.25).abs() < 0.3);
+    assert_eq!(sp.position_in_world_m[2], -1.5);
+    assert!(sp.heading_rad.abs() < 0.2, "heading along +x, got {}", sp.heading_rad);
+    assert_eq!(sp.max_speed_m_s, 0.3);
+    // The path is repeated after path_repeat_s of message time.
+    let o = send(&mut n, pose(0, 2_200_000, 1.1, 5.0));
+    assert_eq!(o.paths.len(), 1);
+    assert_eq!(o.paths[0].plan_seq, 1);
+}
+
+#[test]
+fn replans_only_when_obstacles_change_cells() {
+    let (mut n, p0) = started();
+    // An obstacle on the path.
+    let o = send(&mut n, obstacle(1, 1_300_000, 7, 10.0, 5.2, 1.0));
+    assert_eq!(o.obstacles.len(), 1);
+    assert_eq!(o.obstacles[0].obstacles[0].obstacle_id, 7);
+    let p1 = &o.paths[0];
+    assert_eq!((p1.status, p1.plan_seq), (Path::OK, 2));
+    assert!(p1.cost_m > p0.cost_m);
+    for w in p1.waypoints_in_world_m.windows(2) {
+        // Every waypoint stays out of the inflated obstacle (1.0 + 0.2 + 0.1).
+        for q in [w[0], w[1]] {
+            assert!((q[0] - 10.0).hypot(q[1] - 5.2) > 1.3 - 0.36, "waypoint {q:?} inside the obstacle");
+        }
+    }
+    // The same report again (another robot, later): nothing changes, nothing republished.
+    let o = send(&mut n, obstacle(2, 1_400_000, 7, 10.0, 5.2, 1.0));
+    assert!(o.paths.is_empty() && o.obstacles.is_empty());
+    // Moved by 1 cm: new fused list, but no cell changed, so no replan.
+    let o = send(&mut n, obstacle(2, 1_500_000, 7, 10.0, 5.21, 1.0));
+    assert_eq!(o.obstacles.len(), 1);
+    assert!(o.paths.is_empty(), "replanned although no cell changed");
+    // Far outside the grid: no cell changes.
+    let o = send(&mut n, obstacle(2, 1_600_000, 8, 100.0, 100.0, 1.0));
+    assert_eq!(o.obstacles[0].num_obstacles, 2);
+    assert!(o.paths.is_empty());
+    assert_eq!(n.counters().replans, 2);
+}
+
+#[test]
+fn replans_when_the_leader_leaves_its_path() {
+    let (mut n, _) = started();
+    let o = send(&mut n, pose(0, 1_200_000, 1.2, 5.3));
+    assert!(o.paths.is_empty());
+    let o = send(&mut n, pose(0, 1_300_000, 6.0, 8.5));
+    let p = &o.paths[0];
+    assert_eq!(p.plan_seq, 2);
+    assert!(dist_to_path(p, 6.0, 8.5) < 0.5);
+    assert_eq!(p.waypoints_in_world_m[0], [6.25, 8.75]);
+}
+
+#[test]
+fn leader_change_replans_from_new_leader_with_known_obstacles() {
+    let (mut n, _) = started();
+    send(&mut n, obstacle(0, 1_200_000, 3, 10.0, 2.0, 1.5));
+    let o = send(&mut n, pose(1, 1_300_000, 2.0, 2.0));
+    assert!(o.paths.is_empty(), "a follower's pose does not replan");
+    let o = send(&mut n, formation(1_400_000, 1, &[1, 0, 2], &[0, 0, 0]));
+    let p = &o.paths[0];
+    assert_eq!(p.robot_id, 1);
+    assert_eq!(p.waypoints_in_world_m[0], [2.25, 2.25]);
+    assert_eq!(n.leader_id(), 1);
+    for q in &p.waypoints_in_world_m {
+        assert!((q[0] - 10.0).hypot(q[1] - 2.0) > 1.8 - 0.36, "{q:?}: path ignores the known obstacle");
+    }
+    assert_eq!(o.setpoints[0].0, "SHOAL_SETPOINT_1");
+}
+
+#[test]
+fn virtual_leader_gets_a_path_but_no_setpoints() {
+    let (mut n, _) = started();
+    let o = send(&mut n, formation(1_400_000, -1, &[0, 1, 2], &[0, 0, 0]));
+    let p = &o.paths[0];
+    assert_eq!(p.robot_id, -1);
+    assert_eq!(p.waypoints_in_world_m[0], [1.25, 1.25]);
+    assert!(o.setpoints.is_empty());
+    let o = send(&mut n, pose(0, 1_600_000, 1.0, 5.0));
+    assert!(o.setpoints.is_empty(), "the formation owns the setpoints in V mode");
+}
+
+#[test]
+fn faulty_robot_is_an_obstacle() {
+    let (mut n, p0) = started();
+    send(&mut n, pose(2, 1_150_000, 10.0, 5.25));
+    let o = send(&mut n, formation(1_200_000, 0, &[0, 1, 2], &[0, 0, 1]));
+    let p = &o.paths[0];
+    assert_eq!(p.plan_seq, 2);
+    assert!(p.cost_m > p0.cost_m);
+    assert!(dist_to_path(p, 10.0, 5.25) > 0.15 + 0.3 - 0.36);
+    // The faulty robot drifts: the obstacle moves with it.
+    let o = send(&mut n, pose(2, 1_250_000, 10.0, 2.0));
+    assert!(o.paths.is_empty(), "moving the obstacle off the path alone does not replan");
+    assert!(!n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
+    // Fault cleared: the obstacle goes away.
+    send(&mut n, formation(1_300_000, 0, &[0, 1, 2], &[0, 0, 0]));
+    assert!(n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
+}
+
+#[test]
+fn statuses_no_path_start_blocked_at_goal() {
+    let (mut n, _) = started();
+    // A wall of obstacles across the grid at x = 10.
+    let mut last = Out::default();
+    for (i, y) in (0..=10).enumerate() {
+        last = send(&mut n, obstacle(1, 1_200_000 + i as i64, 100 + i as i32, 10.0, f64::from(y), 0.6));
+    }
+    assert_eq!(last.paths[0].status, Path::NO_PATH);
+    assert!(last.paths[0].waypoints_in_world_m.is_empty());
+    assert_eq!(last.setpoints.first().map(|s| s.1.mode), None);
+    let o = send(&mut n, pose(0, 1_400_000, 1.0, 5.0));
+    assert_eq!(o.setpoints[0].1.mode, Setpoint::HOLD);
+    // Move three obstacles away: a gap opens and the path reappears.
+    send(&mut n, obstacle(1, 1_500_000, 104, 50.0, 50.0, 0.6));
+    send(&mut n, obstacle(1, 1_500_001, 105, 50.0, 50.0, 0.6));
+    let o = send(&mut n, obstacle(1, 1_500_002, 106, 50.0, 50.0, 0.6));
+    assert_eq!(o.paths[0].status, Path::OK);
+    // An obstacle on the robot: START_BLOCKED.
+    let o = send(&mut n, obstacle(1, 1_600_000, 200, 1.0, 5.0, 0.5));
+    assert_eq!(o.paths[0].status, Path::START_BLOCKED);
+    send(&mut n, obstacle(1, 1_700_000, 200, 50.0, 40.0, 0.5));
+    // Near the goal: AT_GOAL.
+    let o = send(&mut n, pose(0, 1_800_000, 18.9, 5.1));
+    assert_eq!(o.paths[0].status, Path::AT_GOAL);
+    assert_eq!(o.setpoints[0].1.mode, Setpoint::POSITION);
+    assert_eq!(o.setpoints[0].1.position_in_world_m, [19.0, 5.0, -1.5]);
+}
+
+#[test]
+fn goal_change_replans() {
+    let (mut n, _) = started();
+    let o = send(&mut n, goal(1_200_000, 19.0, 5.0));
+    assert!(o.paths.is_empty(), "a repeated goal does not replan");
+    let o = send(&mut n, goal(1_300_000, 3.0, 9.0));
+    assert_eq!(o.paths[0].waypoints_in_world_m.last(), Some(&[3.0, 9.0]));
+    let o = send(&mut n, goal(1_400_000, 30.0, 9.0));
+    assert_eq!(o.paths[0].status, Path::GOAL_BLOCKED, "a goal outside the grid");
+}
+
+#[test]
+fn garbage_is_counted_and_ignored() {
+    let (mut n, _) = started();
+    let before = n.counters();
+    assert!(send(&mut n, ("SHOAL_POSE_0".into(), vec![1, 2, 3])).paths.is_empty());
+    send(&mut n, pose(0, 1_300_000, f64::NAN, 5.0));
+    // Robot 3's pose on robot 4's channel.
+    send(&mut n, ("SHOAL_POSE_4".into(), pose(3, 1_300_000, 1.0, 5.0).1));
+    send(&mut n, obstacle(1, 1_300_000, 9, f64::NAN, 5.0, 1.0));
+    send(&mut n, obstacle(1, 1_300_000, 9, 10.0, 5.0, -1.0));
+    send(&mut n, obstacle(1, 1_300_000, 9, 10.0, 5.0, 1e9));
+    send(&mut n, obstacle(1, 1_300_000, 9, 10.0, 5.0, f64::INFINITY));
+    send(&mut n, goal(1_300_000, f64::NAN, 1.0));
+    send(&mut n, pose(0, -5, 1.0, 5.0));
+    send(&mut n, pose(0, i64::MAX, 1.0, 5.0));
+    send(&mut n, ("SHOAL_FORMATION".into(), b"garbage".to_vec()));
+    let c = n.counters();
+    assert_eq!(c.decode_errors - before.decode_errors, 2);
+    assert_eq!(c.invalid_values - before.invalid_values, 6);
+    assert_eq!(c.id_mismatches - before.id_mismatches, 1);
+    assert_eq!(c.bad_utimes - before.bad_utimes, 2);
+    assert_eq!(c.replans, before.replans, "garbage caused a replan");
+    assert_eq!(n.grid().num_blocked(), 0);
+}
+
+#[test]
+fn deterministic_given_the_same_messages() {
+    let run = || {
+        let mut n = PlannerNode::new(cfg()).unwrap();
+        let mut all = Vec::new();
+        let msgs = vec![
+            pose(0, 1_000_000, 1.0, 5.0),
+            goal(1_000_100, 19.0, 5.0),
+            obstacle(1, 1_100_000, 7, 10.0, 5.2, 1.0),
+            pose(0, 1_200_000, 2.0, 5.5),
+            formation(1_300_000, 0, &[0, 1], &[0, 0]),
+            pose(0, 2_500_000, 3.0, 6.0),
+        ];
+        for (ch, b) in msgs {
+            let mut ob = Outbox::new();
+            n.on_message(&ch, &b, &mut ob);
+            all.extend(ob.drain());
+        }
+        all
+    };
+    let a = run();
+    assert!(a.len() >= 6);
+    assert_eq!(a, run());
+}
+
+#[test]
+fn subscriptions_cover_the_inputs() {
+    let n = PlannerNode::new(cfg()).unwrap();
+    assert_eq!(n.subscriptions(), vec!["SHOAL_POSE_[0-9]+", "SHOAL_OBSTACLE_[0-9]+", "SHOAL_GOAL", "SHOAL_FORMATION"]);
+    let mut bad = cfg();
+    bad.lookahead_m = f64::NAN;
+    assert!(PlannerNode::new(bad).is_err());
+}
