@@ -12,7 +12,7 @@
 use crate::backend::{Backend, DevicesMut};
 use crate::convert;
 use crate::error::{Error, ErrorKind, Result};
-use crate::imu::{Imu, ImuReading};
+use crate::imu::{DepthSensor, Imu, ImuReading};
 use crate::obstacles::{ObstacleFeed, ObstacleReading};
 use crate::servos::{Servos, NUM_SERVOS};
 use crate::thrusters::{Thrusters, NUM_THRUSTERS};
@@ -70,6 +70,21 @@ impl Imu for ReplayImu {
         }
         self.next += due;
         Ok(self.samples.get(self.next - 1).map(|(_, s)| s.clone()))
+    }
+}
+
+impl DepthSensor for ReplayImu {
+    type Error = ErrorKind;
+
+    /// Depth of the last sample handed out, from its recorded position estimate (`-z`):
+    /// logs carry no separate pressure reading. Before the first sample:
+    /// [`ErrorKind::Timeout`] (no data yet).
+    fn read_depth_m(&mut self) -> std::result::Result<f64, ErrorKind> {
+        self.next
+            .checked_sub(1)
+            .and_then(|i| self.samples.get(i))
+            .map(|(_, s)| -s.position_in_world_m.z)
+            .ok_or(ErrorKind::Timeout)
     }
 }
 

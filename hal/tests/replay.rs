@@ -205,6 +205,11 @@ fn replay_matches_live_setpoint_handling() {
         .count();
     assert_eq!(obstacles, 9);
     assert_eq!(a.counters().obstacle_rate_limited, 9);
+    // Depth from the recorded position estimate of the last sample (z = -1.5).
+    assert_eq!(
+        hal::DepthSensor::read_depth_m(&mut a.backend_mut().imu),
+        Ok(1.5)
+    );
     // Replay time stamps the recorded commands with log time.
     assert_eq!(
         a.backend().thrusters.commands().front().map(|c| c.0),
@@ -222,4 +227,9 @@ fn missing_or_empty_logs() {
     let r = ReplayBackend::open(&empty, 0).unwrap();
     assert_eq!(r.stats().imu_samples, 0);
     assert_eq!(r.time_span(), None);
+    let mut imu = r.imu.clone();
+    assert_eq!(
+        hal::DepthSensor::read_depth_m(&mut imu),
+        Err(hal::ErrorKind::Timeout)
+    );
 }
