@@ -150,6 +150,7 @@ pub struct FormationEngine {
     // Set once the formation starts (goal and all poses known).
     ranks: Option<Ranks>,
     slots: Vec<Slot>,
+    start_positions_m: Vec<Vector2<f64>>,
     machine: Option<ModeMachine>,
     driver: Driver,
     vl_m: Vector2<f64>,
@@ -179,6 +180,7 @@ impl FormationEngine {
             goal: None,
             ranks: None,
             slots: Vec::new(),
+            start_positions_m: Vec::new(),
             machine: None,
             driver: Driver::Virtual,
             vl_m: Vector2::zeros(),
@@ -335,8 +337,29 @@ impl FormationEngine {
             .filter_map(|id| self.robots.get(id))
             .map(|r| r.position_m)
             .collect();
-        let Some(c) = centroid(&pos) else { return };
-        // Initial heading: toward the first path point ahead, else toward the goal.
+        let Some(slot_count) = self.place_formation(now, &pos) else {
+            return;
+        };
+        let n = slot_count.min(ids.len());
+        if n < ids.len() {
+            tracing::warn!(
+                slots = slot_count,
+                robots = ids.len(),
+                "more robots than slots; extra robots left out"
+            );
+        }
+        let team: Vec<i32> = ids.into_iter().take(n).collect();
+        self.start_positions_m = pos;
+        self.ranks = Some(Ranks::new(team));
+        self.machine = Some(ModeMachine::new(self.cfg.mode, now));
+        self.reason = "forming up".into();
+    }
+
+    /// Place the virtual leader and slots for a team at `pos`: heading toward the path ahead
+    /// (else the goal), slots' centroid on the team's centroid. Returns the number of slots.
+    fn place_formation(&mut self, now: i64, pos: &[Vector2<f64>]) -> Option<usize> {
+        let goal = self.goal?;
+        let c = centroid(pos)?;
         let aim = self
             .path_is_fresh(now)
             .and_then(|p| {
@@ -346,32 +369,21 @@ impl FormationEngine {
             .unwrap_or(goal.position_m);
         let d = aim - c;
         let alpha0 = if d.norm() > 1e-9 { d.y.atan2(d.x) } else { 0.0 };
-        let slots = match self.cfg.shape.slots_for(&pos, alpha0) {
+        let slots = match self.cfg.shape.slots_for(pos, alpha0) {
             Ok(s) => s,
             Err(e) => {
                 self.reason = format!("cannot start: {e}");
-                return;
+                return None;
             }
         };
-        let n = slots.len().min(ids.len());
-        if n < ids.len() {
-            tracing::warn!(
-                slots = slots.len(),
-                robots = ids.len(),
-                "more robots than slots; extra robots left out"
-            );
-        }
-        let team: Vec<i32> = ids.into_iter().take(n).collect();
-        // Place the virtual leader so the slots' centroid sits on the team's centroid.
         let offsets: Vec<Vector2<f64>> = slots.iter().map(|s| s.offset_in_leader_m()).collect();
         let oc = centroid(&offsets).unwrap_or_else(Vector2::zeros);
         let (s, co) = alpha0.sin_cos();
         self.vl_m = c - Vector2::new(co * oc.x - s * oc.y, s * oc.x + co * oc.y);
         self.heading.reset(self.vl_m, alpha0);
+        let n = slots.len();
         self.slots = slots;
-        self.ranks = Some(Ranks::new(team));
-        self.machine = Some(ModeMachine::new(self.cfg.mode, now));
-        self.reason = "forming up".into();
+        Some(n)
     }
 
     /// One control step at tick time `now_utime` (message time).
@@ -383,6 +395,12 @@ impl FormationEngine {
         self.last_step_utime = Some(now_utime);
         if self.machine.is_none() {
             self.try_start(now_utime);
+        }
+        if self.mode() == Mode::Forming && self.machine.is_some() {
+            // While forming, keep aiming at the current path or goal (the plan may arrive
+            // after the goal): the virtual leader has not moved yet.
+            let start = self.start_positions_m.clone();
+            self.place_formation(now_utime, &start);
         }
         if self.machine.is_some() {
             self.evaluate_faults(now_utime);

@@ -37,6 +37,10 @@ pub struct Sim {
     pub tracks: BTreeMap<i32, Vec<Vector2<f64>>>,
     /// Status of the path the scripted planner publishes.
     pub plan_status: PlanStatus,
+    /// Path published for the virtual leader while there is no real leader.
+    pub vl_path: Vec<Vector2<f64>>,
+    /// Speed limit of the simulated followers (below the commanded one, e.g. a weak robot).
+    pub speed_cap_m_s: f64,
 }
 
 impl Sim {
@@ -59,6 +63,8 @@ impl Sim {
             history: Vec::new(),
             tracks: BTreeMap::new(),
             plan_status: PlanStatus::Ok,
+            vl_path: Vec::new(),
+            speed_cap_m_s: f64::INFINITY,
         }
     }
 
@@ -78,7 +84,17 @@ impl Sim {
     }
 
     fn publish_plan(&mut self) {
-        let Some(leader) = self.leader() else { return };
+        let Some(leader) = self.leader() else {
+            if self.vl_path.len() >= 2 {
+                self.engine.observe_path(PlanInfo {
+                    utime: self.now_us,
+                    robot_id: -1,
+                    status: PlanStatus::Ok,
+                    waypoints_m: self.vl_path.clone(),
+                });
+            }
+            return;
+        };
         if self.leader_path.len() < 2 {
             return;
         }
@@ -125,7 +141,11 @@ impl Sim {
                         target_m,
                         max_speed_m_s,
                         ..
-                    }) => polyline::move_toward(&p, target_m, max_speed_m_s * dt),
+                    }) => polyline::move_toward(
+                        &p,
+                        target_m,
+                        max_speed_m_s.min(self.speed_cap_m_s) * dt,
+                    ),
                     Some(Command::Hold { at_m }) => polyline::move_toward(&p, at_m, 0.4 * dt),
                     None => p,
                 }
