@@ -146,15 +146,17 @@ def main():
     import lcm  # noqa: F401  -- the venv must be the one scripts/setup.sh built
 
     peer = Peer(sys.argv[1])
-    for line in sys.stdin:
+    # Bytes in and out, UTF-8 whatever the locale; one request per b"\n"-terminated line.
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    for line in stdin:
         if not line.strip():
             continue
         try:
-            reply = peer.handle(json.loads(line))
+            reply = peer.handle(json.loads(line.decode("utf-8")))
         except Exception as e:  # reported to the Rust side, which fails the test with it
             reply = {"ok": False, "error": "%s: %s" % (type(e).__name__, e)}
-        sys.stdout.write(json.dumps(reply, allow_nan=False, ensure_ascii=False) + "\n")
-        sys.stdout.flush()
+        stdout.write(json.dumps(reply, allow_nan=False, ensure_ascii=False).encode("utf-8") + b"\n")
+        stdout.flush()
     return 0
 
 

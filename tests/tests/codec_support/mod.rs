@@ -102,7 +102,22 @@ fn string_strategy() -> BoxedStrategy<Value> {
     .boxed()
 }
 
+/// Strategies are built once per thread and cloned: proptest compiles a regex strategy when
+/// it is built, and nested strategies would otherwise be rebuilt for every generated value.
 fn primitive_strategy(p: Primitive) -> BoxedStrategy<Value> {
+    thread_local! {
+        static CACHE: RefCell<HashMap<&'static str, BoxedStrategy<Value>>> =
+            RefCell::new(HashMap::new());
+    }
+    CACHE.with(|c| {
+        c.borrow_mut()
+            .entry(p.lcm_name())
+            .or_insert_with(|| build_primitive_strategy(p))
+            .clone()
+    })
+}
+
+fn build_primitive_strategy(p: Primitive) -> BoxedStrategy<Value> {
     match p {
         Primitive::Int8 | Primitive::Int16 | Primitive::Int32 | Primitive::Int64 => {
             let (lo, hi) = p.int_range().expect("integer");
@@ -124,6 +139,21 @@ pub fn value_strategy(ts: &Arc<TypeSet>, type_name: &str) -> BoxedStrategy<Value
 }
 
 fn struct_strategy(ts: &Arc<TypeSet>, type_name: &str, depth: usize) -> BoxedStrategy<Value> {
+    type Key = (usize, String, usize);
+    thread_local! {
+        static CACHE: RefCell<HashMap<Key, BoxedStrategy<Value>>> = RefCell::new(HashMap::new());
+    }
+    // The set is kept alive by the strategies that hold it, so its address identifies it.
+    let key = (Arc::as_ptr(ts) as usize, type_name.to_string(), depth);
+    if let Some(hit) = CACHE.with(|c| c.borrow().get(&key).cloned()) {
+        return hit;
+    }
+    let built = build_struct_strategy(ts, type_name, depth);
+    CACHE.with(|c| c.borrow_mut().insert(key, built.clone()));
+    built
+}
+
+fn build_struct_strategy(ts: &Arc<TypeSet>, type_name: &str, depth: usize) -> BoxedStrategy<Value> {
     let s = ts
         .get(type_name)
         .unwrap_or_else(|| panic!("unknown type {type_name}"))
@@ -205,6 +235,46 @@ fn array_strategy(
             .prop_map(Value::Array)
             .boxed(),
     }
+}
+
+/// Expected number of scalars in a value of `type_name` as the strategies generate it (a
+/// variable array holds `MAX_LEN / 2` elements on average), to scale case counts so that big
+/// types do not dominate a test's run time.
+pub fn expected_leaves(ts: &TypeSet, type_name: &str) -> f64 {
+    fn go(ts: &TypeSet, name: &str, depth: usize) -> f64 {
+        let Some(s) = ts.get(name) else { return 1.0 };
+        s.members
+            .iter()
+            .map(|m| {
+                let is_struct = matches!(m.ty, TypeRef::Struct(_));
+                let count: f64 = m
+                    .dims
+                    .iter()
+                    .map(|d| match d {
+                        Dim::Fixed { size, .. } => *size as f64,
+                        Dim::Var { .. } if is_struct && depth >= MAX_DEPTH => 0.0,
+                        Dim::Var { .. } => MAX_LEN as f64 / 2.0,
+                    })
+                    .product();
+                let each = match &m.ty {
+                    TypeRef::Primitive(_) => 1.0,
+                    TypeRef::Struct(n) if count > 0.0 => go(ts, n, depth + 1),
+                    TypeRef::Struct(_) => 0.0,
+                };
+                count * each
+            })
+            .sum::<f64>()
+            .max(1.0)
+    }
+    go(ts, type_name, 0)
+}
+
+/// `base` cases for a type of up to `leaves_budget` scalars, fewer for bigger ones (at least
+/// `min`).
+pub fn scaled_cases(ts: &TypeSet, type_name: &str, base: u32, leaves_budget: f64, min: u32) -> u32 {
+    let leaves = expected_leaves(ts, type_name);
+    let scaled = (f64::from(base) * leaves_budget / leaves).floor() as u32;
+    scaled.clamp(min, base)
 }
 
 // ---- comparison --------------------------------------------------------------------------------
