@@ -5,6 +5,15 @@
 //!   [`thrusters::ThrusterFeedback`] and [`imu::DepthSensor`]. Every trait has its own
 //!   `Error` type implementing [`DeviceError`], classified by [`ErrorKind`].
 //! - [`backend::Backend`]: the four devices of one robot; [`backend::DynBackend`] boxes any.
+//! - [`backend_url`]: `sim://`, `serial://` (fails at open: issue 8, [`serial`]), `replay://`
+//!   ([`replay`]).
+//! - [`allocation`]: body wrench -> thrusts and servo angles (direction-keeping saturation,
+//!   servo rate limits). [`setpoint`]: validation. [`control`]: the setpoint controller.
+//!   [`pose`]: the pose estimate from IMU samples.
+//! - [`driver`]: the robot driver node, stepped by the time it is given; [`driver::node`]
+//!   runs it as a `bus::node::Node`.
+//!
+//! See `docs/hal.md` for geometry, gains, failsafe and how to write a new driver.
 
 pub mod allocation;
 pub mod backend;
@@ -28,3 +37,8 @@ pub use imu::{DepthSensor, Imu, ImuReading};
 pub use obstacles::{ObstacleFeed, ObstacleReading};
 pub use servos::{Servos, NUM_SERVOS};
 pub use thrusters::{ThrusterFeedback, ThrusterMeasurement, Thrusters, NUM_THRUSTERS};
+
+/// The README's example, compiled and run as a doc test.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
