@@ -88,19 +88,24 @@ impl ActuatorModel {
     }
 
     /// A measurement of what the controllers report.
-    pub fn measurement(&self, a: &Actuators, failed: &[bool; NUM_THRUSTERS], utime: i64) -> ThrusterMeasurement {
+    pub fn measurement(
+        &self,
+        a: &Actuators,
+        failed: &[bool; NUM_THRUSTERS],
+        utime: i64,
+    ) -> ThrusterMeasurement {
         let mut m = ThrusterMeasurement {
             utime,
             ..ThrusterMeasurement::default()
         };
-        for k in 0..NUM_THRUSTERS {
-            if failed[k] {
-                m.thrust_n[k] = 0.0;
-                m.current_a[k] = 0.0;
+        for (k, dead) in failed.iter().enumerate() {
+            let t = if *dead { 0.0 } else { a.believed_thrust_n[k] };
+            m.thrust_n[k] = t;
+            m.current_a[k] = if *dead {
+                0.0
             } else {
-                m.thrust_n[k] = a.believed_thrust_n[k];
-                m.current_a[k] = self.params.motor_current_a(a.believed_thrust_n[k], self.max_thrust_n);
-            }
+                self.params.motor_current_a(t, self.max_thrust_n)
+            };
         }
         m
     }
@@ -124,10 +129,10 @@ impl Actuators {
     /// Advances lags one step. `producing[k]` false makes thruster `k`'s pump produce nothing
     /// (its thrust decays with the pump's time constant).
     pub fn step(&mut self, m: &ActuatorModel, producing: &[bool; NUM_THRUSTERS]) {
-        for k in 0..NUM_THRUSTERS {
+        for (k, on) in producing.iter().enumerate() {
             let cmd = self.thrust_command_n[k];
             self.believed_thrust_n[k] += (cmd - self.believed_thrust_n[k]) * m.thrust_alpha;
-            let target = if producing[k] { cmd } else { 0.0 };
+            let target = if *on { cmd } else { 0.0 };
             self.thrust_n[k] += (target - self.thrust_n[k]) * m.thrust_alpha;
         }
         for i in 0..NUM_SERVOS {
@@ -194,8 +199,10 @@ mod tests {
     #[test]
     fn thrust_lag_is_first_order() {
         let m = model(0.01);
-        let mut a = Actuators::default();
-        a.thrust_command_n = [1.0; 4];
+        let mut a = Actuators {
+            thrust_command_n: [1.0; 4],
+            ..Actuators::default()
+        };
         for _ in 0..10 {
             a.step(&m, &[true; 4]);
         }
@@ -206,8 +213,10 @@ mod tests {
     #[test]
     fn servo_rate_limit_holds() {
         let m = model(0.01);
-        let mut a = Actuators::default();
-        a.servo_command_rad = [1.5; 8];
+        let mut a = Actuators {
+            servo_command_rad: [1.5; 8],
+            ..Actuators::default()
+        };
         a.step(&m, &[true; 4]);
         // lag alone would move 1.5*(1-e^-0.2) = 0.27 rad; the 6 rad/s limit allows 0.06.
         assert!((a.servo_rad[0] - 0.06).abs() < 1e-12);
@@ -216,8 +225,10 @@ mod tests {
     #[test]
     fn failed_thruster_decays_but_belief_does_not() {
         let m = model(0.01);
-        let mut a = Actuators::default();
-        a.thrust_command_n = [2.0; 4];
+        let mut a = Actuators {
+            thrust_command_n: [2.0; 4],
+            ..Actuators::default()
+        };
         for _ in 0..200 {
             a.step(&m, &[true, false, true, true]);
         }

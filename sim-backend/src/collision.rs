@@ -104,7 +104,11 @@ pub fn robot_obstacle(
 }
 
 /// Two robot spheres: depth and unit normal from `a` to `b`, if they overlap.
-pub fn robot_robot(a: &Vector3<f64>, b: &Vector3<f64>, radius_m: f64) -> Option<(f64, Vector3<f64>)> {
+pub fn robot_robot(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    radius_m: f64,
+) -> Option<(f64, Vector3<f64>)> {
     let d = b - a;
     let dist2 = d.norm_squared();
     let reach = 2.0 * radius_m;
@@ -198,7 +202,10 @@ pub fn resolve_pair(
 }
 
 /// Keys in `current` that are not in `previous` (both sorted).
-pub fn new_contacts<'a>(previous: &'a [ContactKey], current: &'a [Contact]) -> impl Iterator<Item = &'a Contact> + 'a {
+pub fn new_contacts<'a>(
+    previous: &'a [ContactKey],
+    current: &'a [Contact],
+) -> impl Iterator<Item = &'a Contact> + 'a {
     current
         .iter()
         .filter(move |c| previous.binary_search(&c.key).is_err())
@@ -226,12 +233,26 @@ mod tests {
             max_in_world_m: [10.0, 5.0],
         };
         let mut out = Vec::new();
-        robot_walls(3, &Vector3::new(0.1, 4.9, -1.9), 0.2, &b, Some(-2.0), &mut out);
+        robot_walls(
+            3,
+            &Vector3::new(0.1, 4.9, -1.9),
+            0.2,
+            &b,
+            Some(-2.0),
+            &mut out,
+        );
         let ids: Vec<i64> = out.iter().map(|c| c.key.other).collect();
         assert_eq!(ids, vec![0, 3, 4]);
         assert!((out[0].depth_m - 0.1).abs() < 1e-12);
         out.clear();
-        robot_walls(3, &Vector3::new(5.0, 2.0, -1.0), 0.2, &Bounds::OpenWater, None, &mut out);
+        robot_walls(
+            3,
+            &Vector3::new(5.0, 2.0, -1.0),
+            0.2,
+            &Bounds::OpenWater,
+            None,
+            &mut out,
+        );
         assert!(out.is_empty());
     }
 
@@ -241,7 +262,11 @@ mod tests {
         let mut v = Vector3::new(-0.3, 0.2, 0.0);
         let (depth, normal, point) = robot_obstacle(&p, 0.2, &Vector2::zeros(), 0.8).unwrap();
         let c = Contact {
-            key: ContactKey { robot: 0, kind: CollisionKind::Obstacle, other: 1 },
+            key: ContactKey {
+                robot: 0,
+                kind: CollisionKind::Obstacle,
+                other: 1,
+            },
             depth_m: depth,
             normal,
             point_in_world_m: point,

@@ -171,7 +171,12 @@ impl SimConfig {
         self.current.validate()?;
         self.imu.validate()?;
         self.sensing.validate()?;
-        check_range("depth_sensor.noise_std_m", self.depth_sensor.noise_std_m, 0.0, 100.0)?;
+        check_range(
+            "depth_sensor.noise_std_m",
+            self.depth_sensor.noise_std_m,
+            0.0,
+            100.0,
+        )?;
         if let Some(d) = self.water_depth_m {
             check_range("water_depth_m", d, 2.0 * self.params.radius_m, 1e5)?;
         }
@@ -190,11 +195,23 @@ impl SimConfig {
         }
         for (i, r) in self.robots.iter().enumerate() {
             for (j, v) in r.position_in_world_m.iter().enumerate() {
-                check_range(&format!("robots[{i}].position_in_world_m[{j}]"), *v, -1e6, 1e6)?;
+                check_range(
+                    &format!("robots[{i}].position_in_world_m[{j}]"),
+                    *v,
+                    -1e6,
+                    1e6,
+                )?;
             }
-            check_range(&format!("robots[{i}].heading_rad"), r.heading_rad, -1e3, 1e3)?;
+            check_range(
+                &format!("robots[{i}].heading_rad"),
+                r.heading_rad,
+                -1e3,
+                1e3,
+            )?;
             if r.position_in_world_m[2] > 0.0 {
-                return Err(Error::Config(format!("robots[{i}] starts above the surface")));
+                return Err(Error::Config(format!(
+                    "robots[{i}] starts above the surface"
+                )));
             }
         }
         let mut ids: Vec<i32> = self.obstacles.iter().map(|o| o.id).collect();
@@ -251,7 +268,8 @@ mod tests {
 
     #[test]
     fn open_water_bounds_parse() {
-        let cfg = SimConfig::from_toml_str("water_depth_m = 10.0\n[bounds]\nkind = \"open_water\"").unwrap();
+        let cfg = SimConfig::from_toml_str("water_depth_m = 10.0\n[bounds]\nkind = \"open_water\"")
+            .unwrap();
         assert_eq!(cfg.bounds, Bounds::OpenWater);
     }
 

@@ -69,15 +69,35 @@ impl CurrentConfig {
     /// Checks all values.
     pub fn validate(&self) -> Result<()> {
         for (i, u) in self.uniform_in_world_m_s.iter().enumerate() {
-            check_range(&format!("current.uniform_in_world_m_s[{i}]"), *u, -10.0, 10.0)?;
+            check_range(
+                &format!("current.uniform_in_world_m_s[{i}]"),
+                *u,
+                -10.0,
+                10.0,
+            )?;
         }
         check_range("current.varying_rms_m_s", self.varying_rms_m_s, 0.0, 10.0)?;
         check_range("current.wavelength_m", self.wavelength_m, 1e-3, 1e6)?;
         check_range("current.period_s", self.period_s, 1e-3, 1e9)?;
         check_range("current.num_modes", self.num_modes as f64, 0.0, 64.0)?;
-        check_range("current.turbulence_std_m_s", self.turbulence_std_m_s, 0.0, 10.0)?;
-        check_range("current.turbulence_vertical_ratio", self.turbulence_vertical_ratio, 0.0, 10.0)?;
-        check_range("current.turbulence_time_constant_s", self.turbulence_time_constant_s, 1e-3, 1e6)?;
+        check_range(
+            "current.turbulence_std_m_s",
+            self.turbulence_std_m_s,
+            0.0,
+            10.0,
+        )?;
+        check_range(
+            "current.turbulence_vertical_ratio",
+            self.turbulence_vertical_ratio,
+            0.0,
+            10.0,
+        )?;
+        check_range(
+            "current.turbulence_time_constant_s",
+            self.turbulence_time_constant_s,
+            1e-3,
+            1e6,
+        )?;
         Ok(())
     }
 }
@@ -144,7 +164,8 @@ impl CurrentField {
     pub fn velocity_m_s(&self, position_in_world_m: &Vector2<f64>, t_s: f64) -> Vector2<f64> {
         let mut v = self.uniform;
         for m in &self.modes {
-            let arg = m.wave_vector_rad_m.dot(position_in_world_m) - m.omega_rad_s * t_s + m.phase_rad;
+            let arg =
+                m.wave_vector_rad_m.dot(position_in_world_m) - m.omega_rad_s * t_s + m.phase_rad;
             v += m.amp_dir * arg.cos();
         }
         v
@@ -251,7 +272,10 @@ mod tests {
     fn still_config_has_no_current() {
         let cfg = CurrentConfig::still();
         let f = CurrentField::new(&cfg, 1);
-        assert_eq!(f.velocity_m_s(&Vector2::new(3.0, 4.0), 9.0), Vector2::zeros());
+        assert_eq!(
+            f.velocity_m_s(&Vector2::new(3.0, 4.0), 9.0),
+            Vector2::zeros()
+        );
         let mut t = Turbulence::new(&cfg, 0.01, 1, 0);
         assert_eq!(t.step(), Vector3::zeros());
     }

@@ -231,7 +231,12 @@ mod tests {
             force_in_body_n: Vector3::new(1.0, 0.0, 0.0),
             torque_z_n_m: 0.0,
         };
-        let a = d.acceleration(&Vector3::zeros(), std::f64::consts::FRAC_PI_2, &w, &Vector3::zeros());
+        let a = d.acceleration(
+            &Vector3::zeros(),
+            std::f64::consts::FRAC_PI_2,
+            &w,
+            &Vector3::zeros(),
+        );
         assert!(a.x.abs() < 1e-12 && a.y > 0.0);
     }
 
@@ -253,7 +258,10 @@ mod tests {
             let a = i as f64 * 0.37;
             let w = wrap_angle_rad(a);
             assert!(w > -std::f64::consts::PI && w <= std::f64::consts::PI);
-            assert!(((a - w) / std::f64::consts::TAU - ((a - w) / std::f64::consts::TAU).round()).abs() < 1e-9);
+            assert!(
+                ((a - w) / std::f64::consts::TAU - ((a - w) / std::f64::consts::TAU).round()).abs()
+                    < 1e-9
+            );
         }
     }
 

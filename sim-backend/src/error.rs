@@ -64,7 +64,10 @@ mod tests {
 
     #[test]
     fn kinds_map_to_hal() {
-        assert_eq!(Error::InvalidCommand("x".into()).kind(), ErrorKind::OutOfRange);
+        assert_eq!(
+            Error::InvalidCommand("x".into()).kind(),
+            ErrorKind::OutOfRange
+        );
         assert_eq!(Error::ImuDropout(0).kind(), ErrorKind::Timeout);
         assert_eq!(Error::Poisoned.kind(), ErrorKind::Disconnected);
     }

@@ -61,7 +61,9 @@ impl FaultSpec {
         }
         if let FaultKind::ThrusterFailure { thruster } = self.fault {
             if thruster >= NUM_THRUSTERS {
-                return Err(Error::Config(format!("fault thruster {thruster} >= {NUM_THRUSTERS}")));
+                return Err(Error::Config(format!(
+                    "fault thruster {thruster} >= {NUM_THRUSTERS}"
+                )));
             }
         }
         Ok(())
@@ -200,19 +202,34 @@ mod tests {
         )
         .unwrap();
         assert_eq!(w.faults[0].fault, FaultKind::PropulsionStop);
-        assert_eq!(w.faults[1].fault, FaultKind::ThrusterFailure { thruster: 2 });
+        assert_eq!(
+            w.faults[1].fault,
+            FaultKind::ThrusterFailure { thruster: 2 }
+        );
         assert_eq!(w.faults[2].fault, FaultKind::ImuDropout { silent: false });
         assert!(w.faults[1].validate(3).is_ok());
         assert!(w.faults[1].validate(1).is_err());
-        let typo = toml::from_str::<W>("[[faults]]\nrobot = 0\nat_s = 1.0\nkind = \"imu_dropout\"\nsilnt = true");
+        let typo = toml::from_str::<W>(
+            "[[faults]]\nrobot = 0\nat_s = 1.0\nkind = \"imu_dropout\"\nsilnt = true",
+        );
         assert!(typo.is_err(), "unknown keys are rejected");
     }
 
     #[test]
     fn schedule_orders_and_consumes() {
         let specs = [
-            FaultSpec { robot: 0, at_s: 2.0, until_s: Some(3.0), fault: FaultKind::ObstacleFeedSilent },
-            FaultSpec { robot: 1, at_s: 1.0, until_s: None, fault: FaultKind::PropulsionStop },
+            FaultSpec {
+                robot: 0,
+                at_s: 2.0,
+                until_s: Some(3.0),
+                fault: FaultKind::ObstacleFeedSilent,
+            },
+            FaultSpec {
+                robot: 1,
+                at_s: 1.0,
+                until_s: None,
+                fault: FaultKind::PropulsionStop,
+            },
         ];
         let mut s = FaultSchedule::new(&specs);
         assert!(s.due(999_999).is_empty());

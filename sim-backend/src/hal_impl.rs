@@ -219,7 +219,10 @@ mod tests {
 
     #[test]
     fn unknown_robot_is_an_error() {
-        assert!(matches!(SimRobot::new(world(), 3), Err(Error::NoSuchRobot(3))));
+        assert!(matches!(
+            SimRobot::new(world(), 3),
+            Err(Error::NoSuchRobot(3))
+        ));
     }
 
     #[test]
@@ -227,24 +230,41 @@ mod tests {
         let w = world();
         let mut r = SimRobot::new(w.clone(), 1).unwrap();
         let d = r.devices();
-        let e = d.thrusters.set_thrusts_n([0.0, f64::NAN, 0.0, 0.0]).unwrap_err();
+        let e = d
+            .thrusters
+            .set_thrusts_n([0.0, f64::NAN, 0.0, 0.0])
+            .unwrap_err();
         assert_eq!(e.kind(), ErrorKind::OutOfRange);
         let e = d.servos.set_angles_rad([f64::INFINITY; 8]).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::OutOfRange);
         assert_eq!(lock(&w).unwrap().robot(1).unwrap().commands.rejected, 2);
-        assert_eq!(lock(&w).unwrap().robot(1).unwrap().actuators.thrust_command_n, [0.0; 4]);
+        assert_eq!(
+            lock(&w)
+                .unwrap()
+                .robot(1)
+                .unwrap()
+                .actuators
+                .thrust_command_n,
+            [0.0; 4]
+        );
     }
 
     #[test]
     fn out_of_range_commands_saturate() {
         let w = world();
         let mut r = SimRobot::new(w.clone(), 0).unwrap();
-        r.devices().thrusters.set_thrusts_n([100.0, -100.0, 1.0, 0.0]).unwrap();
+        r.devices()
+            .thrusters
+            .set_thrusts_n([100.0, -100.0, 1.0, 0.0])
+            .unwrap();
         r.devices().servos.set_angles_rad([10.0; 8]).unwrap();
         let g = lock(&w).unwrap();
         let a = &g.robot(0).unwrap().actuators;
         assert_eq!(a.thrust_command_n, [4.0, -4.0, 1.0, 0.0]);
-        assert!(a.servo_command_rad.iter().all(|x| (*x - std::f64::consts::FRAC_PI_2).abs() < 1e-12));
+        assert!(a
+            .servo_command_rad
+            .iter()
+            .all(|x| (*x - std::f64::consts::FRAC_PI_2).abs() < 1e-12));
         assert_eq!(g.robot(0).unwrap().commands.saturated, 2);
     }
 
@@ -254,7 +274,10 @@ mod tests {
         let mut r = SimRobot::new(w.clone(), 0).unwrap().self_advancing(true);
         r.advance_to(50_000).unwrap();
         assert!(r.devices().imu.read_sample(50_000).unwrap().is_some());
-        lock(&w).unwrap().set_fault(0, FaultKind::ImuDropout { silent: false }, true).unwrap();
+        lock(&w)
+            .unwrap()
+            .set_fault(0, FaultKind::ImuDropout { silent: false }, true)
+            .unwrap();
         r.advance_to(100_000).unwrap();
         let e = r.devices().imu.read_sample(100_000).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::Timeout);
@@ -271,6 +294,9 @@ mod tests {
         })
         .join();
         let mut t = SimThrusters(Handle { world: w, robot: 0 });
-        assert_eq!(t.set_thrusts_n([0.0; 4]).unwrap_err().kind(), ErrorKind::Disconnected);
+        assert_eq!(
+            t.set_thrusts_n([0.0; 4]).unwrap_err().kind(),
+            ErrorKind::Disconnected
+        );
     }
 }

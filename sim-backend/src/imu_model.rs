@@ -106,7 +106,10 @@ impl ImuConfig {
             ("imu.accel_noise_std_m_s2", self.accel_noise_std_m_s2),
             ("imu.accel_bias_std_m_s2", self.accel_bias_std_m_s2),
             ("imu.heading_error_std_rad", self.heading_error_std_rad),
-            ("imu.velocity_walk_m_s_sqrt_s", self.velocity_walk_m_s_sqrt_s),
+            (
+                "imu.velocity_walk_m_s_sqrt_s",
+                self.velocity_walk_m_s_sqrt_s,
+            ),
             ("imu.position_fix_interval_s", self.position_fix_interval_s),
             ("imu.position_fix_std_m", self.position_fix_std_m),
             ("imu.position_noise_std_m", self.position_noise_std_m),
@@ -115,9 +118,18 @@ impl ImuConfig {
             check_range(name, v, 0.0, 1e6)?;
         }
         for (name, v) in [
-            ("imu.gyro_bias_time_constant_s", self.gyro_bias_time_constant_s),
-            ("imu.accel_bias_time_constant_s", self.accel_bias_time_constant_s),
-            ("imu.heading_error_time_constant_s", self.heading_error_time_constant_s),
+            (
+                "imu.gyro_bias_time_constant_s",
+                self.gyro_bias_time_constant_s,
+            ),
+            (
+                "imu.accel_bias_time_constant_s",
+                self.accel_bias_time_constant_s,
+            ),
+            (
+                "imu.heading_error_time_constant_s",
+                self.heading_error_time_constant_s,
+            ),
         ] {
             check_range(name, v, 1e-3, 1e9)?;
         }
@@ -426,7 +438,11 @@ mod tests {
             sum_no_fix += a.position_error_m().norm();
         }
         // 600 s of drift: std per axis = q sqrt(t^3/3) = 0.01 * sqrt(7.2e7) ~ 85 m.
-        assert!(sum_no_fix / 20.0 > 20.0, "no-fix drift {}", sum_no_fix / 20.0);
+        assert!(
+            sum_no_fix / 20.0 > 20.0,
+            "no-fix drift {}",
+            sum_no_fix / 20.0
+        );
         // 10 s between fixes: std ~ 0.01*sqrt(333) ~ 0.18 m; never near the unfixed case.
         assert!(worst_fix < 2.0, "fixed drift {worst_fix}");
     }

@@ -31,6 +31,7 @@ pub mod faults;
 pub mod geometry;
 pub mod hal_impl;
 pub mod imu_model;
+pub mod messages;
 pub mod obstacle;
 pub mod pacer;
 pub mod params;
@@ -44,7 +45,9 @@ pub use collision::{Bounds, CollisionEvent, CollisionKind};
 pub use config::{RobotConfig, SimConfig};
 pub use error::{Error, Result};
 pub use faults::{FaultKind, FaultSpec};
-pub use hal_impl::{lock, shared, SharedWorld, SimImu, SimObstacleFeed, SimRobot, SimServos, SimThrusters};
+pub use hal_impl::{
+    lock, shared, SharedWorld, SimImu, SimObstacleFeed, SimRobot, SimServos, SimThrusters,
+};
 pub use obstacle::ObstacleConfig;
 pub use pacer::Pacer;
 pub use params::SurParams;

@@ -101,20 +101,75 @@ impl SurParams {
     /// Checks every value is finite and physically sensible.
     pub fn validate(&self) -> Result<()> {
         check_range("params.radius_m", self.radius_m, 1e-3, 10.0)?;
-        check_range("params.water_density_kg_m3", self.water_density_kg_m3, 1.0, 2000.0)?;
+        check_range(
+            "params.water_density_kg_m3",
+            self.water_density_kg_m3,
+            1.0,
+            2000.0,
+        )?;
         check_range("params.mass_kg", self.mass_kg, 1e-3, 1e5)?;
-        check_range("params.added_mass_coefficient", self.added_mass_coefficient, 0.0, 10.0)?;
+        check_range(
+            "params.added_mass_coefficient",
+            self.added_mass_coefficient,
+            0.0,
+            10.0,
+        )?;
         check_range("params.drag_coefficient", self.drag_coefficient, 0.0, 10.0)?;
         check_range("params.linear_drag_n_s_m", self.linear_drag_n_s_m, 0.0, 1e4)?;
-        check_range("params.yaw_inertia_kg_m2", self.yaw_inertia_kg_m2, 1e-6, 1e4)?;
-        check_range("params.yaw_added_inertia_kg_m2", self.yaw_added_inertia_kg_m2, 0.0, 1e4)?;
-        check_range("params.yaw_quadratic_drag_n_m_s2", self.yaw_quadratic_drag_n_m_s2, 0.0, 1e4)?;
-        check_range("params.yaw_linear_drag_n_m_s", self.yaw_linear_drag_n_m_s, 0.0, 1e4)?;
-        check_range("params.thruster_time_constant_s", self.thruster_time_constant_s, 0.0, 100.0)?;
-        check_range("params.servo_time_constant_s", self.servo_time_constant_s, 0.0, 100.0)?;
-        check_range("params.servo_max_rate_rad_s", self.servo_max_rate_rad_s, 1e-3, 1e3)?;
-        check_range("params.motor_idle_current_a", self.motor_idle_current_a, 0.0, 1e3)?;
-        check_range("params.motor_max_current_a", self.motor_max_current_a, 0.0, 1e3)?;
+        check_range(
+            "params.yaw_inertia_kg_m2",
+            self.yaw_inertia_kg_m2,
+            1e-6,
+            1e4,
+        )?;
+        check_range(
+            "params.yaw_added_inertia_kg_m2",
+            self.yaw_added_inertia_kg_m2,
+            0.0,
+            1e4,
+        )?;
+        check_range(
+            "params.yaw_quadratic_drag_n_m_s2",
+            self.yaw_quadratic_drag_n_m_s2,
+            0.0,
+            1e4,
+        )?;
+        check_range(
+            "params.yaw_linear_drag_n_m_s",
+            self.yaw_linear_drag_n_m_s,
+            0.0,
+            1e4,
+        )?;
+        check_range(
+            "params.thruster_time_constant_s",
+            self.thruster_time_constant_s,
+            0.0,
+            100.0,
+        )?;
+        check_range(
+            "params.servo_time_constant_s",
+            self.servo_time_constant_s,
+            0.0,
+            100.0,
+        )?;
+        check_range(
+            "params.servo_max_rate_rad_s",
+            self.servo_max_rate_rad_s,
+            1e-3,
+            1e3,
+        )?;
+        check_range(
+            "params.motor_idle_current_a",
+            self.motor_idle_current_a,
+            0.0,
+            1e3,
+        )?;
+        check_range(
+            "params.motor_max_current_a",
+            self.motor_max_current_a,
+            0.0,
+            1e3,
+        )?;
         check_range("params.gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)?;
         check_range("params.trim_force_n", self.trim_force_n, -1e4, 1e4)?;
         Ok(())
@@ -172,7 +227,8 @@ impl SurParams {
             return self.motor_idle_current_a;
         }
         let x = (thrust_n.abs() / max_thrust_n).min(1.0);
-        self.motor_idle_current_a + (self.motor_max_current_a - self.motor_idle_current_a) * x.powf(1.5)
+        self.motor_idle_current_a
+            + (self.motor_max_current_a - self.motor_idle_current_a) * x.powf(1.5)
     }
 }
 

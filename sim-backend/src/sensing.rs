@@ -66,11 +66,36 @@ impl SensingConfig {
         check_range("sensing.range_m", self.range_m, 0.0, 1e6)?;
         check_range("sensing.scan_rate_hz", self.scan_rate_hz, 1e-3, 1e6)?;
         check_range("sensing.latency_s", self.latency_s, 0.0, 1e3)?;
-        check_range("sensing.latency_jitter_s", self.latency_jitter_s, 0.0, self.latency_s)?;
-        check_range("sensing.dropout_probability", self.dropout_probability, 0.0, 1.0)?;
-        check_range("sensing.position_noise_std_m", self.position_noise_std_m, 0.0, 1e3)?;
-        check_range("sensing.radius_noise_std_m", self.radius_noise_std_m, 0.0, 1e3)?;
-        check_range("sensing.queue_capacity", self.queue_capacity as f64, 1.0, 1e7)?;
+        check_range(
+            "sensing.latency_jitter_s",
+            self.latency_jitter_s,
+            0.0,
+            self.latency_s,
+        )?;
+        check_range(
+            "sensing.dropout_probability",
+            self.dropout_probability,
+            0.0,
+            1.0,
+        )?;
+        check_range(
+            "sensing.position_noise_std_m",
+            self.position_noise_std_m,
+            0.0,
+            1e3,
+        )?;
+        check_range(
+            "sensing.radius_noise_std_m",
+            self.radius_noise_std_m,
+            0.0,
+            1e3,
+        )?;
+        check_range(
+            "sensing.queue_capacity",
+            self.queue_capacity as f64,
+            1.0,
+            1e7,
+        )?;
         Ok(())
     }
 }
@@ -162,7 +187,8 @@ impl ObstacleSensor {
                 continue;
             }
             let jitter = if cfg.latency_jitter_s > 0.0 {
-                self.rng.gen_range(-cfg.latency_jitter_s..=cfg.latency_jitter_s)
+                self.rng
+                    .gen_range(-cfg.latency_jitter_s..=cfg.latency_jitter_s)
             } else {
                 0.0
             };

@@ -146,7 +146,9 @@ mod tests {
     #[test]
     fn defaults_and_all_keys() {
         assert_eq!(SimUrl::parse("sim://").unwrap(), SimUrl::default());
-        let u = SimUrl::parse("sim://?robot=1&config=%2Ftmp%2Fa%20b.toml&robots=5&advance=external").unwrap();
+        let u =
+            SimUrl::parse("sim://?robot=1&config=%2Ftmp%2Fa%20b.toml&robots=5&advance=external")
+                .unwrap();
         assert_eq!(u.config, Some(PathBuf::from("/tmp/a b.toml")));
         assert_eq!(u.num_robots, Some(5));
         assert!(!u.self_advancing);
@@ -175,7 +177,13 @@ mod tests {
     #[test]
     fn open_checks_the_robot_index() {
         assert!(SimUrl::parse("sim://?robot=3").unwrap().open().is_err());
-        assert!(SimUrl::parse("sim://?robot=3&robots=4").unwrap().open().is_ok());
-        assert!(SimUrl::parse("sim://?config=/nonexistent/x.toml").unwrap().open().is_err());
+        assert!(SimUrl::parse("sim://?robot=3&robots=4")
+            .unwrap()
+            .open()
+            .is_ok());
+        assert!(SimUrl::parse("sim://?config=/nonexistent/x.toml")
+            .unwrap()
+            .open()
+            .is_err());
     }
 }

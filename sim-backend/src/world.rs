@@ -78,7 +78,8 @@ impl World {
             .enumerate()
             .map(|(i, r)| RobotSim::new(&cfg, i as u32, r, 0))
             .collect();
-        let mut obstacles: Vec<Obstacle> = cfg.obstacles.iter().map(Obstacle::from_config).collect();
+        let mut obstacles: Vec<Obstacle> =
+            cfg.obstacles.iter().map(Obstacle::from_config).collect();
         obstacles.sort_by_key(|o| o.id);
         let mut world = Self {
             dynamics: Dynamics::new(&cfg.params),
@@ -161,7 +162,9 @@ impl World {
     pub fn set_fault(&mut self, robot: usize, fault: FaultKind, active: bool) -> Result<()> {
         if let FaultKind::ThrusterFailure { thruster } = fault {
             if thruster >= NUM_THRUSTERS {
-                return Err(Error::Config(format!("thruster {thruster} >= {NUM_THRUSTERS}")));
+                return Err(Error::Config(format!(
+                    "thruster {thruster} >= {NUM_THRUSTERS}"
+                )));
             }
         }
         let r = self.robot_mut(robot)?;
@@ -200,7 +203,8 @@ impl World {
             let large = field.velocity_m_s(&Vector2::new(p.x, p.y), t_s);
             let water = Vector3::new(large.x, large.y, 0.0) + r.turbulence.step();
             let next = dynamics.step_rk4(&r.state, &wrench, &water, dt);
-            r.accel_in_world_m_s2 = (next.velocity_in_world_m_s - r.state.velocity_in_world_m_s) / dt;
+            r.accel_in_world_m_s2 =
+                (next.velocity_in_world_m_s - r.state.velocity_in_world_m_s) / dt;
             r.water_velocity_in_world_m_s = water;
             r.state = next;
         }
@@ -295,7 +299,8 @@ impl World {
             });
         }
         self.previous_contacts.clear();
-        self.previous_contacts.extend(self.contacts.iter().map(|c| c.key));
+        self.previous_contacts
+            .extend(self.contacts.iter().map(|c| c.key));
         if !self.cfg.collision_response {
             return;
         }
@@ -449,10 +454,18 @@ impl World {
         let r = self.robots.get_mut(i).ok_or(Error::NoSuchRobot(i))?;
         if let Some(bad) = angle_rad.iter().find(|a| !a.is_finite()) {
             r.commands.rejected += 1;
-            return Err(Error::InvalidCommand(format!("servo angle {bad} for robot {i}")));
+            return Err(Error::InvalidCommand(format!(
+                "servo angle {bad} for robot {i}"
+            )));
         }
         let mut saturated = false;
-        for (k, (slot, a)) in r.actuators.servo_command_rad.iter_mut().zip(angle_rad).enumerate() {
+        for (k, (slot, a)) in r
+            .actuators
+            .servo_command_rad
+            .iter_mut()
+            .zip(angle_rad)
+            .enumerate()
+        {
             let c = model.clamp_servo(k, a);
             saturated |= c != a;
             *slot = c;
@@ -511,7 +524,11 @@ impl World {
 }
 
 /// Two distinct mutable robots, `i < j`.
-fn split_pair(robots: &mut [RobotSim], i: usize, j: usize) -> Option<(&mut RobotSim, &mut RobotSim)> {
+fn split_pair(
+    robots: &mut [RobotSim],
+    i: usize,
+    j: usize,
+) -> Option<(&mut RobotSim, &mut RobotSim)> {
     if i >= j || j >= robots.len() {
         return None;
     }

@@ -45,12 +45,19 @@ fn run(w: &mut World, seconds: f64) -> Vec<sim_backend::CollisionEvent> {
 
 #[test]
 fn robot_hits_obstacle_once_and_stays_outside() {
-    let mut w = world(vec![robot_at(0.0, 0.0, 0.0)], vec![pillar(4, 3.0, 0.0, 0.5, 0.0)], Bounds::OpenWater);
+    let mut w = world(
+        vec![robot_at(0.0, 0.0, 0.0)],
+        vec![pillar(4, 3.0, 0.0, 0.5, 0.0)],
+        Bounds::OpenWater,
+    );
     w.set_thrust_command(0, [2.0; 4]).unwrap();
     let ev = run(&mut w, 30.0);
     assert_eq!(ev.len(), 1, "{ev:?}");
     let e = ev[0];
-    assert_eq!((e.robot, e.kind, e.other_id), (0, CollisionKind::Obstacle, 4));
+    assert_eq!(
+        (e.robot, e.kind, e.other_id),
+        (0, CollisionKind::Obstacle, 4)
+    );
     assert!(e.depth_m > 0.0 && e.depth_m < 0.02, "depth {}", e.depth_m);
     assert!((e.position_in_world_m.x - 2.5).abs() < 1e-3 && e.position_in_world_m.y.abs() < 1e-6);
     // Pressing against the pillar: stays out (to within one step of push) and stopped.
@@ -62,7 +69,11 @@ fn robot_hits_obstacle_once_and_stays_outside() {
 
 #[test]
 fn leaving_and_returning_is_a_new_collision() {
-    let mut w = world(vec![robot_at(0.0, 0.0, 0.0)], vec![pillar(4, 2.0, 0.0, 0.5, 0.0)], Bounds::OpenWater);
+    let mut w = world(
+        vec![robot_at(0.0, 0.0, 0.0)],
+        vec![pillar(4, 2.0, 0.0, 0.5, 0.0)],
+        Bounds::OpenWater,
+    );
     w.set_thrust_command(0, [2.0; 4]).unwrap();
     assert_eq!(run(&mut w, 15.0).len(), 1);
     w.set_thrust_command(0, [-2.0; 4]).unwrap();
@@ -74,7 +85,11 @@ fn leaving_and_returning_is_a_new_collision() {
 #[test]
 fn head_on_robots_collide_once_and_separate() {
     let pi = std::f64::consts::PI;
-    let mut w = world(vec![robot_at(0.0, 0.0, 0.0), robot_at(3.0, 0.0, pi)], vec![], Bounds::OpenWater);
+    let mut w = world(
+        vec![robot_at(0.0, 0.0, 0.0), robot_at(3.0, 0.0, pi)],
+        vec![],
+        Bounds::OpenWater,
+    );
     w.set_thrust_command(0, [1.0; 4]).unwrap();
     w.set_thrust_command(1, [1.0; 4]).unwrap();
     let ev = run(&mut w, 20.0);
@@ -83,7 +98,8 @@ fn head_on_robots_collide_once_and_separate() {
     assert_eq!((e.robot, e.kind, e.other_id), (0, CollisionKind::Robot, 1));
     assert!((e.position_in_world_m.x - 1.5).abs() < 0.02);
     let t = w.truth();
-    let gap = (t.robots[1].state.position_in_world_m - t.robots[0].state.position_in_world_m).norm();
+    let gap =
+        (t.robots[1].state.position_in_world_m - t.robots[0].state.position_in_world_m).norm();
     assert!(gap >= 0.4 - 0.01, "overlap {gap}");
 }
 
@@ -125,12 +141,16 @@ fn walls_and_floor_are_reported_and_hold() {
     let ev = run(&mut w, 20.0);
     assert!(ev.iter().any(|e| e.kind == CollisionKind::Wall), "{ev:?}");
     let z = w.robot(0).unwrap().state.position_in_world_m.z;
-    assert!(z >= -2.8 - 1e-12 && z < -2.7, "z {z}");
+    assert!((-2.8 - 1e-12..-2.7).contains(&z), "z {z}");
 }
 
 #[test]
 fn obstacle_appearing_on_a_robot_is_a_collision_at_that_time() {
-    let mut w = world(vec![robot_at(0.0, 0.0, 0.0)], vec![pillar(8, 0.3, 0.0, 0.3, 2.0)], Bounds::OpenWater);
+    let mut w = world(
+        vec![robot_at(0.0, 0.0, 0.0)],
+        vec![pillar(8, 0.3, 0.0, 0.3, 2.0)],
+        Bounds::OpenWater,
+    );
     let ev = run(&mut w, 3.0);
     assert_eq!(ev.len(), 1);
     assert_eq!(ev[0].utime, 2_000_000);

@@ -26,7 +26,12 @@ fn trace(cfg: SimConfig, steps: u64) -> Vec<u64> {
                 out.extend(r.position_in_world_m.iter().map(|v| v.to_bits()));
                 out.extend(r.linear_accel_in_body_m_s2.iter().map(|v| v.to_bits()));
                 out.extend(r.angular_rate_in_body_rad_s.iter().map(|v| v.to_bits()));
-                out.extend(r.orientation_body_to_world.coords.iter().map(|v| v.to_bits()));
+                out.extend(
+                    r.orientation_body_to_world
+                        .coords
+                        .iter()
+                        .map(|v| v.to_bits()),
+                );
             }
             for o in w.poll_obstacles(i, now).unwrap() {
                 out.push(o.utime as u64);
@@ -90,9 +95,15 @@ fn hal_handles_and_direct_calls_agree() {
     let cfg = busy_config(3);
     let mut direct = World::new(cfg.clone()).unwrap();
     let world = shared(World::new(cfg).unwrap());
-    let mut robot = SimRobot::new(world.clone(), 1).unwrap().self_advancing(true);
+    let mut robot = SimRobot::new(world.clone(), 1)
+        .unwrap()
+        .self_advancing(true);
     direct.set_thrust_command(1, [1.0, 0.5, -0.2, 0.0]).unwrap();
-    robot.devices().thrusters.set_thrusts_n([1.0, 0.5, -0.2, 0.0]).unwrap();
+    robot
+        .devices()
+        .thrusters
+        .set_thrusts_n([1.0, 0.5, -0.2, 0.0])
+        .unwrap();
     direct.run_until(2_000_000);
     robot.advance_to(2_000_000).unwrap();
     assert_eq!(direct.truth(), sim_backend::lock(&world).unwrap().truth());

@@ -36,7 +36,11 @@ fn push_x(f: f64) -> Wrench {
 fn spin_up_and_terminal_speed_match_closed_form() {
     let p = SurParams::default();
     let d = Dynamics::new(&p);
-    let (m, k, b) = (p.effective_mass_kg(), p.quadratic_drag_kg_m(), p.linear_drag_n_s_m);
+    let (m, k, b) = (
+        p.effective_mass_kg(),
+        p.quadratic_drag_kg_m(),
+        p.linear_drag_n_s_m,
+    );
     for f in [0.5, 4.0, 16.0] {
         let mut s = RigidState::default();
         let mut worst: f64 = 0.0;
@@ -60,7 +64,11 @@ fn spin_up_and_terminal_speed_match_closed_form() {
 fn coast_down_matches_closed_form() {
     let p = SurParams::default();
     let d = Dynamics::new(&p);
-    let (m, k, b) = (p.effective_mass_kg(), p.quadratic_drag_kg_m(), p.linear_drag_n_s_m);
+    let (m, k, b) = (
+        p.effective_mass_kg(),
+        p.quadratic_drag_kg_m(),
+        p.linear_drag_n_s_m,
+    );
     let v0 = 0.5;
     let mut s = RigidState {
         velocity_in_world_m_s: Vector3::new(0.0, v0, 0.0),
@@ -163,7 +171,11 @@ fn world_thrusters_reach_terminal_speed() {
     w.run_until(90_000_000);
     let s = w.truth().robots[0].state;
     let vt = w.config().params.terminal_speed_m_s(4.0);
-    assert!((s.velocity_in_world_m_s.x - vt).abs() < 1e-6, "{} vs {vt}", s.velocity_in_world_m_s.x);
+    assert!(
+        (s.velocity_in_world_m_s.x - vt).abs() < 1e-6,
+        "{} vs {vt}",
+        s.velocity_in_world_m_s.x
+    );
     assert!(s.velocity_in_world_m_s.y.abs() < 1e-9 && s.yaw_rate_rad_s.abs() < 1e-9);
 }
 
@@ -182,8 +194,15 @@ fn world_allocated_yaw_torque_spins_at_the_closed_form_rate() {
     let p = &w.config().params;
     let (kr, br) = (p.yaw_quadratic_drag_n_m_s2, p.yaw_linear_drag_n_m_s);
     let r = (-br + (br * br + 4.0 * kr * tau).sqrt()) / (2.0 * kr);
-    assert!((s.yaw_rate_rad_s - r).abs() < 1e-6, "{} vs {r}", s.yaw_rate_rad_s);
-    assert!(s.velocity_in_world_m_s.norm() < 1e-9, "pure torque does not translate");
+    assert!(
+        (s.yaw_rate_rad_s - r).abs() < 1e-6,
+        "{} vs {r}",
+        s.yaw_rate_rad_s
+    );
+    assert!(
+        s.velocity_in_world_m_s.norm() < 1e-9,
+        "pure torque does not translate"
+    );
 }
 
 #[test]

@@ -36,7 +36,10 @@ fn propulsion_stop_is_silent_but_stops_the_robot() {
     w.run_until(9_990_000);
     assert!(!w.truth().robots[0].propulsion_failed);
     w.step();
-    assert!(w.truth().robots[0].propulsion_failed, "active from its start time on");
+    assert!(
+        w.truth().robots[0].propulsion_failed,
+        "active from its start time on"
+    );
     let before = w.robot(0).unwrap().state.velocity_in_world_m_s.x;
     w.run_until(40_000_000);
     // Commands are still accepted...
@@ -49,8 +52,17 @@ fn propulsion_stop_is_silent_but_stops_the_robot() {
         t.robots[1].state.velocity_in_world_m_s.x,
     );
     assert!(before > 0.3, "was cruising: {before}");
-    assert!(faulty < 0.05 && healthy > 0.34, "faulty {faulty} healthy {healthy}");
-    assert!(w.robot(0).unwrap().actuators.thrust_n.iter().all(|t| t.abs() < 1e-9));
+    assert!(
+        faulty < 0.05 && healthy > 0.34,
+        "faulty {faulty} healthy {healthy}"
+    );
+    assert!(w
+        .robot(0)
+        .unwrap()
+        .actuators
+        .thrust_n
+        .iter()
+        .all(|t| t.abs() < 1e-9));
     // ...and the thruster feedback reports the commanded thrust, as if nothing happened.
     let fb0 = w.thruster_feedback(0).unwrap();
     let fb1 = w.thruster_feedback(1).unwrap();
@@ -60,7 +72,13 @@ fn propulsion_stop_is_silent_but_stops_the_robot() {
 
 #[test]
 fn propulsion_returns_when_the_fault_ends() {
-    let mut w = World::new(calm(vec![spec(0, 1.0, Some(20.0), FaultKind::PropulsionStop)])).unwrap();
+    let mut w = World::new(calm(vec![spec(
+        0,
+        1.0,
+        Some(20.0),
+        FaultKind::PropulsionStop,
+    )]))
+    .unwrap();
     forward_both(&mut w);
     w.run_until(20_000_000);
     let stopped = w.robot(0).unwrap().state.velocity_in_world_m_s.x;
@@ -69,19 +87,32 @@ fn propulsion_returns_when_the_fault_ends() {
     assert!(!t.robots[0].propulsion_failed);
     assert!(stopped < 0.1);
     let v = t.robots[0].state.velocity_in_world_m_s.x;
-    assert!((v - t.robots[1].state.velocity_in_world_m_s.x).abs() < 1e-3, "{v}");
+    assert!(
+        (v - t.robots[1].state.velocity_in_world_m_s.x).abs() < 1e-3,
+        "{v}"
+    );
 }
 
 #[test]
 fn one_thruster_failure_turns_the_robot_and_shows_in_feedback() {
-    let mut w = World::new(calm(vec![spec(0, 0.0, None, FaultKind::ThrusterFailure { thruster: 0 })])).unwrap();
+    let mut w = World::new(calm(vec![spec(
+        0,
+        0.0,
+        None,
+        FaultKind::ThrusterFailure { thruster: 0 },
+    )]))
+    .unwrap();
     forward_both(&mut w);
     w.run_until(30_000_000);
     let t = w.truth();
     let (a, b) = (&t.robots[0].state, &t.robots[1].state);
     // Thruster 0 at +45 deg pushes forward from the left-front: without it the others yaw
     // the robot; three thrusters are also slower than four.
-    assert!(a.yaw_rate_rad_s.abs() > 0.05, "yaw rate {}", a.yaw_rate_rad_s);
+    assert!(
+        a.yaw_rate_rad_s.abs() > 0.05,
+        "yaw rate {}",
+        a.yaw_rate_rad_s
+    );
     assert!(b.yaw_rate_rad_s.abs() < 1e-9);
     assert!(a.velocity_in_world_m_s.norm() < b.velocity_in_world_m_s.norm());
     let fb = w.thruster_feedback(0).unwrap();
@@ -92,7 +123,15 @@ fn one_thruster_failure_turns_the_robot_and_shows_in_feedback() {
 #[test]
 fn imu_dropout_errors_then_recovers() {
     use hal::{DeviceError, ErrorKind, Imu};
-    let world = shared(World::new(calm(vec![spec(1, 1.0, Some(2.0), FaultKind::ImuDropout { silent: false })])).unwrap());
+    let world = shared(
+        World::new(calm(vec![spec(
+            1,
+            1.0,
+            Some(2.0),
+            FaultKind::ImuDropout { silent: false },
+        )]))
+        .unwrap(),
+    );
     let mut robot = SimRobot::new(world.clone(), 1).unwrap();
     let mut outcomes = Vec::new();
     for step in 1..=300 {
@@ -104,11 +143,17 @@ fn imu_dropout_errors_then_recovers() {
     }
     for (now, r) in &outcomes {
         match r {
-            Ok(Some(s)) => assert!(*now < 1_000_000 || *now >= 2_000_000, "sample during dropout at {now}: {s:?}"),
+            Ok(Some(s)) => assert!(
+                *now < 1_000_000 || *now >= 2_000_000,
+                "sample during dropout at {now}: {s:?}"
+            ),
             Ok(None) => panic!("no sample at {now}"),
             Err(e) => {
                 assert_eq!(e.kind(), ErrorKind::Timeout);
-                assert!((1_000_000..2_000_000).contains(now), "error outside dropout at {now}");
+                assert!(
+                    (1_000_000..2_000_000).contains(now),
+                    "error outside dropout at {now}"
+                );
             }
         }
     }
@@ -120,7 +165,13 @@ fn imu_dropout_errors_then_recovers() {
 
 #[test]
 fn silent_imu_dropout_returns_no_samples() {
-    let mut w = World::new(calm(vec![spec(0, 0.5, None, FaultKind::ImuDropout { silent: true })])).unwrap();
+    let mut w = World::new(calm(vec![spec(
+        0,
+        0.5,
+        None,
+        FaultKind::ImuDropout { silent: true },
+    )]))
+    .unwrap();
     w.run_until(400_000);
     assert!(w.read_imu(0, w.utime()).unwrap().is_some());
     w.run_until(1_000_000);
@@ -158,9 +209,23 @@ fn scheduled_feed_silence_hides_a_nearby_obstacle() {
 #[test]
 fn bad_fault_specs_are_config_errors() {
     assert!(World::new(calm(vec![spec(7, 1.0, None, FaultKind::PropulsionStop)])).is_err());
-    assert!(World::new(calm(vec![spec(0, 1.0, None, FaultKind::ThrusterFailure { thruster: 4 })])).is_err());
-    assert!(World::new(calm(vec![spec(0, 5.0, Some(1.0), FaultKind::PropulsionStop)])).is_err());
+    assert!(World::new(calm(vec![spec(
+        0,
+        1.0,
+        None,
+        FaultKind::ThrusterFailure { thruster: 4 }
+    )]))
+    .is_err());
+    assert!(World::new(calm(vec![spec(
+        0,
+        5.0,
+        Some(1.0),
+        FaultKind::PropulsionStop
+    )]))
+    .is_err());
     let mut w = World::new(calm(vec![])).unwrap();
-    assert!(w.set_fault(0, FaultKind::ThrusterFailure { thruster: 9 }, true).is_err());
+    assert!(w
+        .set_fault(0, FaultKind::ThrusterFailure { thruster: 9 }, true)
+        .is_err());
     assert!(w.set_fault(5, FaultKind::PropulsionStop, true).is_err());
 }

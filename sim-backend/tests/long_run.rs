@@ -31,8 +31,14 @@ fn one_hour_of_random_commands_stays_finite_and_in_the_tank() {
             assert!(s.is_finite(), "robot {i} at {} us: {s:?}", w.utime());
             let p = s.position_in_world_m;
             // Contacts are resolved within the step that detects them.
-            assert!(p.x >= min[0] + r - 1e-9 && p.x <= max[0] - r + 1e-9, "x {p:?}");
-            assert!(p.y >= min[1] + r - 1e-9 && p.y <= max[1] - r + 1e-9, "y {p:?}");
+            assert!(
+                p.x >= min[0] + r - 1e-9 && p.x <= max[0] - r + 1e-9,
+                "x {p:?}"
+            );
+            assert!(
+                p.y >= min[1] + r - 1e-9 && p.y <= max[1] - r + 1e-9,
+                "y {p:?}"
+            );
             assert!(p.z >= floor + r - 1e-9 && p.z <= 0.0, "z {p:?}");
             assert!(s.velocity_in_world_m_s.norm() < 3.0, "speed {s:?}");
         }

@@ -106,7 +106,10 @@ fn range_latency_dropout_and_noise_match_the_config() {
     // Latency: uniform in [0.10, 0.20] s, observed on a 10 ms polling grid (rounded up).
     let lo = seen.latency_s.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = seen.latency_s.iter().cloned().fold(0.0, f64::max);
-    assert!(lo >= 0.1 - 1e-9 && hi <= 0.21 + 1e-9, "latency range {lo}..{hi}");
+    assert!(
+        lo >= 0.1 - 1e-9 && hi <= 0.21 + 1e-9,
+        "latency range {lo}..{hi}"
+    );
     let m = mean(&seen.latency_s);
     assert!((m - 0.155).abs() < 0.004, "mean latency {m}");
     // Uniform of width 0.1 has sd 0.0289 (+ grid rounding).
@@ -115,9 +118,17 @@ fn range_latency_dropout_and_noise_match_the_config() {
 
     // Noise: unbiased, with the configured std (n ~ 8000: 5 % tolerance is > 4 sd).
     assert!(mean(&seen.dx).abs() < 0.002);
-    assert!((std(&seen.dx) - 0.03).abs() < 0.0015, "position sd {}", std(&seen.dx));
+    assert!(
+        (std(&seen.dx) - 0.03).abs() < 0.0015,
+        "position sd {}",
+        std(&seen.dx)
+    );
     assert!(mean(&seen.dr).abs() < 0.001);
-    assert!((std(&seen.dr) - 0.01).abs() < 0.0005, "radius sd {}", std(&seen.dr));
+    assert!(
+        (std(&seen.dr) - 0.01).abs() < 0.0005,
+        "radius sd {}",
+        std(&seen.dr)
+    );
 
     // Reports are stamped with their scan time: multiples of 100 ms.
     assert!(seen.sense_utimes.iter().all(|u| u % 100_000 == 0));
@@ -167,6 +178,7 @@ fn silent_feed_fault_stops_reports_and_recovers() {
     assert!(!collect(&mut w, 2.0, 1.5, 0.5).ids.is_empty());
     w.set_fault(0, FaultKind::ObstacleFeedSilent, true).unwrap();
     assert!(collect(&mut w, 12.0, 1.5, 0.5).ids.is_empty());
-    w.set_fault(0, FaultKind::ObstacleFeedSilent, false).unwrap();
+    w.set_fault(0, FaultKind::ObstacleFeedSilent, false)
+        .unwrap();
     assert!(!collect(&mut w, 14.0, 1.5, 0.5).ids.is_empty());
 }

@@ -1,0 +1,48 @@
+//! hal's robot driver closing the loop over the simulated robot: checks that frames, servo
+//! conventions and thruster geometry agree between hal and the sim.
+
+use hal::driver::{DriverConfig, RobotDriver};
+use lcm_types::shoal::Setpoint;
+use sim_backend::{lock, shared, SimConfig, SimRobot, World};
+
+fn setpoint(utime: i64, x: f64, y: f64, z: f64, heading_rad: f64) -> Setpoint {
+    Setpoint {
+        utime,
+        robot_id: 0,
+        mode: Setpoint::POSITION,
+        position_in_world_m: [x, y, z],
+        velocity_in_world_m_s: [0.0; 3],
+        heading_rad,
+        max_speed_m_s: 0.3,
+    }
+}
+
+#[test]
+fn driver_brings_the_sim_robot_to_a_position_setpoint() {
+    let world = shared(World::new(SimConfig::default()).unwrap());
+    let backend = SimRobot::new(world.clone(), 0)
+        .unwrap()
+        .self_advancing(true);
+    let mut driver = RobotDriver::new(backend, DriverConfig::new(0)).unwrap();
+    let target = (3.0, 1.5, -1.5, 0.8);
+    let mut now = 0;
+    while now <= 90_000_000 {
+        driver.step(now);
+        if now % 100_000 == 0 {
+            driver
+                .handle_setpoint(&setpoint(now, target.0, target.1, target.2, target.3))
+                .unwrap();
+        }
+        now += 10_000;
+    }
+    let w = lock(&world).unwrap();
+    let s = w.robot(0).unwrap().state;
+    let p = s.position_in_world_m;
+    let err = ((p.x - target.0).powi(2) + (p.y - target.1).powi(2)).sqrt();
+    assert!(err < 0.3, "horizontal error {err} at {p:?}");
+    assert!((p.z - target.2).abs() < 0.3, "depth {}", p.z);
+    let dh = sim_backend::dynamics::wrap_angle_rad(s.heading_rad - target.3);
+    assert!(dh.abs() < 0.2, "heading error {dh}");
+    assert!(!driver.failsafe());
+    assert_eq!(w.robot(0).unwrap().commands.rejected, 0);
+}
