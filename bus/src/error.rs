@@ -56,6 +56,9 @@ pub enum Error {
     /// `handle_timeout`/`drain` were called while a dispatch thread owns dispatching.
     #[error("this Lcm has a dispatch thread; handle_timeout/drain need Lcm::new_manual")]
     NotManual,
+    /// `handle_timeout`/`drain` were called from inside a subscription callback.
+    #[error("handle_timeout/drain called from inside a bus callback (would deadlock)")]
+    InCallback,
     /// `lcm_handle_timeout` returned an error (other than a finished log).
     #[error("lcm_handle_timeout failed on `{url}` (returned {code})")]
     Handle { url: String, code: i32 },

@@ -16,7 +16,10 @@ use crate::clock::{Clock, SystemClock};
 use crate::error::{Error, Result};
 use crate::raw::{RawLcm, RawSub};
 use crate::stats::{BusStats, Counters, StatsRegistry};
-use crate::subscription::{on_message, CtxKeepAlive, DecodeFn, HandlerCtx, Subscription};
+use crate::subscription::{
+    in_callback, on_message, CallbackSink, CallbackSubscription, CtxKeepAlive, DecodeFn,
+    HandlerCtx, Packet, QueueSink, Sink, Subscription,
+};
 use crate::url::{FileMode, LcmUrl};
 
 /// Default time one `lcm_handle_timeout` call of the dispatch thread waits.
@@ -61,6 +64,8 @@ pub(crate) struct Shared {
     retired: Mutex<Vec<CtxKeepAlive>>,
     has_retired: AtomicBool,
     stop: AtomicBool,
+    /// Mirrors `RegState::closed` for lock-free checks.
+    closed: AtomicBool,
 }
 
 impl Shared {
@@ -112,7 +117,9 @@ impl Shared {
             .unwrap_or_else(PoisonError::into_inner);
         let r = self.raw.handle_timeout(timeout_ms);
         drop(guard);
-        if self.has_retired.swap(false, Ordering::AcqRel) {
+        if self.has_retired.load(Ordering::Acquire)
+            && self.has_retired.swap(false, Ordering::AcqRel)
+        {
             // No handle call is running on this instance now (only one thread dispatches).
             let old =
                 std::mem::take(&mut *self.retired.lock().unwrap_or_else(PoisonError::into_inner));
@@ -146,6 +153,7 @@ impl Shared {
     fn close_all(&self) {
         let mut st = self.lock_state();
         st.closed = true;
+        self.closed.store(true, Ordering::Release);
         if st.destroyed {
             return;
         }
@@ -259,6 +267,7 @@ impl LcmBuilder {
             retired: Mutex::new(Vec::new()),
             has_retired: AtomicBool::new(false),
             stop: AtomicBool::new(false),
+            closed: AtomicBool::new(false),
         });
         Ok(Lcm {
             shared,
@@ -373,7 +382,7 @@ impl Lcm {
 
     /// True once a played-back log has ended (no more subscriptions possible).
     pub fn is_closed(&self) -> bool {
-        self.shared.lock_state().closed
+        self.shared.closed.load(Ordering::Acquire)
     }
 
     /// Encodes and publishes `msg` on `channel`.
@@ -429,23 +438,58 @@ impl Lcm {
         capacity: usize,
         decode: DecodeFn<T>,
     ) -> Result<Subscription<T>> {
-        validate_regex(channel_regex)?;
         if capacity == 0 {
             return Err(Error::ZeroCapacity);
         }
+        let (tx, rx) = crossbeam_channel::bounded(capacity);
+        let (id, counters) = self.register(channel_regex, QueueSink { tx, decode }, ())?;
+        Ok(Subscription {
+            id,
+            regex: channel_regex.to_owned(),
+            rx,
+            counters,
+            shared: Arc::clone(&self.shared),
+        })
+    }
+
+    /// Calls `f` on the dispatching thread for every packet on a channel matching
+    /// `channel_regex`, with the payload borrowed from liblcm (no copy, no queue). `f` must be
+    /// quick and must not call [`Lcm::handle_timeout`]/[`Lcm::drain`] (they return
+    /// [`Error::InCallback`] there); publishing, subscribing and unsubscribing are fine. A panic
+    /// in `f` is caught and counted in [`BusStats::callback_panics`].
+    pub fn subscribe_callback<F>(&self, channel_regex: &str, f: F) -> Result<CallbackSubscription>
+    where
+        F: FnMut(Packet<'_>) + Send + 'static,
+    {
+        let f: crate::subscription::RawCallback = Box::new(f);
+        let (id, counters) = self.register(channel_regex, CallbackSink, f)?;
+        Ok(CallbackSubscription {
+            id,
+            regex: channel_regex.to_owned(),
+            counters,
+            shared: Arc::clone(&self.shared),
+        })
+    }
+
+    /// Subscribes `sink` in liblcm and records it; starts the dispatch thread if needed.
+    fn register<S: Sink>(
+        &self,
+        channel_regex: &str,
+        sink: S,
+        local: S::Local,
+    ) -> Result<(u64, Arc<Counters>)> {
+        validate_regex(channel_regex)?;
         let c_regex = CString::new(channel_regex).map_err(|_| Error::InvalidRegex {
             regex: channel_regex.to_owned(),
             reason: "contains a NUL byte".into(),
         })?;
-        let (tx, rx) = crossbeam_channel::bounded(capacity);
-        let counters = Arc::new(Counters::default());
-        let ctx = Arc::new(HandlerCtx {
-            tx,
-            decode,
-            counters: Arc::clone(&counters),
-            stats: Arc::clone(&self.shared.stats),
-            clock: Arc::clone(&self.shared.clock),
-        });
+        let ctx = Arc::new(HandlerCtx::new(
+            sink,
+            local,
+            Arc::clone(&self.shared.stats),
+            Arc::clone(&self.shared.clock),
+        ));
+        let counters = Arc::clone(&ctx.counters);
         let user = Arc::as_ptr(&ctx).cast_mut().cast::<c_void>();
 
         let mut st = self.shared.lock_state();
@@ -455,7 +499,7 @@ impl Lcm {
         let sub = self
             .shared
             .raw
-            .subscribe(&c_regex, on_message::<T>, user)
+            .subscribe(&c_regex, on_message::<S>, user)
             .ok_or_else(|| Error::Subscribe {
                 regex: channel_regex.to_owned(),
                 url: self.shared.url.to_string(),
@@ -470,13 +514,7 @@ impl Lcm {
         drop(st);
 
         self.ensure_dispatcher()?;
-        Ok(Subscription {
-            id,
-            regex: channel_regex.to_owned(),
-            rx,
-            counters,
-            shared: Arc::clone(&self.shared),
-        })
+        Ok((id, counters))
     }
 
     /// Starts the dispatch thread if this instance has one and it is not running yet.
@@ -507,7 +545,10 @@ impl Lcm {
         if self.mode != Mode::Manual {
             return Err(Error::NotManual);
         }
-        if self.shared.lock_state().closed {
+        if in_callback() {
+            return Err(Error::InCallback);
+        }
+        if self.shared.closed.load(Ordering::Acquire) {
             return Ok(HandleStatus::Finished);
         }
         let code = self.shared.handle_once(millis(timeout));

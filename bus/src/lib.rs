@@ -57,5 +57,5 @@ pub use clock::{Clock, ManualClock, SystemClock};
 pub use error::{Error, Result};
 pub use lcm::{HandleStatus, Lcm, LcmBuilder, DEFAULT_DISPATCH_TIMEOUT};
 pub use stats::{BusStats, ChannelStats, SubscriptionStats};
-pub use subscription::{Received, Subscription};
+pub use subscription::{CallbackSubscription, Packet, Received, Subscription};
 pub use url::{FileMode, LcmUrl};

@@ -36,7 +36,7 @@ impl ChannelStats {
 pub struct SubscriptionStats {
     /// Packets handed to this subscription by liblcm.
     pub received: u64,
-    /// Messages put on the queue.
+    /// Messages put on the queue (or handed to the callback, for callback subscriptions).
     pub queued: u64,
     /// Messages dropped because the queue was full (newest dropped).
     pub dropped: u64,
@@ -83,7 +83,11 @@ impl BusStats {
     }
 }
 
-/// Lock-free counters; snapshots are per-field consistent.
+/// Counters written only by the dispatching thread (liblcm callbacks never run concurrently:
+/// `Lcm` serialises every `lcm_handle` call), read by any thread. Writes are plain relaxed
+/// load+store rather than read-modify-write, which keeps the hot path free of locked
+/// instructions; should two writers ever race, a count could be lost but nothing unsound
+/// happens.
 #[derive(Debug, Default)]
 pub(crate) struct Counters {
     received: AtomicU64,
@@ -112,18 +116,23 @@ impl Outcome {
     }
 }
 
+#[inline]
+fn bump(a: &AtomicU64, n: u64) {
+    a.store(a.load(Ordering::Relaxed).wrapping_add(n), Ordering::Relaxed);
+}
+
 impl Counters {
+    #[inline]
     pub(crate) fn record(&self, bytes: usize, outcome: Outcome) {
-        self.received.fetch_add(1, Ordering::Relaxed);
-        self.bytes
-            .fetch_add(u64::try_from(bytes).unwrap_or(u64::MAX), Ordering::Relaxed);
+        bump(&self.received, 1);
+        bump(&self.bytes, bytes as u64);
         let field = match outcome {
             Outcome::Queued => &self.queued,
             Outcome::Dropped => &self.dropped,
             Outcome::WrongFingerprint => &self.wrong_fingerprint,
             Outcome::Corrupt => &self.corrupt,
         };
-        field.fetch_add(1, Ordering::Relaxed);
+        bump(field, 1);
     }
 
     fn load(a: &AtomicU64) -> u64 {

@@ -2,11 +2,12 @@
 
 use std::any::Any;
 use std::borrow::Cow;
+use std::cell::Cell;
 use std::ffi::{c_void, CStr};
 use std::os::raw::c_char;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::Ordering;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
 use crossbeam_channel::{Receiver, RecvError, RecvTimeoutError, Sender, TryRecvError};
@@ -32,25 +33,65 @@ pub struct Received<T> {
 /// Turns a packet into the subscription's message type.
 pub(crate) type DecodeFn<T> = fn(&[u8]) -> Result<T, DecodeError>;
 
-/// What the C callback sees through its `user_data` pointer.
-pub(crate) struct HandlerCtx<T> {
-    pub(crate) tx: Sender<Received<T>>,
-    pub(crate) decode: DecodeFn<T>,
-    pub(crate) counters: Arc<Counters>,
-    pub(crate) stats: Arc<StatsRegistry>,
-    pub(crate) clock: Arc<dyn Clock>,
+/// A packet as seen by a callback subscription, borrowed from liblcm's buffer for the duration
+/// of the call (no copy).
+#[derive(Clone, Copy)]
+pub struct Packet<'a> {
+    /// The channel it arrived on.
+    pub channel: &'a str,
+    /// The raw payload.
+    pub data: &'a [u8],
+    clock: &'a dyn Clock,
 }
 
-impl<T: Send + 'static> HandlerCtx<T> {
-    fn deliver(&self, channel: &str, data: &[u8]) {
-        let outcome = match (self.decode)(data) {
+impl std::fmt::Debug for Packet<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Packet")
+            .field("channel", &self.channel)
+            .field("len", &self.data.len())
+            .finish()
+    }
+}
+
+impl Packet<'_> {
+    /// Now, from the `Lcm`'s [`Clock`] (read on demand, so callbacks that do not need it do
+    /// not pay for it). Metadata only.
+    pub fn recv_utime(&self) -> i64 {
+        self.clock.now_utime()
+    }
+}
+
+/// Where a subscription's packets go. Runs on the dispatching thread; `local` is state only
+/// the dispatching thread touches.
+pub(crate) trait Sink: Send + Sync + 'static {
+    type Local: Send + 'static;
+    fn deliver(
+        &self,
+        local: &mut Self::Local,
+        channel: &str,
+        data: &[u8],
+        clock: &dyn Clock,
+    ) -> Outcome;
+}
+
+/// Decode, then `try_send` into a bounded queue (drop-newest when full).
+pub(crate) struct QueueSink<T> {
+    pub(crate) tx: Sender<Received<T>>,
+    pub(crate) decode: DecodeFn<T>,
+}
+
+impl<T: Send + 'static> Sink for QueueSink<T> {
+    type Local = ();
+
+    #[inline]
+    fn deliver(&self, _: &mut (), channel: &str, data: &[u8], clock: &dyn Clock) -> Outcome {
+        match (self.decode)(data) {
             Ok(msg) => {
                 let r = Received {
-                    recv_utime: self.clock.now_utime(),
+                    recv_utime: clock.now_utime(),
                     channel: channel.to_owned(),
                     msg,
                 };
-                // Drop-newest: a full (or abandoned) queue loses this message, counted.
                 match self.tx.try_send(r) {
                     Ok(()) => Outcome::Queued,
                     Err(_) => Outcome::Dropped,
@@ -60,9 +101,113 @@ impl<T: Send + 'static> HandlerCtx<T> {
                 tracing::debug!(channel, error = %e, "undecodable packet");
                 Outcome::of_decode_error(&e)
             }
-        };
-        self.stats.channel(channel).record(data.len(), outcome);
+        }
+    }
+}
+
+/// A user callback (raw packets), called in place on the dispatching thread.
+pub(crate) type RawCallback = Box<dyn FnMut(Packet<'_>) + Send>;
+
+/// Calls the callback kept in the context's dispatch-local state.
+pub(crate) struct CallbackSink;
+
+impl Sink for CallbackSink {
+    type Local = RawCallback;
+
+    #[inline]
+    fn deliver(
+        &self,
+        f: &mut RawCallback,
+        channel: &str,
+        data: &[u8],
+        clock: &dyn Clock,
+    ) -> Outcome {
+        f(Packet {
+            channel,
+            data,
+            clock,
+        });
+        Outcome::Queued
+    }
+}
+
+/// State of a context that only the dispatching thread touches.
+pub(crate) struct Local<L> {
+    /// The last channel seen and its counters (most subscriptions see one channel).
+    channel_cache: Option<(String, Arc<Counters>)>,
+    sink: L,
+}
+
+/// What the C callback sees through its `user_data` pointer.
+pub(crate) struct HandlerCtx<S: Sink> {
+    pub(crate) sink: S,
+    pub(crate) counters: Arc<Counters>,
+    pub(crate) stats: Arc<StatsRegistry>,
+    pub(crate) clock: Arc<dyn Clock>,
+    /// Uncontended in practice (callbacks are serialised); the Mutex makes it `Sync`.
+    local: Mutex<Local<S::Local>>,
+}
+
+impl<S: Sink> HandlerCtx<S> {
+    pub(crate) fn new(
+        sink: S,
+        local: S::Local,
+        stats: Arc<StatsRegistry>,
+        clock: Arc<dyn Clock>,
+    ) -> Self {
+        Self {
+            sink,
+            counters: Arc::new(Counters::default()),
+            stats,
+            clock,
+            local: Mutex::new(Local {
+                channel_cache: None,
+                sink: local,
+            }),
+        }
+    }
+
+    #[inline]
+    fn deliver(&self, channel: &str, data: &[u8]) {
+        let mut local = self.local.lock().unwrap_or_else(PoisonError::into_inner);
+        let local = &mut *local;
+        let outcome = self
+            .sink
+            .deliver(&mut local.sink, channel, data, &*self.clock);
         self.counters.record(data.len(), outcome);
+        match &local.channel_cache {
+            Some((name, c)) if name == channel => c.record(data.len(), outcome),
+            _ => {
+                let c = self.stats.channel(channel);
+                c.record(data.len(), outcome);
+                local.channel_cache = Some((channel.to_owned(), c));
+            }
+        }
+    }
+}
+
+thread_local! {
+    /// True while this thread runs one of our liblcm callbacks.
+    static IN_CALLBACK: Cell<bool> = const { Cell::new(false) };
+}
+
+/// True if the current thread is inside a bus callback (where dispatching would deadlock).
+pub(crate) fn in_callback() -> bool {
+    IN_CALLBACK.with(Cell::get)
+}
+
+struct CallbackFlag;
+
+impl CallbackFlag {
+    fn set() -> Self {
+        IN_CALLBACK.with(|f| f.set(true));
+        CallbackFlag
+    }
+}
+
+impl Drop for CallbackFlag {
+    fn drop(&mut self) {
+        IN_CALLBACK.with(|f| f.set(false));
     }
 }
 
@@ -91,8 +236,8 @@ unsafe fn packet_parts<'a>(
     Some((channel, data))
 }
 
-/// The `lcm_msg_handler_t` for a subscription of `T`. Never unwinds into C.
-pub(crate) unsafe extern "C" fn on_message<T: Send + 'static>(
+/// The `lcm_msg_handler_t` for a subscription with sink `S`. Never unwinds into C.
+pub(crate) unsafe extern "C" fn on_message<S: Sink>(
     rbuf: *const ffi::lcm_recv_buf_t,
     channel: *const c_char,
     user: *mut c_void,
@@ -100,9 +245,10 @@ pub(crate) unsafe extern "C" fn on_message<T: Send + 'static>(
     if user.is_null() {
         return;
     }
-    // SAFETY: `user` is `Arc::as_ptr` of a `HandlerCtx<T>` that `Shared` keeps alive until this
+    // SAFETY: `user` is `Arc::as_ptr` of a `HandlerCtx<S>` that `Shared` keeps alive until this
     // subscription is unsubscribed and no `lcm_handle` call can still be running it.
-    let ctx = unsafe { &*user.cast::<HandlerCtx<T>>() };
+    let ctx = unsafe { &*user.cast::<HandlerCtx<S>>() };
+    let _flag = CallbackFlag::set();
     let result = catch_unwind(AssertUnwindSafe(|| {
         // SAFETY: these are the pointers liblcm passed to this very call.
         if let Some((channel, data)) = unsafe { packet_parts(rbuf, channel) } {
@@ -178,6 +324,46 @@ impl<T> Subscription<T> {
 }
 
 impl<T> Drop for Subscription<T> {
+    fn drop(&mut self) {
+        self.shared.remove_subscription(self.id);
+    }
+}
+
+/// A callback subscription ([`crate::Lcm::subscribe_callback`]). Dropping it (or calling
+/// [`CallbackSubscription::unsubscribe`]) unsubscribes; the callback is dropped once no
+/// dispatch can still be running it.
+pub struct CallbackSubscription {
+    pub(crate) id: u64,
+    pub(crate) regex: String,
+    pub(crate) counters: Arc<Counters>,
+    pub(crate) shared: Arc<Shared>,
+}
+
+impl std::fmt::Debug for CallbackSubscription {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CallbackSubscription")
+            .field("id", &self.id)
+            .field("regex", &self.regex)
+            .finish()
+    }
+}
+
+impl CallbackSubscription {
+    /// The channel regex this subscription was made with.
+    pub fn regex(&self) -> &str {
+        &self.regex
+    }
+    /// This subscription's counters (`queued` counts callback invocations).
+    pub fn stats(&self) -> SubscriptionStats {
+        self.counters.subscription_snapshot()
+    }
+    /// Unsubscribes now (idempotent).
+    pub fn unsubscribe(&self) {
+        self.shared.remove_subscription(self.id);
+    }
+}
+
+impl Drop for CallbackSubscription {
     fn drop(&mut self) {
         self.shared.remove_subscription(self.id);
     }

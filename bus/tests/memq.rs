@@ -288,3 +288,85 @@ fn lcm_is_send_and_sync() {
     check::<Lcm>();
     check::<bus::Subscription<Ping>>();
 }
+
+#[test]
+fn callback_subscription_sees_borrowed_packets() {
+    let clock = Arc::new(ManualClock::new(77));
+    let lcm = Lcm::builder("memq://")
+        .manual()
+        .clock(clock)
+        .build()
+        .unwrap();
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let sub = lcm
+        .subscribe_callback("CB_.*", move |p| {
+            tx.send((p.channel.to_owned(), p.recv_utime(), p.data.to_vec()))
+                .unwrap();
+        })
+        .unwrap();
+    lcm.publish_raw("CB_A", b"1").unwrap();
+    lcm.publish_raw("CB_B", b"22").unwrap();
+    lcm.publish_raw("NOT_CB", b"x").unwrap();
+    assert_eq!(lcm.drain().unwrap(), 2);
+    let got: Vec<_> = rx.try_iter().collect();
+    assert_eq!(
+        got,
+        [
+            ("CB_A".to_string(), 77, b"1".to_vec()),
+            ("CB_B".to_string(), 77, b"22".to_vec())
+        ]
+    );
+    assert_eq!(sub.stats().queued, 2);
+    assert_eq!(lcm.stats().channel("CB_B").bytes, 2);
+    sub.unsubscribe();
+    lcm.publish_raw("CB_A", b"1").unwrap();
+    lcm.drain().unwrap();
+    assert!(rx.try_recv().is_err());
+}
+
+#[test]
+fn callback_panics_are_caught_and_dispatch_continues() {
+    let lcm = Lcm::new_manual("memq://").unwrap();
+    let _boom = lcm
+        .subscribe_callback("P", |p| {
+            if p.data == b"boom" {
+                panic!("callback bug");
+            }
+        })
+        .unwrap();
+    let after = lcm.subscribe_raw("P", 8).unwrap();
+    lcm.publish_raw("P", b"boom").unwrap();
+    lcm.publish_raw("P", b"fine").unwrap();
+    assert_eq!(lcm.drain().unwrap(), 2);
+    assert_eq!(lcm.stats().callback_panics, 1);
+    // The other subscription still got both packets.
+    assert_eq!(after.try_iter().count(), 2);
+}
+
+#[test]
+fn dispatching_from_a_callback_is_refused_and_unsubscribing_works() {
+    let lcm = Arc::new(Lcm::new_manual("memq://").unwrap());
+    let weak = Arc::downgrade(&lcm);
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let victim = Arc::new(std::sync::Mutex::new(Some(
+        lcm.subscribe_raw("V", 8).unwrap(),
+    )));
+    let victim_in_cb = Arc::clone(&victim);
+    let _cb = lcm
+        .subscribe_callback("V", move |_| {
+            let lcm = weak.upgrade().unwrap();
+            let r = lcm.handle_timeout(Duration::ZERO);
+            tx.send(matches!(r, Err(Error::InCallback))).unwrap();
+            // Unsubscribing another subscription from inside a callback is allowed.
+            victim_in_cb.lock().unwrap().take();
+            lcm.publish_raw("OUT", b"published from a callback")
+                .unwrap();
+        })
+        .unwrap();
+    let out = lcm.subscribe_raw("OUT", 8).unwrap();
+    lcm.publish_raw("V", b"x").unwrap();
+    lcm.drain().unwrap();
+    assert_eq!(rx.try_recv(), Ok(true));
+    assert!(victim.lock().unwrap().is_none());
+    assert_eq!(out.try_recv().unwrap().msg, b"published from a callback");
+}
