@@ -20,6 +20,10 @@ enum Command {
     Robot(cmd::robot::Args),
     /// Run the formation node (V/triangle, line, fault handling) on a live bus.
     Formation(cmd::formation::Args),
+    /// Plan with D* Lite: Moving AI benchmark problems or a world TOML.
+    Plan(cmd::plan::Args),
+    /// Run the planner node (D* Lite path, leader setpoints) on a live bus.
+    Planner(cmd::planner::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -35,5 +39,7 @@ fn main() -> anyhow::Result<()> {
         Command::LcmGen(a) => cmd::lcm_gen::run(a),
         Command::Robot(a) => cmd::robot::run(a),
         Command::Formation(a) => cmd::formation::run(a),
+        Command::Plan(a) => cmd::plan::run(a),
+        Command::Planner(a) => cmd::planner::run(a),
     }
 }

@@ -16,17 +16,112 @@ use nalgebra::Vector2;
 use crate::breadcrumbs::Trail;
 use crate::config::FormationConfig;
 use crate::error::Result;
-use crate::faults::{HeartbeatMonitor, MotionMonitor};
+use crate::faults::{
+    Duty, Excuse, HeartbeatEvent, HeartbeatMonitor, MotionMonitor, FAULT_HEARTBEAT, FAULT_MOTION,
+};
 use crate::geometry::{centroid, slot_target, HeadingEstimator, Slot};
-use crate::metrics::RobotMetrics;
+use crate::metrics::{line_error, v_error, RobotMetrics};
 use crate::mode::{obstacle_near, Mode, ModeInputs, ModeMachine, Obstacle, Ranks, ReleaseSchedule};
 use crate::polyline;
+use crate::separation::{detour_around, limit_to_clearance, Disk};
 
-mod commands;
-mod fault_handling;
-mod types;
+/// The planner's verdict on the current path (codes of `path_t`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanStatus {
+    /// A path exists.
+    Ok,
+    /// Any other status (NO_PATH, START_BLOCKED, GOAL_BLOCKED, AT_GOAL, NO_GOAL): the leader waits.
+    Waiting(i8),
+}
 
-pub use types::{Command, GoalInfo, PlanInfo, PlanStatus, Snapshot, StepOutput};
+/// The latest planned path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanInfo {
+    /// Message utime.
+    pub utime: i64,
+    /// Robot it was planned for.
+    pub robot_id: i32,
+    /// Status.
+    pub status: PlanStatus,
+    /// Waypoints from the robot to the goal, world frame, m.
+    pub waypoints_m: Vec<Vector2<f64>>,
+}
+
+/// The team's goal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalInfo {
+    /// Goal position, world frame, m.
+    pub position_m: Vector2<f64>,
+    /// Reached within this distance, m.
+    pub tolerance_m: f64,
+}
+
+/// What one robot is told to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Go to `target_m` facing `heading_rad`, at most `max_speed_m_s`.
+    Position {
+        /// Setpoint (already through the separation filters), m.
+        target_m: Vector2<f64>,
+        /// Heading to face, rad.
+        heading_rad: f64,
+        /// Speed limit, m/s.
+        max_speed_m_s: f64,
+    },
+    /// Hold position at `at_m`.
+    Hold {
+        /// Where the robot was when the hold began, m.
+        at_m: Vector2<f64>,
+    },
+}
+
+impl Command {
+    /// The position the robot is being sent to.
+    pub fn target_m(&self) -> Vector2<f64> {
+        match *self {
+            Command::Position { target_m, .. } => target_m,
+            Command::Hold { at_m } => at_m,
+        }
+    }
+}
+
+/// The formation's state after a step (what `formation_state_t` carries).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Tick utime.
+    pub utime: i64,
+    /// `SHAPE_*` code.
+    pub shape: i8,
+    /// Mode.
+    pub mode: Mode,
+    /// Real leader in line mode, -1 for the virtual leader.
+    pub leader_id: i32,
+    /// Virtual leader (or real leader in line mode), m.
+    pub virtual_leader_m: Vector2<f64>,
+    /// Its heading, rad.
+    pub virtual_leader_heading_rad: f64,
+    /// Healthy robots in rank order, then faulty robots.
+    pub ranks: Vec<i32>,
+    /// Formation target of each robot (rank order), m.
+    pub targets_m: Vec<Vector2<f64>>,
+    /// Distance of each robot to its target (rank order), m.
+    pub error_m: Vec<f64>,
+    /// `FAULT_*` bits of each robot (rank order).
+    pub fault_flags: Vec<i32>,
+    /// Reason for the last mode or rank change.
+    pub reason: String,
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutput {
+    /// State to publish.
+    pub snapshot: Snapshot,
+    /// Mode, leader, ranks or fault flags changed in this step.
+    pub changed: bool,
+    /// Commands for the robots this engine drives, by robot id.
+    pub commands: BTreeMap<i32, Command>,
+}
 
 #[derive(Debug, Clone)]
 struct RobotState {
@@ -228,9 +323,7 @@ impl FormationEngine {
 
     /// Try to start: needs a goal and a pose of every team robot.
     fn try_start(&mut self, now: i64) {
-        if self.goal.is_none() {
-            return;
-        }
+        let Some(goal) = self.goal else { return };
         let ids: Vec<i32> = if self.cfg.robot_ids.is_empty() {
             self.robots.keys().copied().collect()
         } else {
@@ -334,6 +427,113 @@ impl FormationEngine {
             snapshot,
             changed,
             commands,
+        }
+    }
+
+    fn leader_excuse(&self, now: i64, leader: i32) -> Option<Excuse> {
+        let pos = self.robots.get(&leader)?.position_m;
+        if let Some(g) = self.goal {
+            if (pos - g.position_m).norm() <= g.tolerance_m {
+                return Some(Excuse::AtGoal);
+            }
+        }
+        match &self.path {
+            Some(p) if p.robot_id == leader && p.status == PlanStatus::Ok => {
+                let timeout_us = (self.cfg.path_timeout_s * 1e6) as i64;
+                if now.saturating_sub(p.utime) > timeout_us {
+                    Some(Excuse::PlannerWaiting)
+                } else {
+                    None
+                }
+            }
+            _ => Some(Excuse::PlannerWaiting),
+        }
+    }
+
+    fn evaluate_faults(&mut self, now: i64) {
+        let mode = self.mode();
+        let leader = self.real_leader();
+        let leader_excuse = leader.and_then(|l| self.leader_excuse(now, l));
+        let mode_excuse = match mode {
+            Mode::Forming => Some(Excuse::Forming),
+            Mode::Done => Some(Excuse::Done),
+            _ => None,
+        };
+        let healthy: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.healthy().to_vec())
+            .unwrap_or_default();
+        let all: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.all().collect())
+            .unwrap_or_default();
+        let faults = self.cfg.faults;
+        let mut newly_faulty = Vec::new();
+        for &id in &all {
+            let commanded = self.last_commands.get(&id).map(|c| c.target_m());
+            let Some(r) = self.robots.get_mut(&id) else {
+                continue;
+            };
+            match r.heartbeat.evaluate(now, &faults) {
+                Some(HeartbeatEvent::Lost) => {
+                    self.reason = format!("robot {id}: heartbeat lost");
+                    tracing::warn!(robot = id, "heartbeat lost");
+                }
+                Some(HeartbeatEvent::Restored) => {
+                    self.reason = format!("robot {id}: heartbeat restored");
+                }
+                None => {}
+            }
+            if !healthy.contains(&id) {
+                continue;
+            }
+            let duty = if Some(id) == leader {
+                Duty::Leader {
+                    excuse: mode_excuse.or(leader_excuse),
+                }
+            } else {
+                Duty::Follower {
+                    commanded_target_m: commanded.unwrap_or(r.position_m),
+                    excuse: mode_excuse,
+                }
+            };
+            if r.motion.evaluate(now, &duty, &faults) {
+                newly_faulty.push(id);
+            }
+        }
+        for id in newly_faulty {
+            let was_leader = Some(id) == leader;
+            let Some(ranks) = self.ranks.as_mut() else {
+                break;
+            };
+            ranks.mark_faulty(id);
+            let pos = self
+                .robots
+                .get(&id)
+                .map_or_else(Vector2::zeros, |r| r.position_m);
+            self.holds.insert(id, pos);
+            let new_leader = ranks.healthy().first().copied();
+            if was_leader {
+                self.reason = match new_leader {
+                    Some(n) => format!("leader {id} stopped: {n} leads"),
+                    None => format!("leader {id} stopped: no robot left"),
+                };
+                if let Some(n) = new_leader {
+                    self.leader_track.seed([pos]);
+                    if let Some(r) = self.robots.get_mut(&n) {
+                        r.motion.grant_grace();
+                    }
+                    self.holds.remove(&n);
+                }
+            } else {
+                self.reason = format!("robot {id} stopped: chain re-linked");
+            }
+            // Whoever is behind the stopped robot now follows the robot ahead of it, already
+            // moving: no new ordered release is needed.
+            self.release.release_all();
+            tracing::warn!(robot = id, was_leader, "motion fault");
         }
     }
 
@@ -518,5 +718,213 @@ impl FormationEngine {
         };
         self.vl_m = next;
         self.heading.update(next);
+    }
+
+    /// Formation targets (before separation filters) and commands (after).
+    fn compute_commands(&mut self) -> (BTreeMap<i32, Vector2<f64>>, BTreeMap<i32, Command>) {
+        let mut targets = BTreeMap::new();
+        let mut commands = BTreeMap::new();
+        let Some(ranks) = self.ranks.clone() else {
+            return (targets, commands);
+        };
+        let positions = self.positions();
+        let leader = self.real_leader();
+        let alpha = self.heading.heading_rad();
+        let spacing = self.cfg.line_spacing_m;
+        let line_like = leader.is_some();
+        if line_like && self.mode() == Mode::Line {
+            self.release
+                .update(&ranks, &positions, self.cfg.mode.release_distance_m);
+        }
+        // Desired formation targets, and whether the robot must hold.
+        let mut desired: BTreeMap<i32, (Option<Vector2<f64>>, f64)> = BTreeMap::new();
+        for (k, &id) in ranks.healthy().iter().enumerate() {
+            let Some(me) = positions.get(&id) else {
+                continue;
+            };
+            if line_like {
+                if Some(id) == leader {
+                    targets.insert(id, *me);
+                    continue;
+                }
+                let pred = ranks.predecessor_of(id);
+                let pt = pred.and_then(|p| {
+                    let pr = self.robots.get(&p)?;
+                    let t = pr.trail.point_behind(&pr.position_m, spacing)?;
+                    let d = pr.position_m - t;
+                    let h = if d.norm() > 1e-6 {
+                        d.y.atan2(d.x)
+                    } else {
+                        pr.heading_rad
+                    };
+                    Some((t, h))
+                });
+                let released = self.release.is_released(id);
+                match pt {
+                    Some((t, h)) => {
+                        targets.insert(id, t);
+                        desired.insert(id, (released.then_some(t), h));
+                    }
+                    None => {
+                        targets.insert(id, *me);
+                        desired.insert(
+                            id,
+                            (None, self.robots.get(&id).map_or(0.0, |r| r.heading_rad)),
+                        );
+                    }
+                }
+            } else if let Some(s) = self.slots.get(k) {
+                let t = slot_target(&self.vl_m, s, alpha);
+                targets.insert(id, t);
+                desired.insert(id, (Some(t), alpha));
+            } else {
+                targets.insert(id, *me);
+                desired.insert(id, (None, alpha));
+            }
+        }
+        // Static disks: stopped robots and obstacles.
+        let sep = self.cfg.min_separation_m;
+        let mut disks: Vec<Disk> = ranks
+            .faulty()
+            .iter()
+            .filter_map(|id| positions.get(id))
+            .map(|p| Disk {
+                center_m: *p,
+                radius_m: sep,
+            })
+            .collect();
+        disks.extend(self.obstacles.values().map(|o| Disk {
+            center_m: o.center_m,
+            radius_m: o.radius_m.max(0.0) + 0.5 * sep,
+        }));
+        for (&id, &(want, heading)) in &desired {
+            let Some(me) = positions.get(&id).copied() else {
+                continue;
+            };
+            let Some(want) = want else {
+                let at = *self.holds.entry(id).or_insert(me);
+                commands.insert(id, Command::Hold { at_m: at });
+                continue;
+            };
+            let via = detour_around(&me, &want, &disks);
+            let others = positions.iter().filter(|(o, _)| **o != id).map(|(_, p)| *p);
+            let sp = limit_to_clearance(&me, &via, others, sep);
+            if (sp - me).norm() < 1e-9 && (want - me).norm() > self.cfg.faults.target_tolerance_m {
+                // Blocked by a neighbour: hold until the way clears.
+                let at = *self.holds.entry(id).or_insert(me);
+                commands.insert(id, Command::Hold { at_m: at });
+                continue;
+            }
+            self.holds.remove(&id);
+            let travel = sp - me;
+            let heading_rad = if travel.norm() > 0.5 {
+                travel.y.atan2(travel.x)
+            } else {
+                heading
+            };
+            commands.insert(
+                id,
+                Command::Position {
+                    target_m: sp,
+                    heading_rad,
+                    max_speed_m_s: self.cfg.follower_max_speed_m_s,
+                },
+            );
+        }
+        for &id in ranks.faulty() {
+            let me = positions.get(&id).copied().unwrap_or_else(Vector2::zeros);
+            let at = *self.holds.entry(id).or_insert(me);
+            targets.insert(id, at);
+            commands.insert(id, Command::Hold { at_m: at });
+        }
+        (targets, commands)
+    }
+
+    fn record_metrics(&mut self, targets: &BTreeMap<i32, Vector2<f64>>) {
+        let Some(ranks) = self.ranks.clone() else {
+            return;
+        };
+        let mode = self.mode();
+        let alpha = self.heading.heading_rad();
+        let leader_track = self
+            .real_leader()
+            .and_then(|l| self.robots.get(&l))
+            .map(|r| self.leader_track.polyline_from(&r.position_m))
+            .unwrap_or_default();
+        for (k, &id) in ranks.healthy().iter().enumerate() {
+            let Some(me) = self.robots.get(&id).map(|r| r.position_m) else {
+                continue;
+            };
+            let m = self.metrics.entry(id).or_default();
+            match mode {
+                Mode::V if !self.vl_paused => {
+                    if let Some(s) = self.slots.get(k) {
+                        m.push_v(&v_error(&self.vl_m, alpha, s, &me));
+                    }
+                }
+                Mode::Line if self.release.is_released(id) && targets.contains_key(&id) => {
+                    if let Some(pred) = ranks.predecessor_of(id).and_then(|p| self.robots.get(&p)) {
+                        if let Some(e) = line_error(
+                            &me,
+                            &pred.position_m,
+                            &pred.trail,
+                            self.cfg.line_spacing_m,
+                            &leader_track,
+                        ) {
+                            m.push_line(&e);
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn snapshot(&self, now: i64, targets: &BTreeMap<i32, Vector2<f64>>) -> Snapshot {
+        let ranks: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.all().collect())
+            .unwrap_or_default();
+        let leader = self.real_leader();
+        let (vl, vh) = match leader.and_then(|l| self.robots.get(&l)) {
+            Some(r) => (r.position_m, r.heading_rad),
+            None => (self.vl_m, self.heading.heading_rad()),
+        };
+        let mut t = Vec::with_capacity(ranks.len());
+        let mut e = Vec::with_capacity(ranks.len());
+        let mut f = Vec::with_capacity(ranks.len());
+        for id in &ranks {
+            let pos = self
+                .robots
+                .get(id)
+                .map_or_else(Vector2::zeros, |r| r.position_m);
+            let tgt = targets.get(id).copied().unwrap_or(pos);
+            t.push(tgt);
+            e.push((tgt - pos).norm());
+            let mut flags = 0;
+            if let Some(r) = self.robots.get(id) {
+                if r.motion.is_faulty() {
+                    flags |= FAULT_MOTION;
+                }
+                if r.heartbeat.is_lost() {
+                    flags |= FAULT_HEARTBEAT;
+                }
+            }
+            f.push(flags);
+        }
+        Snapshot {
+            utime: now,
+            shape: self.cfg.shape.code(),
+            mode: self.mode(),
+            leader_id: leader.unwrap_or(-1),
+            virtual_leader_m: vl,
+            virtual_leader_heading_rad: vh,
+            ranks,
+            targets_m: t,
+            error_m: e,
+            fault_flags: f,
+            reason: self.reason.clone(),
+        }
     }
 }

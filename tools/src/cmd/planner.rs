@@ -1,0 +1,49 @@
+//! `shoal planner`: the planner node on a live bus.
+//!
+//! The node's logic takes time only from message utimes; this command opens the bus, loads
+//! the TOML configuration and runs the node on its own thread (`bus::node::spawn_node`).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use bus::Lcm;
+use clap::Args as ClapArgs;
+use planner::config::PlannerConfig;
+use planner::node::PlannerNode;
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// LCM URL of the bus.
+    #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
+    pub lcm_url: String,
+    /// Planner configuration (TOML, see docs/planner.md).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = PlannerConfig::from_file(&args.config)
+        .with_context(|| format!("loading {}", args.config.display()))?;
+    let deadline = match args.duration_s {
+        Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
+        Some(_) => anyhow::bail!("--duration-s must be a non-negative number"),
+        None => None,
+    };
+    let node = PlannerNode::new(cfg).context("configuring the planner node")?;
+    let lcm = Arc::new(
+        Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
+    );
+    let handle = bus::node::spawn_node(Arc::clone(&lcm), Box::new(node))?;
+    tracing::info!(lcm = %args.lcm_url, "planner node running");
+    while !handle.is_finished() && deadline.is_none_or(|d| Instant::now() < d) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let stats = handle.stop()?;
+    tracing::info!(?stats, "planner node stopped");
+    Ok(())
+}
