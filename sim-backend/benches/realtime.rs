@@ -124,6 +124,9 @@ fn summary(quick: bool) {
         out.push((n, f));
     }
     println!("\nsim-backend real-time factor (sim time / wall time, one core):");
+    if cfg!(debug_assertions) || quick {
+        println!("  (smoke run: debug build or test mode, not a measurement; use `cargo bench`)");
+    }
     println!("  baseline bare RK4 dynamics, 1 robot: {base:>12.0} x");
     for (n, f) in out {
         let per_robot_base = base / n as f64;
@@ -136,7 +139,9 @@ fn summary(quick: bool) {
 }
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "--test" || a == "--quick-summary");
+    // `cargo bench` passes --bench; `cargo test --benches` does not (criterion's test mode):
+    // then the summary only smoke-tests for a moment.
+    let quick = !std::env::args().any(|a| a == "--bench");
     let mut c = Criterion::default().configure_from_args();
     benches(&mut c);
     c.final_summary();

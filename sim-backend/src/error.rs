@@ -29,6 +29,9 @@ pub enum Error {
     /// A file could not be read.
     #[error("io error: {0}")]
     Io(String),
+    /// A message could not be encoded.
+    #[error("cannot encode {0}")]
+    Encode(String),
 }
 
 /// Result with the crate's [`Error`].
@@ -40,9 +43,11 @@ impl DeviceError for Error {
             Error::InvalidCommand(_) => ErrorKind::OutOfRange,
             Error::ImuDropout(_) => ErrorKind::Timeout,
             Error::Poisoned | Error::NoSuchRobot(_) => ErrorKind::Disconnected,
-            Error::Config(_) | Error::ConfigParse(_) | Error::Url(_) | Error::Io(_) => {
-                ErrorKind::Other
-            }
+            Error::Config(_)
+            | Error::ConfigParse(_)
+            | Error::Url(_)
+            | Error::Io(_)
+            | Error::Encode(_) => ErrorKind::Other,
         }
     }
 }

@@ -9,6 +9,14 @@ use crate::world::{TruthSnapshot, World};
 use lcm_types::shoal::{
     Collision, ObstacleReport, RobotTruth, ServoCommand, SimClock, SimTruth, ThrusterCommand,
 };
+use lcm_types::Message;
+
+/// Channel of `shoal.sim_clock_t`, every step.
+pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
+/// Channel of `shoal.sim_truth_t`.
+pub const TRUTH_CHANNEL: &str = "SHOAL_TRUTH";
+/// Channel of `shoal.collision_t`, on event.
+pub const COLLISION_CHANNEL: &str = "SHOAL_COLLISION";
 
 /// Robot id used in truth obstacle entries (nobody reported them).
 pub const TRUTH_REPORTER_ID: i32 = -1;
@@ -104,12 +112,59 @@ pub fn apply_servo_command(w: &mut World, m: &ServoCommand) -> Result<()> {
     w.set_servo_command(i, m.angle_rad)
 }
 
+fn encode<M: Message>(m: &M) -> Result<Vec<u8>> {
+    m.encode()
+        .map_err(|e| Error::Encode(format!("{}: {e}", M::TYPE_NAME)))
+}
+
+/// What the sim publishes after each step, as (channel, encoded bytes), independent of
+/// any bus: the clock every step, truth at `truth_rate_hz` (20 Hz in docs/channels.md),
+/// and every collision event (drained from the world).
+#[derive(Debug, Clone)]
+pub struct SimOutputs {
+    truth_period_us: i64,
+    next_truth_utime: i64,
+}
+
+impl SimOutputs {
+    /// Truth at `truth_rate_hz` (rounded to whole µs), first at the first call.
+    pub fn new(truth_rate_hz: f64) -> Result<Self> {
+        crate::error::check_range("truth_rate_hz", truth_rate_hz, 1e-3, 1e6)?;
+        Ok(Self {
+            truth_period_us: ((1e6 / truth_rate_hz).round() as i64).max(1),
+            next_truth_utime: i64::MIN,
+        })
+    }
+
+    /// Messages due now, in a fixed order: clock, truth (if due), collisions.
+    pub fn collect(&mut self, w: &mut World) -> Result<Vec<(&'static str, Vec<u8>)>> {
+        let mut out = vec![(CLOCK_CHANNEL, encode(&clock_msg(w))?)];
+        let now = w.utime();
+        if now >= self.next_truth_utime {
+            out.push((TRUTH_CHANNEL, encode(&truth_msg(&w.truth())?)?));
+            self.next_truth_utime = if self.next_truth_utime == i64::MIN {
+                now + self.truth_period_us
+            } else {
+                // Stay on the grid; skip slots missed by a coarse caller.
+                let mut n = self.next_truth_utime + self.truth_period_us;
+                while n <= now {
+                    n += self.truth_period_us;
+                }
+                n
+            };
+        }
+        for e in w.drain_collisions() {
+            out.push((COLLISION_CHANNEL, encode(&collision_msg(&e)?)?));
+        }
+        Ok(out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::config::SimConfig;
     use crate::obstacle::ObstacleConfig;
-    use lcm_types::Message;
 
     #[test]
     fn truth_and_clock_round_trip_the_wire() {
@@ -130,6 +185,36 @@ mod tests {
         assert_eq!(back, m);
         let c = clock_msg(&w);
         assert_eq!((c.utime, c.step, c.dt_us, c.seed), (500_000, 50, 10_000, 1));
+    }
+
+    #[test]
+    fn outputs_clock_every_step_truth_at_rate_and_collisions() {
+        let mut cfg = SimConfig::default();
+        // Robot 0 starts inside an obstacle: one collision on the first step.
+        cfg.obstacles.push(ObstacleConfig {
+            id: 1,
+            position_in_world_m: [0.3, 0.0],
+            radius_m: 0.3,
+            appear_at_s: 0.0,
+            vanish_at_s: None,
+        });
+        let mut w = World::new(cfg).unwrap();
+        let mut o = SimOutputs::new(20.0).unwrap();
+        let mut counts = std::collections::BTreeMap::new();
+        for _ in 0..100 {
+            w.step();
+            for (ch, bytes) in o.collect(&mut w).unwrap() {
+                *counts.entry(ch).or_insert(0) += 1;
+                if ch == COLLISION_CHANNEL {
+                    let c = Collision::decode(&bytes).unwrap();
+                    assert_eq!((c.robot_id, c.other_id, c.utime), (0, 1, 10_000));
+                }
+            }
+        }
+        assert_eq!(counts[CLOCK_CHANNEL], 100);
+        assert_eq!(counts[TRUTH_CHANNEL], 20);
+        assert_eq!(counts[COLLISION_CHANNEL], 1);
+        assert!(SimOutputs::new(0.0).is_err());
     }
 
     #[test]

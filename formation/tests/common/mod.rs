@@ -5,6 +5,8 @@
 //! a fixed path at the planner speed. Poses are fed at 20 Hz, the engine is stepped at 10 Hz.
 #![allow(dead_code)]
 
+pub mod msg_sim;
+
 use std::collections::BTreeMap;
 
 use formation::config::FormationConfig;

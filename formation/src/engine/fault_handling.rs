@@ -1,0 +1,116 @@
+//! Fault evaluation at each step: excuses, motion and heartbeat monitors, rank shifts.
+
+use nalgebra::Vector2;
+
+use super::{FormationEngine, PlanStatus};
+use crate::faults::{Duty, Excuse, HeartbeatEvent};
+use crate::mode::Mode;
+
+impl FormationEngine {
+    pub(super) fn leader_excuse(&self, now: i64, leader: i32) -> Option<Excuse> {
+        let pos = self.robots.get(&leader)?.position_m;
+        if let Some(g) = self.goal {
+            if (pos - g.position_m).norm() <= g.tolerance_m {
+                return Some(Excuse::AtGoal);
+            }
+        }
+        match &self.path {
+            Some(p) if p.robot_id == leader && p.status == PlanStatus::Ok => {
+                let timeout_us = (self.cfg.path_timeout_s * 1e6) as i64;
+                if now.saturating_sub(p.utime) > timeout_us {
+                    Some(Excuse::PlannerWaiting)
+                } else {
+                    None
+                }
+            }
+            _ => Some(Excuse::PlannerWaiting),
+        }
+    }
+
+    pub(super) fn evaluate_faults(&mut self, now: i64) {
+        let mode = self.mode();
+        let leader = self.real_leader();
+        let leader_excuse = leader.and_then(|l| self.leader_excuse(now, l));
+        let mode_excuse = match mode {
+            Mode::Forming => Some(Excuse::Forming),
+            Mode::Done => Some(Excuse::Done),
+            _ => None,
+        };
+        let healthy: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.healthy().to_vec())
+            .unwrap_or_default();
+        let all: Vec<i32> = self
+            .ranks
+            .as_ref()
+            .map(|r| r.all().collect())
+            .unwrap_or_default();
+        let faults = self.cfg.faults;
+        let mut newly_faulty = Vec::new();
+        for &id in &all {
+            let commanded = self.last_commands.get(&id).map(|c| c.target_m());
+            let Some(r) = self.robots.get_mut(&id) else {
+                continue;
+            };
+            match r.heartbeat.evaluate(now, &faults) {
+                Some(HeartbeatEvent::Lost) => {
+                    self.reason = format!("robot {id}: heartbeat lost");
+                    tracing::warn!(robot = id, "heartbeat lost");
+                }
+                Some(HeartbeatEvent::Restored) => {
+                    self.reason = format!("robot {id}: heartbeat restored");
+                }
+                None => {}
+            }
+            if !healthy.contains(&id) {
+                continue;
+            }
+            let duty = if Some(id) == leader {
+                Duty::Leader {
+                    excuse: mode_excuse.or(leader_excuse),
+                }
+            } else {
+                Duty::Follower {
+                    commanded_target_m: commanded.unwrap_or(r.position_m),
+                    excuse: mode_excuse,
+                }
+            };
+            if r.motion.evaluate(now, &duty, &faults) {
+                newly_faulty.push(id);
+            }
+        }
+        for id in newly_faulty {
+            let was_leader = Some(id) == leader;
+            let Some(ranks) = self.ranks.as_mut() else {
+                break;
+            };
+            ranks.mark_faulty(id);
+            let pos = self
+                .robots
+                .get(&id)
+                .map_or_else(Vector2::zeros, |r| r.position_m);
+            self.holds.insert(id, pos);
+            let new_leader = ranks.healthy().first().copied();
+            if was_leader {
+                self.reason = match new_leader {
+                    Some(n) => format!("leader {id} stopped: {n} leads"),
+                    None => format!("leader {id} stopped: no robot left"),
+                };
+                if let Some(n) = new_leader {
+                    self.leader_track.seed([pos]);
+                    if let Some(r) = self.robots.get_mut(&n) {
+                        r.motion.grant_grace();
+                    }
+                    self.holds.remove(&n);
+                }
+            } else {
+                self.reason = format!("robot {id} stopped: chain re-linked");
+            }
+            // Whoever is behind the stopped robot now follows the robot ahead of it, already
+            // moving: no new ordered release is needed.
+            self.release.release_all();
+            tracing::warn!(robot = id, was_leader, "motion fault");
+        }
+    }
+}
