@@ -18,7 +18,7 @@
 //! or [`MAX_EVENT_DATA`]. An event is accepted when its header is plausible (channel 1..=999
 //! bytes of UTF-8, like liblcm's reader) and it is followed by EOF or another magic; if it is
 //! not, it is still accepted unless a magic occurs inside it, which means a corrupted length
-//! is swallowing the events that follow.
+//! is swallowing the events that follow (then the reader resyncs inside it).
 //!
 //! ```
 //! use bus::eventlog::{LogReader, LogWriter};
@@ -195,7 +195,22 @@ pub struct LogReader<R: Read = File> {
     stats: LogStats,
     /// A rejected header whose event would run past EOF: if nothing valid follows, everything
     /// from here on is a truncated tail rather than garbage.
-    pending_tail: Option<(u64, u64)>,
+    pending_tail: Option<PendingTail>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PendingTail {
+    skipped_before: u64,
+    resyncs_before: u64,
+}
+
+/// `N` bytes of `head` from `at` (all call sites are in bounds of the fixed-size header).
+fn array<const N: usize>(head: &[u8; EVENT_HEADER_LEN], at: usize) -> [u8; N] {
+    let mut a = [0u8; N];
+    if let Some(src) = head.get(at..at + N) {
+        a.copy_from_slice(src);
+    }
+    a
 }
 
 impl LogReader<File> {
@@ -312,14 +327,24 @@ impl<R: Read> LogReader<R> {
         }
     }
 
+    /// Remembers where a possibly cut-off event starts (if no earlier one is pending).
+    fn mark_pending_tail(&mut self) {
+        if self.pending_tail.is_none() {
+            self.pending_tail = Some(PendingTail {
+                skipped_before: self.stats.skipped_bytes,
+                resyncs_before: self.stats.resyncs,
+            });
+        }
+    }
+
     /// Ends the iteration, classifying a rejected cut-off event as a truncated tail.
     fn finish(&mut self) {
         self.done = true;
-        if let Some((_, skipped_before)) = self.pending_tail.take() {
-            let tail = self.stats.skipped_bytes - skipped_before;
-            self.stats.skipped_bytes = skipped_before;
+        if let Some(p) = self.pending_tail.take() {
+            let tail = self.stats.skipped_bytes - p.skipped_before;
+            self.stats.skipped_bytes = p.skipped_before;
             self.stats.truncated_tail_bytes += tail;
-            self.stats.resyncs = self.stats.resyncs.saturating_sub(1);
+            self.stats.resyncs = p.resyncs_before;
         }
     }
 
@@ -345,27 +370,17 @@ impl<R: Read> LogReader<R> {
             }
             if avail < EVENT_HEADER_LEN {
                 // A magic with a cut-off header.
-                if self.pending_tail.is_none() {
-                    self.pending_tail = Some((self.pos, self.stats.skipped_bytes));
-                    self.stats.resyncs += 1;
-                }
+                self.mark_pending_tail();
                 self.skip(avail);
                 continue;
             }
-            let word = |at: usize| -> u32 {
-                let mut a = [0u8; 4];
-                a.copy_from_slice(&w[at..at + 4]);
-                u32::from_be_bytes(a)
-            };
-            let dword = |at: usize| -> i64 {
-                let mut a = [0u8; 8];
-                a.copy_from_slice(&w[at..at + 8]);
-                i64::from_be_bytes(a)
-            };
-            let eventnum = dword(4);
-            let utime = dword(12);
-            let chan_len = word(20) as usize;
-            let data_len = word(24) as usize;
+            // Safe: `avail >= EVENT_HEADER_LEN` was checked above.
+            let mut head = [0u8; EVENT_HEADER_LEN];
+            head.copy_from_slice(w.get(..EVENT_HEADER_LEN).unwrap_or(&[0; EVENT_HEADER_LEN]));
+            let eventnum = i64::from_be_bytes(array(&head, 4));
+            let utime = i64::from_be_bytes(array(&head, 12));
+            let chan_len = u32::from_be_bytes(array(&head, 20)) as usize;
+            let data_len = u32::from_be_bytes(array(&head, 24)) as usize;
             if chan_len == 0 || chan_len > MAX_LOG_CHANNEL_LEN || data_len > MAX_EVENT_DATA {
                 self.resync()?;
                 continue;
@@ -373,24 +388,33 @@ impl<R: Read> LogReader<R> {
             let total = EVENT_HEADER_LEN + chan_len + data_len;
             let fits_file = self.len.is_none_or(|len| self.pos + total as u64 <= len);
             let avail = if fits_file { self.fill(total + 4)? } else { 0 };
-            if avail < total {
+            let w = self.window();
+            let Some(event_bytes) = w.get(..total).filter(|_| avail >= total) else {
                 // The event runs past EOF: a truncated tail, unless something valid follows.
-                if self.pending_tail.is_none() {
-                    self.pending_tail = Some((self.pos, self.stats.skipped_bytes));
-                }
+                self.mark_pending_tail();
                 self.resync()?;
                 continue;
-            }
-            let w = self.window();
-            let followed_ok = w.len() < total + 4 || w[total..total + 4] == MAGIC_BYTES;
-            if !followed_ok && w[4..total].windows(4).any(|m| m == MAGIC_BYTES) {
+            };
+            // Followed by a magic, by EOF, or by a cut-off magic at EOF (fill asked for 4 more
+            // bytes, so fewer means the file ends there).
+            let after = w.get(total..).unwrap_or(&[]);
+            let followed_ok = match after.get(..4) {
+                Some(m) => m == MAGIC_BYTES,
+                None => MAGIC_BYTES.starts_with(after),
+            };
+            let magic_inside = event_bytes
+                .get(4..)
+                .is_some_and(|rest| rest.windows(4).any(|m| m == MAGIC_BYTES));
+            if !followed_ok && magic_inside {
                 // A magic inside and none after: the length swallows later events.
                 self.resync()?;
                 continue;
             }
-            let Ok(channel) =
-                std::str::from_utf8(&w[EVENT_HEADER_LEN..EVENT_HEADER_LEN + chan_len])
-            else {
+            let (channel, data) = event_bytes
+                .get(EVENT_HEADER_LEN..)
+                .unwrap_or(&[])
+                .split_at(chan_len.min(total - EVENT_HEADER_LEN));
+            let Ok(channel) = std::str::from_utf8(channel) else {
                 self.resync()?;
                 continue;
             };
@@ -398,7 +422,7 @@ impl<R: Read> LogReader<R> {
                 eventnum,
                 utime,
                 channel: channel.to_owned(),
-                data: w[EVENT_HEADER_LEN + chan_len..total].to_vec(),
+                data: data.to_vec(),
             };
             self.consume(total);
             self.pending_tail = None;
@@ -492,6 +516,19 @@ mod tests {
         assert_eq!(ev.len(), 2);
         assert_eq!(ev[1].data, b"three");
         assert_eq!(st.skipped_bytes, 8);
+        assert_eq!(st.resyncs, 1);
+    }
+
+    #[test]
+    fn inflated_length_does_not_swallow_later_events() {
+        let mut b = encode(&[(1, "A", b"one"), (2, "B", b"two"), (3, "C", b"three")]);
+        // Event 0 now claims to run up to 2 bytes before the end of the file.
+        let claimed = (b.len() - 2 - EVENT_HEADER_LEN - 1) as u32;
+        b[24..28].copy_from_slice(&claimed.to_be_bytes());
+        let (ev, st) = read(&b);
+        let chans: Vec<&str> = ev.iter().map(|e| e.channel.as_str()).collect();
+        assert_eq!(chans, ["B", "C"]);
+        assert_eq!(st.skipped_bytes, (EVENT_HEADER_LEN + 1 + 3) as u64);
         assert_eq!(st.resyncs, 1);
     }
 

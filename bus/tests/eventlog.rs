@@ -101,6 +101,7 @@ proptest! {
         let last_end = if whole == 0 { 0 } else { ends[whole - 1] };
         prop_assert_eq!(st.truncated_tail_bytes, (cut - last_end) as u64);
         prop_assert_eq!(st.skipped_bytes, 0);
+        prop_assert_eq!(st.resyncs, 0);
         prop_assert_eq!(accounted(&st), cut as u64);
     }
 
