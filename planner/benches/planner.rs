@@ -35,7 +35,14 @@ fn record(id: &str, d: Duration, iters: u64) {
 }
 
 fn mean_ns(id: &str) -> f64 {
-    TIMES.lock().ok().and_then(|t| t.get(id).map(|&(d, n)| d.as_nanos() as f64 / n.max(1) as f64)).unwrap_or(f64::NAN)
+    TIMES
+        .lock()
+        .ok()
+        .and_then(|t| {
+            t.get(id)
+                .map(|&(d, n)| d.as_nanos() as f64 / n.max(1) as f64)
+        })
+        .unwrap_or(f64::NAN)
 }
 
 fn maps() -> Vec<(&'static str, MovingAiMap)> {
@@ -52,7 +59,14 @@ fn problems(map: &MovingAiMap, seed: u64) -> Vec<(NodeId, NodeId)> {
     let mut ps = mapgen::problems(map, "bench", PROBLEMS * 4, seed).unwrap_or_default();
     ps.sort_by(|a, b| b.optimal.total_cmp(&a.optimal));
     ps.truncate(PROBLEMS);
-    ps.iter().map(|p| (p.start.1 * map.width + p.start.0, p.goal.1 * map.width + p.goal.0)).collect()
+    ps.iter()
+        .map(|p| {
+            (
+                p.start.1 * map.width + p.start.0,
+                p.goal.1 * map.width + p.goal.0,
+            )
+        })
+        .collect()
 }
 
 fn dstar_solve(g: &Grid, ps: &[(NodeId, NodeId)]) -> (Cost, u64) {
@@ -99,7 +113,10 @@ fn pathfinding_solve(g: &Grid, ps: &[(NodeId, NodeId)]) -> (Cost, u64) {
 
 /// CPU time of the calling thread: other processes on a shared machine do not inflate it.
 fn thread_cpu() -> Duration {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: clock_gettime writes one timespec through a valid pointer.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     if rc != 0 {
@@ -177,9 +194,14 @@ fn main() {
         let pf = pathfinding_solve(&g, &ps);
         assert_eq!(d.0, ar.0, "{name}: D* Lite and A* disagree");
         assert_eq!(pf.0, ar.0, "{name}: pathfinding and A* disagree");
-        initial_rows.push(InitialRow { map: name, exp: [d.1, ar.1, pf.1] });
+        initial_rows.push(InitialRow {
+            map: name,
+            exp: [d.1, ar.1, pf.1],
+        });
         let mut grp = c.benchmark_group(format!("initial/{name}"));
-        grp.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2));
+        grp.sample_size(10)
+            .warm_up_time(Duration::from_millis(500))
+            .measurement_time(Duration::from_secs(2));
         grp.sampling_mode(SamplingMode::Flat);
         for method in ["dstar", "astar", "pathfinding"] {
             let id = format!("initial/{name}/{method}");
@@ -207,19 +229,33 @@ fn main() {
     for (name, map) in &maps {
         let (g, s, t) = nav_setup(map);
         for r in [1u32, 3, 7] {
-            let mut tm = Timer { start: None, total: Duration::ZERO };
+            let mut tm = Timer {
+                start: None,
+                total: Duration::ZERO,
+            };
             let ds = run_nav("dstar", &g, s, t, r, &mut tm);
             let asx = run_nav("astar", &g, s, t, r, &mut tm);
             assert_eq!(ds.reached, asx.reached, "{name} r={r}");
-            nav_rows.push(NavRow { map: name, radius: r, replans: ds.replans, steps: ds.steps, exp: [ds.expansions, asx.expansions] });
+            nav_rows.push(NavRow {
+                map: name,
+                radius: r,
+                replans: ds.replans,
+                steps: ds.steps,
+                exp: [ds.expansions, asx.expansions],
+            });
             let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
-            grp.sample_size(10).warm_up_time(Duration::from_millis(200)).measurement_time(Duration::from_secs(2));
+            grp.sample_size(10)
+                .warm_up_time(Duration::from_millis(200))
+                .measurement_time(Duration::from_secs(2));
             grp.sampling_mode(SamplingMode::Flat);
             for kind in ["dstar", "astar"] {
                 let id = format!("navigate/{name}/r{r}/{kind}");
                 grp.bench_function(BenchmarkId::from_parameter(kind), |b| {
                     b.iter_custom(|iters| {
-                        let mut tm = Timer { start: None, total: Duration::ZERO };
+                        let mut tm = Timer {
+                            start: None,
+                            total: Duration::ZERO,
+                        };
                         for _ in 0..iters {
                             std::hint::black_box(run_nav(kind, &g, s, t, r, &mut tm));
                         }
@@ -242,7 +278,10 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
     println!("|---|---|---|---|---|---|---|---|---|");
     let p = PROBLEMS as f64;
     for r in initial {
-        let t: Vec<f64> = ["dstar", "astar", "pathfinding"].iter().map(|m| mean_ns(&format!("initial/{}/{m}", r.map))).collect();
+        let t: Vec<f64> = ["dstar", "astar", "pathfinding"]
+            .iter()
+            .map(|m| mean_ns(&format!("initial/{}/{m}", r.map)))
+            .collect();
         println!(
             "| {} | {:.2} ms / {} | {:.2} ms / {} | {:.2} ms / {} | {:.2}x | {:.2}x | {:.0} | {:.0} | {:.0} |",
             r.map,
@@ -259,7 +298,9 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
             t[2] / r.exp[2] as f64,
         );
     }
-    println!("\n### navigation in unknown terrain (freespace assumption; total replanning per run)\n");
+    println!(
+        "\n### navigation in unknown terrain (freespace assumption; total replanning per run)\n"
+    );
     println!("| map | sensor r | steps | replans | D* Lite time | A* time | time ratio A*/D* | D* exp | A* exp | exp ratio A*/D* | ns/exp D* | ns/exp A* |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in navs {

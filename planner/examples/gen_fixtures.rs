@@ -15,20 +15,29 @@ use planner::grid_planner::path_length_cells;
 use planner::mapgen;
 use planner::movingai::{self, MovingAiMap, Problem};
 
+/// A start and a goal cell, (x, y) each.
+type Pair = ((u32, u32), (u32, u32));
+
 fn check(map: &MovingAiMap, problems: &[Problem]) -> Result<(), String> {
     for p in problems {
         let w = map.width as usize;
-        let (s, g) = (p.start.1 as usize * w + p.start.0 as usize, p.goal.1 as usize * w + p.goal.0 as usize);
+        let (s, g) = (
+            p.start.1 as usize * w + p.start.0 as usize,
+            p.goal.1 as usize * w + p.goal.0 as usize,
+        );
         let d = dijkstra::shortest(&map.cells, w, map.height as usize, s, g)
             .ok_or_else(|| format!("{}: Dijkstra finds no path for {:?}", p.map, p))?;
         if (d - p.optimal).abs() > 1e-9 * d.max(1.0) {
-            return Err(format!("{}: A* {} vs Dijkstra {d} for {:?} -> {:?}", p.map, p.optimal, p.start, p.goal));
+            return Err(format!(
+                "{}: A* {} vs Dijkstra {d} for {:?} -> {:?}",
+                p.map, p.optimal, p.start, p.goal
+            ));
         }
     }
     Ok(())
 }
 
-fn solve(map: &MovingAiMap, name: &str, pairs: &[((u32, u32), (u32, u32))]) -> Result<Vec<Problem>, String> {
+fn solve(map: &MovingAiMap, name: &str, pairs: &[Pair]) -> Result<Vec<Problem>, String> {
     let grid = map.to_grid().map_err(|e| e.to_string())?;
     let mut astar = AStar::new();
     let mut out = Vec::new();
@@ -52,7 +61,8 @@ fn solve(map: &MovingAiMap, name: &str, pairs: &[((u32, u32), (u32, u32))]) -> R
 
 fn write_scen(dir: &Path, name: &str, problems: &[Problem]) -> Result<(), String> {
     let path = dir.join(name.replace(".map", ".map.scen"));
-    std::fs::write(&path, movingai::scen_to_text(problems)).map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::write(&path, movingai::scen_to_text(problems))
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     println!("wrote {} ({} problems)", path.display(), problems.len());
     Ok(())
 }
@@ -69,11 +79,23 @@ fn run(dir: &Path) -> Result<(), String> {
         std::fs::write(&path, map.to_text()).map_err(|e| format!("{}: {e}", path.display()))?;
         write_scen(dir, name, &problems)?;
     }
-    let hand: [(&str, &[((u32, u32), (u32, u32))]); 5] = [
-        ("gap.map", &[((0, 0), (5, 5)), ((5, 5), (0, 0)), ((0, 4), (4, 0))]),
-        ("trap.map", &[((2, 4), (10, 4)), ((10, 4), (2, 4)), ((5, 4), (11, 8))]),
-        ("maze.map", &[((0, 0), (14, 8)), ((14, 0), (0, 8)), ((6, 4), (12, 6))]),
-        ("open.map", &[((0, 0), (19, 9)), ((19, 0), (0, 9)), ((3, 5), (15, 5))]),
+    let hand: [(&str, &[Pair]); 5] = [
+        (
+            "gap.map",
+            &[((0, 0), (5, 5)), ((5, 5), (0, 0)), ((0, 4), (4, 0))],
+        ),
+        (
+            "trap.map",
+            &[((2, 4), (10, 4)), ((10, 4), (2, 4)), ((5, 4), (11, 8))],
+        ),
+        (
+            "maze.map",
+            &[((0, 0), (14, 8)), ((14, 0), (0, 8)), ((6, 4), (12, 6))],
+        ),
+        (
+            "open.map",
+            &[((0, 0), (19, 9)), ((19, 0), (0, 9)), ((3, 5), (15, 5))],
+        ),
         ("terrain.map", &[((0, 0), (2, 4)), ((6, 0), (0, 4))]),
     ];
     for (name, pairs) in hand {
@@ -86,7 +108,9 @@ fn run(dir: &Path) -> Result<(), String> {
 }
 
 fn main() {
-    let dir = std::env::args().nth(1).unwrap_or_else(|| "planner/tests/fixtures".into());
+    let dir = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "planner/tests/fixtures".into());
     if let Err(e) = run(Path::new(&dir)) {
         eprintln!("gen_fixtures: {e}");
         std::process::exit(1);

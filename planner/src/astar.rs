@@ -75,7 +75,12 @@ impl AStar {
     }
 
     /// Shortest path from `start` to `goal`, `None` if there is none (or an id is out of range).
-    pub fn search<G: Graph>(&mut self, graph: &G, start: NodeId, goal: NodeId) -> Option<SearchPath> {
+    pub fn search<G: Graph>(
+        &mut self,
+        graph: &G,
+        start: NodeId,
+        goal: NodeId,
+    ) -> Option<SearchPath> {
         self.reset(graph);
         let n = graph.num_nodes();
         if start as usize >= n || goal as usize >= n {
@@ -84,7 +89,8 @@ impl AStar {
         let gen = self.generation;
         self.g[start as usize] = 0;
         self.stamp[start as usize] = gen;
-        self.open.push((Reverse(graph.heuristic(start, goal)), 0, Reverse(start)));
+        self.open
+            .push((Reverse(graph.heuristic(start, goal)), 0, Reverse(start)));
         while let Some((_, g_u, Reverse(u))) = self.open.pop() {
             let ui = u as usize;
             if self.stamp[ui] & CLOSED != 0 || g_u != self.g[ui] {

@@ -114,14 +114,19 @@ impl PlannerConfig {
 
     /// Parses and validates TOML text; `file` names the source in errors.
     pub fn from_toml_str(file: &str, text: &str) -> Result<Self> {
-        let cfg: Self = toml::from_str(text).map_err(|e| Error::InvalidConfig(format!("{file}: {e}")))?;
-        cfg.validate().map_err(|e| Error::InvalidConfig(format!("{file}: {e}")))?;
+        let cfg: Self =
+            toml::from_str(text).map_err(|e| Error::InvalidConfig(format!("{file}: {e}")))?;
+        cfg.validate()
+            .map_err(|e| Error::InvalidConfig(format!("{file}: {e}")))?;
         Ok(cfg)
     }
 
     /// Loads and validates a TOML file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            file: path.display().to_string(),
+            source,
+        })?;
         Self::from_toml_str(&path.display().to_string(), &text)
     }
 
@@ -139,11 +144,15 @@ impl PlannerConfig {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::InvalidConfig(format!("{name} must be a positive number, got {v}")));
+                return Err(Error::InvalidConfig(format!(
+                    "{name} must be a positive number, got {v}"
+                )));
             }
         }
         if !(self.faulty_robot_radius_m.is_finite() && self.faulty_robot_radius_m >= 0.0) {
-            return Err(Error::InvalidConfig("faulty_robot_radius_m must be >= 0".into()));
+            return Err(Error::InvalidConfig(
+                "faulty_robot_radius_m must be >= 0".into(),
+            ));
         }
         Ok(())
     }

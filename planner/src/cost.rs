@@ -63,7 +63,7 @@ mod tests {
     fn diag_is_rounded_sqrt2() {
         let exact = std::f64::consts::SQRT_2 * ORTHO as f64;
         assert_eq!(DIAG, exact.round() as Cost);
-        assert!(DIAG > ORTHO && DIAG < 2 * ORTHO);
+        const { assert!(DIAG > ORTHO && DIAG < 2 * ORTHO) };
     }
 
     /// Consistency with rounding: h(a, goal) <= c(a, b) + h(b, goal) for every neighbour b
@@ -74,13 +74,25 @@ mod tests {
             for gy in 0..12u32 {
                 for ax in 1..11u32 {
                     for ay in 1..11u32 {
-                        for (dx, dy) in [(-1i64, -1i64), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)] {
+                        for (dx, dy) in [
+                            (-1i64, -1i64),
+                            (-1, 0),
+                            (-1, 1),
+                            (0, -1),
+                            (0, 1),
+                            (1, -1),
+                            (1, 0),
+                            (1, 1),
+                        ] {
                             let bx = (ax as i64 + dx) as u32;
                             let by = (ay as i64 + dy) as u32;
                             let c = if dx != 0 && dy != 0 { DIAG } else { ORTHO };
                             let ha = octile((ax, ay), (gx, gy));
                             let hb = octile((bx, by), (gx, gy));
-                            assert!(ha <= c + hb, "inconsistent at a=({ax},{ay}) b=({bx},{by}) g=({gx},{gy})");
+                            assert!(
+                                ha <= c + hb,
+                                "inconsistent at a=({ax},{ay}) b=({bx},{by}) g=({gx},{gy})"
+                            );
                         }
                     }
                 }

@@ -145,7 +145,9 @@ impl DStarLite {
     /// `[g, rhs]` of a vertex.
     #[inline]
     fn g_rhs(&self, s: NodeId) -> [Cost; 2] {
-        self.gr.get(s as usize).map_or([INF, INF], |v| [!v[0], !v[1]])
+        self.gr
+            .get(s as usize)
+            .map_or([INF, INF], |v| [!v[0], !v[1]])
     }
 
     /// Cost of a shortest path from the start after `compute_shortest_path` (INF: none).

@@ -61,13 +61,21 @@ impl GridConfig {
             return Err(Error::InvalidConfig("bounds must have max > min".into()));
         }
         if self.robot_radius_m < 0.0 || self.safety_margin_m < 0.0 {
-            return Err(Error::InvalidConfig("robot_radius_m and safety_margin_m must be >= 0".into()));
+            return Err(Error::InvalidConfig(
+                "robot_radius_m and safety_margin_m must be >= 0".into(),
+            ));
         }
         // The epsilon keeps an exact multiple (20 m / 0.1 m) from gaining a cell to rounding.
-        let w = ((self.x_max_m - self.x_min_m) / self.resolution_m - 1e-9).ceil().max(1.0);
-        let h = ((self.y_max_m - self.y_min_m) / self.resolution_m - 1e-9).ceil().max(1.0);
+        let w = ((self.x_max_m - self.x_min_m) / self.resolution_m - 1e-9)
+            .ceil()
+            .max(1.0);
+        let h = ((self.y_max_m - self.y_min_m) / self.resolution_m - 1e-9)
+            .ceil()
+            .max(1.0);
         if w * h > MAX_CELLS as f64 {
-            return Err(Error::InvalidConfig(format!("grid of {w} x {h} cells is too large (max {MAX_CELLS} cells)")));
+            return Err(Error::InvalidConfig(format!(
+                "grid of {w} x {h} cells is too large (max {MAX_CELLS} cells)"
+            )));
         }
         Ok((w as u32, h as u32))
     }
@@ -122,7 +130,9 @@ impl Grid {
     /// (used for map files, where cell (x, y) is column x, row y).
     pub fn with_size(width: u32, height: u32, resolution_m: f64) -> Result<Self> {
         if width == 0 || height == 0 || u64::from(width) * u64::from(height) > MAX_CELLS {
-            return Err(Error::InvalidConfig(format!("bad grid size {width} x {height}")));
+            return Err(Error::InvalidConfig(format!(
+                "bad grid size {width} x {height}"
+            )));
         }
         if !(resolution_m.is_finite() && resolution_m > 0.0) {
             return Err(Error::InvalidConfig("resolution_m must be > 0".into()));
@@ -130,7 +140,14 @@ impl Grid {
         Ok(Self::build(width, height, 0.0, 0.0, resolution_m, 0.0))
     }
 
-    fn build(width: u32, height: u32, x_min_m: f64, y_min_m: f64, resolution_m: f64, inflation_m: f64) -> Self {
+    fn build(
+        width: u32,
+        height: u32,
+        x_min_m: f64,
+        y_min_m: f64,
+        resolution_m: f64,
+        inflation_m: f64,
+    ) -> Self {
         Self {
             width,
             height,
@@ -269,7 +286,10 @@ impl Grid {
         j.into_iter()
             .filter_map(|(id, was)| {
                 let now = !self.is_free(id);
-                (now != was).then_some(CellChange { cell: id, blocked: now })
+                (now != was).then_some(CellChange {
+                    cell: id,
+                    blocked: now,
+                })
             })
             .collect()
     }
@@ -280,7 +300,9 @@ impl Grid {
         let mut j = self.journal.clone();
         j.sort_by_key(|&(id, _)| id);
         j.dedup_by_key(|&mut (id, _)| id);
-        j.iter().filter(|&&(id, was)| self.is_free(id) == was).count()
+        j.iter()
+            .filter(|&&(id, was)| self.is_free(id) == was)
+            .count()
     }
 
     /// Whether changes are waiting in the journal (they may cancel out).
@@ -319,7 +341,8 @@ impl Grid {
         let changed = |id: NodeId| changes.binary_search_by_key(&id, |c| c.cell).is_ok();
         let old_free = |id: NodeId| self.contains(id) && (self.is_free(id) != changed(id));
         let (w, h) = (self.width as i64, self.height as i64);
-        let at = |x: i64, y: i64| (x >= 0 && y >= 0 && x < w && y < h).then(|| (y * w + x) as NodeId);
+        let at =
+            |x: i64, y: i64| (x >= 0 && y >= 0 && x < w && y < h).then(|| (y * w + x) as NodeId);
         let mut pairs: Vec<(NodeId, NodeId)> = Vec::with_capacity(changes.len() * 12);
         for ch in changes {
             let (cx, cy) = self.cell(ch.cell);
@@ -334,7 +357,12 @@ impl Grid {
                 }
             }
             // Diagonals between orthogonal neighbours pass this cell's corner.
-            let orth = [at(cx + 1, cy), at(cx, cy + 1), at(cx - 1, cy), at(cx, cy - 1)];
+            let orth = [
+                at(cx + 1, cy),
+                at(cx, cy + 1),
+                at(cx - 1, cy),
+                at(cx, cy - 1),
+            ];
             for i in 0..4 {
                 if let (Some(a), Some(b)) = (orth[i], orth[(i + 1) % 4]) {
                     pairs.push((a.min(b), a.max(b)));
@@ -348,8 +376,16 @@ impl Grid {
             let old = self.edge_cost_with(a, b, old_free);
             let new = self.edge_cost_with(a, b, |id| self.is_free(id));
             if old != new {
-                out.push(EdgeChange { from: a, to: b, old_cost: old });
-                out.push(EdgeChange { from: b, to: a, old_cost: old });
+                out.push(EdgeChange {
+                    from: a,
+                    to: b,
+                    old_cost: old,
+                });
+                out.push(EdgeChange {
+                    from: b,
+                    to: a,
+                    old_cost: old,
+                });
             }
         }
         out
@@ -459,7 +495,11 @@ mod tests {
     fn fast_division_is_exact() {
         for w in [1u32, 2, 3, 7, 100, 511, 512, 513, 4095, 65_537] {
             let g = Grid::with_size(w, 1, 1.0).unwrap();
-            for id in (0..2_000_000u32).step_by(997).chain([u32::MAX, u32::MAX - 1, w - 1, w, w + 1]) {
+            for id in
+                (0..2_000_000u32)
+                    .step_by(997)
+                    .chain([u32::MAX, u32::MAX - 1, w - 1, w, w + 1])
+            {
                 assert_eq!(g.div_width(id), id / w, "{id} / {w}");
             }
         }
@@ -506,7 +546,13 @@ mod tests {
         g.set_wall(5, true);
         assert_eq!(g.pending_change_count(), 1);
         let ch = g.take_changes();
-        assert_eq!(ch, vec![CellChange { cell: 5, blocked: true }]);
+        assert_eq!(
+            ch,
+            vec![CellChange {
+                cell: 5,
+                blocked: true
+            }]
+        );
         assert_eq!(g.pending_change_count(), 0);
         assert!(g.take_changes().is_empty());
     }
@@ -521,7 +567,9 @@ mod tests {
         // 8 edges of the centre plus the 4 diagonals around it, both directions each.
         assert_eq!(e.len(), 2 * 12);
         let diag = (g.index(1, 0), g.index(0, 1));
-        assert!(e.iter().any(|x| (x.from, x.to) == diag && x.old_cost == DIAG));
+        assert!(e
+            .iter()
+            .any(|x| (x.from, x.to) == diag && x.old_cost == DIAG));
         // Old costs are the costs before the change.
         for x in &e {
             assert_ne!(x.old_cost, INF);

@@ -69,7 +69,13 @@ pub struct Plan {
 
 impl Plan {
     fn empty(status: PlanStatus) -> Self {
-        Self { status, cells: Vec::new(), cost: INF, length_cells: 0.0, expansions: 0 }
+        Self {
+            status,
+            cells: Vec::new(),
+            cost: INF,
+            length_cells: 0.0,
+            expansions: 0,
+        }
     }
 }
 
@@ -99,7 +105,13 @@ pub struct GridPlanner {
 
 impl GridPlanner {
     pub fn new(grid: Grid) -> Self {
-        Self { grid, dstar: None, start: None, goal: None, goal_changed: true }
+        Self {
+            grid,
+            dstar: None,
+            start: None,
+            goal: None,
+            goal_changed: true,
+        }
     }
 
     pub fn grid(&self) -> &Grid {
@@ -157,7 +169,13 @@ impl GridPlanner {
             return Ok(Plan::empty(PlanStatus::StartBlocked));
         };
         if start == goal {
-            return Ok(Plan { status: PlanStatus::AtGoal, cells: vec![start], cost: 0, length_cells: 0.0, expansions: 0 });
+            return Ok(Plan {
+                status: PlanStatus::AtGoal,
+                cells: vec![start],
+                cost: 0,
+                length_cells: 0.0,
+                expansions: 0,
+            });
         }
         if !self.grid.is_free(goal) {
             return Ok(Plan::empty(PlanStatus::GoalBlocked));
@@ -181,17 +199,27 @@ impl GridPlanner {
         d.set_start(start);
         let expansions = d.compute_shortest_path(&self.grid);
         match d.path(&self.grid)? {
-            None => Ok(Plan { expansions, ..Plan::empty(PlanStatus::NoPath) }),
+            None => Ok(Plan {
+                expansions,
+                ..Plan::empty(PlanStatus::NoPath)
+            }),
             Some(p) => {
                 let length_cells = path_length_cells(&self.grid, &p.nodes);
-                Ok(Plan { status: PlanStatus::Ok, cells: p.nodes, cost: p.cost, length_cells, expansions })
+                Ok(Plan {
+                    status: PlanStatus::Ok,
+                    cells: p.nodes,
+                    cost: p.cost,
+                    length_cells,
+                    expansions,
+                })
             }
         }
     }
 
     /// Whether `cells` is still a valid path on the current grid (free cells, legal moves).
     pub fn path_is_clear(&self, cells: &[NodeId]) -> bool {
-        cells.iter().all(|&c| self.grid.is_free(c)) && cells.windows(2).all(|w| self.grid.cost(w[0], w[1]) != INF)
+        cells.iter().all(|&c| self.grid.is_free(c))
+            && cells.windows(2).all(|w| self.grid.cost(w[0], w[1]) != INF)
     }
 
     /// Cost in cells (fixed point converted).

@@ -23,7 +23,10 @@ impl Circle {
             return Err(Error::InvalidObstacle("centre is not finite".into()));
         }
         if !(self.radius_m.is_finite() && self.radius_m >= 0.0) {
-            return Err(Error::InvalidObstacle(format!("bad radius {}", self.radius_m)));
+            return Err(Error::InvalidObstacle(format!(
+                "bad radius {}",
+                self.radius_m
+            )));
         }
         Ok(())
     }
@@ -104,7 +107,11 @@ impl Grid {
             let s = self.raw_state(id);
             let count = s & !(1 << 31);
             let wall = s & (1 << 31);
-            let count = if add { count.saturating_add(1).min((1 << 31) - 1) } else { count.saturating_sub(1) };
+            let count = if add {
+                count.saturating_add(1).min((1 << 31) - 1)
+            } else {
+                count.saturating_sub(1)
+            };
             self.write_state(id, wall | count);
         }
     }
@@ -142,8 +149,19 @@ mod tests {
     #[test]
     fn covered_matches_brute_force() {
         let g = grid();
-        for (x, y, r) in [(5.0, 5.0, 1.0), (0.0, 0.0, 2.2), (9.9, 3.3, 0.0), (-3.0, 5.0, 3.4), (50.0, 5.0, 1.0), (5.5, 5.5, 0.5)] {
-            let c = Circle { x_m: x, y_m: y, radius_m: r };
+        for (x, y, r) in [
+            (5.0, 5.0, 1.0),
+            (0.0, 0.0, 2.2),
+            (9.9, 3.3, 0.0),
+            (-3.0, 5.0, 3.4),
+            (50.0, 5.0, 1.0),
+            (5.5, 5.5, 0.5),
+        ] {
+            let c = Circle {
+                x_m: x,
+                y_m: y,
+                radius_m: r,
+            };
             assert_eq!(g.covered_cells(&c), brute(&g, &c), "circle {c:?}");
         }
     }
@@ -151,14 +169,26 @@ mod tests {
     #[test]
     fn add_move_remove_report_exact_changes() {
         let mut g = grid();
-        let a = Circle { x_m: 5.5, y_m: 5.5, radius_m: 0.5 };
+        let a = Circle {
+            x_m: 5.5,
+            y_m: 5.5,
+            radius_m: 0.5,
+        };
         g.upsert_circle(1, a).unwrap();
         let ch = g.take_changes();
         // Inflated radius 1.0 from a cell centre: the centre cell and its 4 neighbours.
         assert_eq!(ch.len(), 5);
         assert!(ch.iter().all(|c| c.blocked));
         // A second, overlapping obstacle: only newly covered cells change.
-        g.upsert_circle(2, Circle { x_m: 6.5, y_m: 5.5, radius_m: 0.5 }).unwrap();
+        g.upsert_circle(
+            2,
+            Circle {
+                x_m: 6.5,
+                y_m: 5.5,
+                radius_m: 0.5,
+            },
+        )
+        .unwrap();
         let ch = g.take_changes();
         assert_eq!(ch.len(), 3);
         // Move obstacle 1 by one cell to the left.
@@ -183,10 +213,26 @@ mod tests {
     fn invalid_circles_rejected() {
         let mut g = grid();
         for c in [
-            Circle { x_m: f64::NAN, y_m: 0.0, radius_m: 1.0 },
-            Circle { x_m: 0.0, y_m: f64::INFINITY, radius_m: 1.0 },
-            Circle { x_m: 0.0, y_m: 0.0, radius_m: -1.0 },
-            Circle { x_m: 0.0, y_m: 0.0, radius_m: f64::NAN },
+            Circle {
+                x_m: f64::NAN,
+                y_m: 0.0,
+                radius_m: 1.0,
+            },
+            Circle {
+                x_m: 0.0,
+                y_m: f64::INFINITY,
+                radius_m: 1.0,
+            },
+            Circle {
+                x_m: 0.0,
+                y_m: 0.0,
+                radius_m: -1.0,
+            },
+            Circle {
+                x_m: 0.0,
+                y_m: 0.0,
+                radius_m: f64::NAN,
+            },
         ] {
             assert!(g.upsert_circle(1, c).is_err());
         }
@@ -200,11 +246,25 @@ mod tests {
         let id = g.index(5, 5);
         g.set_wall(id, true);
         g.take_changes();
-        g.upsert_circle(1, Circle { x_m: 5.5, y_m: 5.5, radius_m: 0.0 }).unwrap();
+        g.upsert_circle(
+            1,
+            Circle {
+                x_m: 5.5,
+                y_m: 5.5,
+                radius_m: 0.0,
+            },
+        )
+        .unwrap();
         assert!(g.take_changes().is_empty());
         g.set_wall(id, false);
         assert!(g.take_changes().is_empty());
         g.remove_circle(1);
-        assert_eq!(g.take_changes(), vec![CellChange { cell: id, blocked: false }]);
+        assert_eq!(
+            g.take_changes(),
+            vec![CellChange {
+                cell: id,
+                blocked: false
+            }]
+        );
     }
 }

@@ -37,7 +37,11 @@ pub enum Error {
     #[error("planner state inconsistent: {0}")]
     Inconsistent(&'static str),
     #[error("{file}:{line}: {message}")]
-    Parse { file: String, line: usize, message: String },
+    Parse {
+        file: String,
+        line: usize,
+        message: String,
+    },
     #[error("{file}: {source}")]
     Io {
         file: String,

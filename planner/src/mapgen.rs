@@ -13,14 +13,27 @@ use crate::Result;
 pub fn random_map(width: u32, height: u32, density: f64, seed: u64) -> MovingAiMap {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let n = width as usize * height as usize;
-    let cells = (0..n).map(|_| rng.gen_bool(density.clamp(0.0, 1.0))).collect();
-    MovingAiMap { width, height, cells }
+    let cells = (0..n)
+        .map(|_| rng.gen_bool(density.clamp(0.0, 1.0)))
+        .collect();
+    MovingAiMap {
+        width,
+        height,
+        cells,
+    }
 }
 
 /// A room map: square rooms of `room` cells separated by 1-cell walls; each wall segment
 /// between two rooms gets a door of `door` cells at a random offset, and each segment is
 /// then knocked out entirely with probability `open`.
-pub fn room_map(width: u32, height: u32, room: u32, door: u32, open: f64, seed: u64) -> MovingAiMap {
+pub fn room_map(
+    width: u32,
+    height: u32,
+    room: u32,
+    door: u32,
+    open: f64,
+    seed: u64,
+) -> MovingAiMap {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (w, h) = (width as usize, height as usize);
     let pitch = room.max(1) as usize + 1;
@@ -44,10 +57,18 @@ pub fn room_map(width: u32, height: u32, room: u32, door: u32, open: f64, seed: 
                 let len = room.min(along - seg);
                 let knock_all = rng.gen_bool(open.clamp(0.0, 1.0));
                 let d = door.min(len);
-                let off = if len > d { rng.gen_range(0..=len - d) } else { 0 };
+                let off = if len > d {
+                    rng.gen_range(0..=len - d)
+                } else {
+                    0
+                };
                 let range = if knock_all { 0..len } else { off..off + d };
                 for t in range {
-                    let (x, y) = if vertical { (wall, seg + t) } else { (seg + t, wall) };
+                    let (x, y) = if vertical {
+                        (wall, seg + t)
+                    } else {
+                        (seg + t, wall)
+                    };
                     cells[y * w + x] = false;
                 }
                 seg += pitch;
@@ -55,17 +76,28 @@ pub fn room_map(width: u32, height: u32, room: u32, door: u32, open: f64, seed: 
             wall += pitch;
         }
     }
-    MovingAiMap { width, height, cells }
+    MovingAiMap {
+        width,
+        height,
+        cells,
+    }
 }
 
 /// `count` problems with distinct random free start and goal cells joined by a path, in
 /// buckets of 4 by `optimal / 4`. Gives up after `count * 50` tries.
-pub fn problems(map: &MovingAiMap, map_name: &str, count: usize, seed: u64) -> Result<Vec<Problem>> {
+pub fn problems(
+    map: &MovingAiMap,
+    map_name: &str,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<Problem>> {
     let grid = map.to_grid()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut astar = AStar::new();
     let mut out = Vec::with_capacity(count);
-    let free: Vec<u32> = (0..grid.num_cells() as u32).filter(|&c| grid.is_free(c)).collect();
+    let free: Vec<u32> = (0..grid.num_cells() as u32)
+        .filter(|&c| grid.is_free(c))
+        .collect();
     if free.len() < 2 {
         return Ok(out);
     }
@@ -117,7 +149,9 @@ mod tests {
         assert!(!m.blocked(3, 3) && !m.blocked(10, 10));
         // All rooms connected: a path corner to corner exists.
         let g = m.to_grid().unwrap();
-        assert!(AStar::new().search(&g, g.index(0, 0), g.index(30, 30)).is_some());
+        assert!(AStar::new()
+            .search(&g, g.index(0, 0), g.index(30, 30))
+            .is_some());
     }
 
     #[test]

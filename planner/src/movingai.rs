@@ -39,7 +39,10 @@ impl MovingAiMap {
         if x >= self.width || y >= self.height {
             return true;
         }
-        self.cells.get(y as usize * self.width as usize + x as usize).copied().unwrap_or(true)
+        self.cells
+            .get(y as usize * self.width as usize + x as usize)
+            .copied()
+            .unwrap_or(true)
     }
 
     /// A grid with one wall per blocked cell (cell (x, y) = column x, row y; 1 m cells).
@@ -56,7 +59,10 @@ impl MovingAiMap {
 
     /// Writes the map in `.map` syntax (`.` and `@`).
     pub fn to_text(&self) -> String {
-        let mut s = format!("type octile\nheight {}\nwidth {}\nmap\n", self.height, self.width);
+        let mut s = format!(
+            "type octile\nheight {}\nwidth {}\nmap\n",
+            self.height, self.width
+        );
         for row in self.cells.chunks(self.width.max(1) as usize) {
             s.extend(row.iter().map(|&b| if b { '@' } else { '.' }));
             s.push('\n');
@@ -80,19 +86,31 @@ pub struct Problem {
 }
 
 fn perr(file: &str, line: usize, message: impl Into<String>) -> Error {
-    Error::Parse { file: file.to_string(), line, message: message.into() }
+    Error::Parse {
+        file: file.to_string(),
+        line,
+        message: message.into(),
+    }
 }
 
 fn header_value(file: &str, line_no: usize, line: Option<&str>, key: &str) -> Result<u32> {
     let line = line.ok_or_else(|| perr(file, line_no, format!("missing `{key} N` line")))?;
     let mut it = line.split_whitespace();
     match (it.next(), it.next(), it.next()) {
-        (Some(k), Some(v), None) if k == key => v
-            .parse::<u32>()
-            .ok()
-            .filter(|&n| n > 0)
-            .ok_or_else(|| perr(file, line_no, format!("`{key}` must be a positive integer, found `{v}`"))),
-        _ => Err(perr(file, line_no, format!("expected `{key} N`, found `{line}`"))),
+        (Some(k), Some(v), None) if k == key => {
+            v.parse::<u32>().ok().filter(|&n| n > 0).ok_or_else(|| {
+                perr(
+                    file,
+                    line_no,
+                    format!("`{key}` must be a positive integer, found `{v}`"),
+                )
+            })
+        }
+        _ => Err(perr(
+            file,
+            line_no,
+            format!("expected `{key} N`, found `{line}`"),
+        )),
     }
 }
 
@@ -102,16 +120,32 @@ pub fn parse_map(file: &str, text: &str) -> Result<MovingAiMap> {
     let first = lines.next();
     match first.map(|l| l.split_whitespace().collect::<Vec<_>>()) {
         Some(v) if v == ["type", "octile"] => {}
-        _ => return Err(perr(file, 1, format!("expected `type octile`, found `{}`", first.unwrap_or("")))),
+        _ => {
+            return Err(perr(
+                file,
+                1,
+                format!("expected `type octile`, found `{}`", first.unwrap_or("")),
+            ))
+        }
     }
     let height = header_value(file, 2, lines.next(), "height")?;
     let width = header_value(file, 3, lines.next(), "width")?;
     if u64::from(width) * u64::from(height) > MAX_CELLS {
-        return Err(perr(file, 3, format!("map of {width} x {height} cells is too large")));
+        return Err(perr(
+            file,
+            3,
+            format!("map of {width} x {height} cells is too large"),
+        ));
     }
     match lines.next() {
         Some(l) if l.trim() == "map" => {}
-        other => return Err(perr(file, 4, format!("expected `map`, found `{}`", other.unwrap_or("end of file")))),
+        other => {
+            return Err(perr(
+                file,
+                4,
+                format!("expected `map`, found `{}`", other.unwrap_or("end of file")),
+            ))
+        }
     }
     let mut cells = Vec::with_capacity(width as usize * height as usize);
     for row in 0..height as usize {
@@ -124,7 +158,13 @@ pub fn parse_map(file: &str, text: &str) -> Result<MovingAiMap> {
             let b = match ch {
                 '.' | 'G' | 'S' => false,
                 '@' | 'O' | 'T' | 'W' => true,
-                _ => return Err(perr(file, line_no, format!("bad map character `{ch}` at column {col}"))),
+                _ => {
+                    return Err(perr(
+                        file,
+                        line_no,
+                        format!("bad map character `{ch}` at column {col}"),
+                    ))
+                }
             };
             if col < width as usize {
                 cells.push(b);
@@ -132,24 +172,47 @@ pub fn parse_map(file: &str, text: &str) -> Result<MovingAiMap> {
             n += 1;
         }
         if n != width as usize {
-            return Err(perr(file, line_no, format!("row {row} has {n} characters, expected {width}")));
+            return Err(perr(
+                file,
+                line_no,
+                format!("row {row} has {n} characters, expected {width}"),
+            ));
         }
     }
     for (i, l) in lines.enumerate() {
         if !l.trim().is_empty() {
-            return Err(perr(file, 5 + height as usize + i, "unexpected text after the last map row"));
+            return Err(perr(
+                file,
+                5 + height as usize + i,
+                "unexpected text after the last map row",
+            ));
         }
     }
-    Ok(MovingAiMap { width, height, cells })
+    Ok(MovingAiMap {
+        width,
+        height,
+        cells,
+    })
 }
 
 /// Parses `.scen` text; `file` names the source in errors.
 pub fn parse_scen(file: &str, text: &str) -> Result<Vec<Problem>> {
     let mut lines = text.lines().map(|l| l.trim_end_matches('\r')).enumerate();
     match lines.next() {
-        Some((_, l)) if matches!(l.split_whitespace().collect::<Vec<_>>()[..], ["version", "1" | "1.0"]) => {}
+        Some((_, l))
+            if matches!(
+                l.split_whitespace().collect::<Vec<_>>()[..],
+                ["version", "1" | "1.0"]
+            ) => {}
         other => {
-            return Err(perr(file, 1, format!("expected `version 1`, found `{}`", other.map_or("end of file", |x| x.1))))
+            return Err(perr(
+                file,
+                1,
+                format!(
+                    "expected `version 1`, found `{}`",
+                    other.map_or("end of file", |x| x.1)
+                ),
+            ))
         }
     }
     let mut out = Vec::new();
@@ -158,12 +221,22 @@ pub fn parse_scen(file: &str, text: &str) -> Result<Vec<Problem>> {
         if l.trim().is_empty() {
             continue;
         }
-        let f: Vec<&str> = if l.contains('\t') { l.split('\t').collect() } else { l.split_whitespace().collect() };
+        let f: Vec<&str> = if l.contains('\t') {
+            l.split('\t').collect()
+        } else {
+            l.split_whitespace().collect()
+        };
         if f.len() != 9 {
-            return Err(perr(file, line, format!("expected 9 tab-separated fields, found {}", f.len())));
+            return Err(perr(
+                file,
+                line,
+                format!("expected 9 tab-separated fields, found {}", f.len()),
+            ));
         }
         let int = |k: usize, name: &str| -> Result<u32> {
-            f[k].trim().parse::<u32>().map_err(|_| perr(file, line, format!("bad {name} `{}`", f[k])))
+            f[k].trim()
+                .parse::<u32>()
+                .map_err(|_| perr(file, line, format!("bad {name} `{}`", f[k])))
         };
         let optimal: f64 = f[8]
             .trim()
@@ -183,7 +256,11 @@ pub fn parse_scen(file: &str, text: &str) -> Result<Vec<Problem>> {
         };
         for (what, (x, y)) in [("start", p.start), ("goal", p.goal)] {
             if x >= p.width || y >= p.height {
-                return Err(perr(file, line, format!("{what} ({x}, {y}) outside {} x {}", p.width, p.height)));
+                return Err(perr(
+                    file,
+                    line,
+                    format!("{what} ({x}, {y}) outside {} x {}", p.width, p.height),
+                ));
             }
         }
         out.push(p);
@@ -192,7 +269,10 @@ pub fn parse_scen(file: &str, text: &str) -> Result<Vec<Problem>> {
 }
 
 fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.display().to_string(), source })
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        file: path.display().to_string(),
+        source,
+    })
 }
 
 /// Loads a `.map` file.
@@ -232,21 +312,51 @@ mod tests {
     fn map_errors_carry_lines() {
         assert_eq!(err_line(parse_map("m", "type tile\n")).0, 1);
         assert_eq!(err_line(parse_map("m", "type octile\nheight x\n")).0, 2);
-        assert_eq!(err_line(parse_map("m", "type octile\nheight 2\nwidth 0\n")).0, 3);
-        assert_eq!(err_line(parse_map("m", "type octile\nheight 2\nwidth 2\nmop\n")).0, 4);
-        assert_eq!(err_line(parse_map("m", "type octile\nheight 2\nwidth 2\nmap\n..\n.\n")).0, 6);
-        assert_eq!(err_line(parse_map("m", "type octile\nheight 2\nwidth 2\nmap\n..\n")).0, 6);
-        let (l, m) = err_line(parse_map("m", "type octile\nheight 2\nwidth 2\nmap\n.x\n..\n"));
+        assert_eq!(
+            err_line(parse_map("m", "type octile\nheight 2\nwidth 0\n")).0,
+            3
+        );
+        assert_eq!(
+            err_line(parse_map("m", "type octile\nheight 2\nwidth 2\nmop\n")).0,
+            4
+        );
+        assert_eq!(
+            err_line(parse_map(
+                "m",
+                "type octile\nheight 2\nwidth 2\nmap\n..\n.\n"
+            ))
+            .0,
+            6
+        );
+        assert_eq!(
+            err_line(parse_map("m", "type octile\nheight 2\nwidth 2\nmap\n..\n")).0,
+            6
+        );
+        let (l, m) = err_line(parse_map(
+            "m",
+            "type octile\nheight 2\nwidth 2\nmap\n.x\n..\n",
+        ));
         assert_eq!(l, 5);
         assert!(m.contains("`x`"));
-        assert_eq!(err_line(parse_map("m", "type octile\nheight 1\nwidth 2\nmap\n..\n..\n")).0, 6);
+        assert_eq!(
+            err_line(parse_map(
+                "m",
+                "type octile\nheight 1\nwidth 2\nmap\n..\n..\n"
+            ))
+            .0,
+            6
+        );
         let e = parse_map("f.map", "type tile\n").unwrap_err().to_string();
         assert!(e.starts_with("f.map:1:"), "{e}");
     }
 
     #[test]
     fn map_accepts_all_terrain_and_crlf() {
-        let m = parse_map("m", "type octile\r\nheight 1\r\nwidth 7\r\nmap\r\n.GS@OTW\r\n").unwrap();
+        let m = parse_map(
+            "m",
+            "type octile\r\nheight 1\r\nwidth 7\r\nmap\r\n.GS@OTW\r\n",
+        )
+        .unwrap();
         assert_eq!(m.cells, vec![false, false, false, true, true, true, true]);
         let again = parse_map("m", &m.to_text()).unwrap();
         assert_eq!(again, m);
@@ -255,11 +365,30 @@ mod tests {
     #[test]
     fn scen_errors_carry_lines() {
         assert_eq!(err_line(parse_scen("s", "version 2\n")).0, 1);
-        assert_eq!(err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t0\t1\n")).0, 2);
-        assert_eq!(err_line(parse_scen("s", "version 1\n\n0\tm\t3\t3\t0\t0\t1\t1\tabc\n")).0, 3);
-        assert_eq!(err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t-1\t1\t1\t1\n")).0, 2);
-        assert_eq!(err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t3\t1\t1\t1\n")).0, 2);
-        assert_eq!(err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t0\t1\t1\tNaN\n")).0, 2);
+        assert_eq!(
+            err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t0\t1\n")).0,
+            2
+        );
+        assert_eq!(
+            err_line(parse_scen(
+                "s",
+                "version 1\n\n0\tm\t3\t3\t0\t0\t1\t1\tabc\n"
+            ))
+            .0,
+            3
+        );
+        assert_eq!(
+            err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t-1\t1\t1\t1\n")).0,
+            2
+        );
+        assert_eq!(
+            err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t3\t1\t1\t1\n")).0,
+            2
+        );
+        assert_eq!(
+            err_line(parse_scen("s", "version 1\n0\tm\t3\t3\t0\t0\t1\t1\tNaN\n")).0,
+            2
+        );
     }
 
     #[test]

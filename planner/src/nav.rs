@@ -9,8 +9,8 @@
 use crate::astar::AStar;
 use crate::cost::INF;
 use crate::dstar::DStarLite;
-use crate::grid::Grid;
 use crate::graph::NodeId;
+use crate::grid::Grid;
 use crate::Result;
 
 /// Brackets each planning call (replans and next-step queries); the benchmarks time them.
@@ -117,7 +117,10 @@ pub fn navigate<R: Replanner, T: PlanTimer>(
     let mut known = Grid::with_size(truth.width(), truth.height(), truth.resolution_m())?;
     let r = i64::from(sensor_radius_cells.max(1));
     let mut pos = start;
-    let mut stats = NavStats { trajectory: vec![start], ..Default::default() };
+    let mut stats = NavStats {
+        trajectory: vec![start],
+        ..Default::default()
+    };
     let mut planned = false;
     let max_steps = 4 * truth.num_cells() as u64 + 16;
     loop {
@@ -125,7 +128,8 @@ pub fn navigate<R: Replanner, T: PlanTimer>(
         for dy in -r..=r {
             for dx in -r..=r {
                 let (x, y) = (i64::from(px) + dx, i64::from(py) + dy);
-                if x >= 0 && y >= 0 && x < i64::from(truth.width()) && y < i64::from(truth.height()) {
+                if x >= 0 && y >= 0 && x < i64::from(truth.width()) && y < i64::from(truth.height())
+                {
                     let c = truth.index(x as u32, y as u32);
                     if truth.is_wall(c) && !known.is_wall(c) {
                         known.set_wall(c, true);
@@ -183,7 +187,12 @@ mod tests {
             assert_eq!(sd.reached, sa.reached);
             if sd.reached {
                 assert_eq!(*sd.trajectory.last().unwrap(), g);
-                assert!(sd.expansions < sa.expansions, "D* {} vs A* {}", sd.expansions, sa.expansions);
+                assert!(
+                    sd.expansions < sa.expansions,
+                    "D* {} vs A* {}",
+                    sd.expansions,
+                    sa.expansions
+                );
             }
             d = DStarReplanner::default();
         }

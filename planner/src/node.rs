@@ -134,7 +134,10 @@ impl PlannerNode {
 
     fn accept_utime(&mut self, utime: i64) -> bool {
         let max_jump = (self.cfg.max_clock_jump_s * 1e6) as i64;
-        let ok = utime >= 0 && self.clock.is_none_or(|c| utime <= c.saturating_add(max_jump));
+        let ok = utime >= 0
+            && self
+                .clock
+                .is_none_or(|c| utime <= c.saturating_add(max_jump));
         if !ok {
             self.counters.bad_utimes += 1;
             return false;
@@ -152,7 +155,9 @@ impl PlannerNode {
         if self.leader_id < 0 {
             return self.virtual_leader_m;
         }
-        self.poses.get(&self.leader_id).map(|p| [p.position_m[0], p.position_m[1]])
+        self.poses
+            .get(&self.leader_id)
+            .map(|p| [p.position_m[0], p.position_m[1]])
     }
 
     fn commands_leader(&self) -> bool {
@@ -186,7 +191,12 @@ impl PlannerNode {
             if !self.accept_utime(m.utime) {
                 return false;
             }
-            self.poses.insert(id, RobotPose { position_m: m.position_in_world_m });
+            self.poses.insert(
+                id,
+                RobotPose {
+                    position_m: m.position_in_world_m,
+                },
+            );
             if self.faulty.contains(&id) {
                 self.update_faulty_circle(id);
             }
@@ -203,7 +213,10 @@ impl PlannerNode {
         match channel {
             "SHOAL_GOAL" => {
                 let m = decode!(Goal);
-                if !finite(&m.position_in_world_m) || !(m.tolerance_m.is_finite() && m.tolerance_m >= 0.0) {
+                if !(finite(&m.position_in_world_m)
+                    && m.tolerance_m.is_finite()
+                    && m.tolerance_m >= 0.0)
+                {
                     self.counters.invalid_values += 1;
                     return false;
                 }
@@ -213,7 +226,10 @@ impl PlannerNode {
                 let changed = self.goal.as_ref().is_none_or(|g| {
                     g.position_in_world_m != m.position_in_world_m || g.tolerance_m != m.tolerance_m
                 });
-                let cell = self.planner.grid().cell_at(m.position_in_world_m[0], m.position_in_world_m[1]);
+                let cell = self
+                    .planner
+                    .grid()
+                    .cell_at(m.position_in_world_m[0], m.position_in_world_m[1]);
                 self.goal = Some(m);
                 self.planner.set_goal(cell);
                 changed
@@ -238,22 +254,29 @@ impl PlannerNode {
 
     fn ingest_obstacle(&mut self, m: ObstacleReport, out: &mut Outbox) -> bool {
         let r = m.radius_m;
-        if !finite(&m.position_in_world_m) || !(r.is_finite() && r >= 0.0 && r <= self.cfg.max_obstacle_radius_m) {
+        if !(finite(&m.position_in_world_m)
+            && r.is_finite()
+            && r >= 0.0
+            && r <= self.cfg.max_obstacle_radius_m)
+        {
             self.counters.invalid_values += 1;
             return false;
         }
         if !self.accept_utime(m.utime) {
             return false;
         }
-        let same = self
-            .obstacles
-            .get(&m.obstacle_id)
-            .is_some_and(|o| o.position_in_world_m == m.position_in_world_m && o.radius_m == m.radius_m);
+        let same = self.obstacles.get(&m.obstacle_id).is_some_and(|o| {
+            o.position_in_world_m == m.position_in_world_m && o.radius_m == m.radius_m
+        });
         if same {
             return false;
         }
         let key = u64::from(m.obstacle_id as u32);
-        let circle = Circle { x_m: m.position_in_world_m[0], y_m: m.position_in_world_m[1], radius_m: r };
+        let circle = Circle {
+            x_m: m.position_in_world_m[0],
+            y_m: m.position_in_world_m[1],
+            radius_m: r,
+        };
         if self.planner.grid_mut().upsert_circle(key, circle).is_err() {
             self.counters.invalid_values += 1;
             return false;
@@ -267,7 +290,10 @@ impl PlannerNode {
         let first = !self.formation_seen;
         self.formation_seen = true;
         let mut replan = false;
-        let vl = [m.virtual_leader_in_world_m[0], m.virtual_leader_in_world_m[1]];
+        let vl = [
+            m.virtual_leader_in_world_m[0],
+            m.virtual_leader_in_world_m[1],
+        ];
         let leader_changed = m.leader_id != self.leader_id;
         if leader_changed {
             self.leader_id = m.leader_id;
@@ -282,7 +308,9 @@ impl PlannerNode {
             .map(|(&id, _)| id)
             .collect();
         for &gone in self.faulty.difference(&faulty) {
-            self.planner.grid_mut().remove_circle(FAULTY_ROBOT_KEY + u64::from(gone as u32));
+            self.planner
+                .grid_mut()
+                .remove_circle(FAULTY_ROBOT_KEY + u64::from(gone as u32));
         }
         self.faulty = faulty;
         for id in self.faulty.clone() {
@@ -299,7 +327,11 @@ impl PlannerNode {
 
     fn update_faulty_circle(&mut self, id: i32) {
         let Some(p) = self.poses.get(&id) else { return };
-        let c = Circle { x_m: p.position_m[0], y_m: p.position_m[1], radius_m: self.cfg.faulty_robot_radius_m };
+        let c = Circle {
+            x_m: p.position_m[0],
+            y_m: p.position_m[1],
+            radius_m: self.cfg.faulty_robot_radius_m,
+        };
         let key = FAULTY_ROBOT_KEY + u64::from(id as u32);
         if self.planner.grid_mut().upsert_circle(key, c).is_err() {
             self.counters.invalid_values += 1;
@@ -308,16 +340,20 @@ impl PlannerNode {
 
     /// Whether the leader left its plan: off the path, or (without an OK plan) in a new cell.
     fn leader_moved_off_plan(&self) -> bool {
-        let Some(pos) = self.leader_position() else { return false };
+        let Some(pos) = self.leader_position() else {
+            return false;
+        };
         let cell = self.planner.grid().cell_at(pos[0], pos[1]);
         let at_goal = self.goal.as_ref().is_some_and(|g| {
-            (g.position_in_world_m[0] - pos[0]).hypot(g.position_in_world_m[1] - pos[1]) <= g.tolerance_m
+            (g.position_in_world_m[0] - pos[0]).hypot(g.position_in_world_m[1] - pos[1])
+                <= g.tolerance_m
         });
         match &self.plan {
             None => self.goal.is_some(),
             Some(p) if p.status == PlanStatus::Ok && at_goal => true,
             Some(p) if p.status == PlanStatus::Ok && p.robot_id == self.leader_id => {
-                polyline::closest(&p.waypoints_m, pos).is_none_or(|(d, _)| d > self.cfg.off_path_tolerance_m)
+                polyline::closest(&p.waypoints_m, pos)
+                    .is_none_or(|(d, _)| d > self.cfg.off_path_tolerance_m)
             }
             Some(_) => cell != self.planner.start(),
         }
@@ -341,7 +377,11 @@ impl PlannerNode {
             // A goal outside the grid.
             status = PlanStatus::GoalBlocked;
         }
-        let mut waypoints: Vec<P2> = plan.cells.iter().map(|&c| self.planner.grid().center_m(c).into()).collect();
+        let mut waypoints: Vec<P2> = plan
+            .cells
+            .iter()
+            .map(|&c| self.planner.grid().center_m(c).into())
+            .collect();
         let mut cost_m = plan.length_cells * self.planner.grid().resolution_m();
         if let (Some(g), Some(p)) = (&self.goal, pos) {
             let goal = [g.position_in_world_m[0], g.position_in_world_m[1]];
@@ -362,14 +402,31 @@ impl PlannerNode {
             cost_m = 0.0;
         }
         self.plan_seq = self.plan_seq.wrapping_add(1);
-        self.plan = Some(CurrentPlan { status, robot_id: self.leader_id, waypoints_m: waypoints, cost_m, expansions: plan.expansions });
-        tracing::debug!(seq = self.plan_seq, status = status.name(), expansions = plan.expansions, "replanned");
+        self.plan = Some(CurrentPlan {
+            status,
+            robot_id: self.leader_id,
+            waypoints_m: waypoints,
+            cost_m,
+            expansions: plan.expansions,
+        });
+        tracing::debug!(
+            seq = self.plan_seq,
+            status = status.name(),
+            expansions = plan.expansions,
+            "replanned"
+        );
         self.publish_path(now, out);
     }
 
     fn publish_path(&mut self, now: i64, out: &mut Outbox) {
         let (status, robot_id, wps, cost_m, expansions) = match &self.plan {
-            Some(p) => (p.status, p.robot_id, p.waypoints_m.clone(), p.cost_m, p.expansions),
+            Some(p) => (
+                p.status,
+                p.robot_id,
+                p.waypoints_m.clone(),
+                p.cost_m,
+                p.expansions,
+            ),
             None => (PlanStatus::NoGoal, self.leader_id, Vec::new(), 0.0, 0),
         };
         let msg = Path {
@@ -388,7 +445,11 @@ impl PlannerNode {
 
     fn publish_obstacles(&mut self, out: &mut Outbox) {
         let obstacles: Vec<ObstacleReport> = self.obstacles.values().cloned().collect();
-        let msg = ObstacleList { utime: self.clock.unwrap_or(0), num_obstacles: obstacles.len() as i32, obstacles };
+        let msg = ObstacleList {
+            utime: self.clock.unwrap_or(0),
+            num_obstacles: obstacles.len() as i32,
+            obstacles,
+        };
         out.publish(OBSTACLES_CHANNEL, &msg);
     }
 
@@ -397,24 +458,42 @@ impl PlannerNode {
         if !self.commands_leader() {
             return;
         }
-        let Some(pose) = self.poses.get(&self.leader_id).copied() else { return };
-        let z = self.goal.as_ref().map_or(pose.position_m[2], |g| g.position_in_world_m[2]);
+        let Some(pose) = self.poses.get(&self.leader_id).copied() else {
+            return;
+        };
+        let z = self
+            .goal
+            .as_ref()
+            .map_or(pose.position_m[2], |g| g.position_in_world_m[2]);
         let pos = [pose.position_m[0], pose.position_m[1]];
-        let mut sp = Setpoint { utime: now, robot_id: self.leader_id, max_speed_m_s: self.cfg.max_speed_m_s, ..Setpoint::default() };
-        let target = self.plan.as_ref().filter(|p| p.robot_id == self.leader_id).and_then(|p| match p.status {
-            PlanStatus::Ok => {
-                let (_, s) = polyline::closest(&p.waypoints_m, pos)?;
-                polyline::point_at(&p.waypoints_m, s + self.cfg.lookahead_m)
-            }
-            PlanStatus::AtGoal => p.waypoints_m.last().map(|&g| (g, f64::NAN)),
-            _ => None,
-        });
+        let mut sp = Setpoint {
+            utime: now,
+            robot_id: self.leader_id,
+            max_speed_m_s: self.cfg.max_speed_m_s,
+            ..Setpoint::default()
+        };
+        let target = self
+            .plan
+            .as_ref()
+            .filter(|p| p.robot_id == self.leader_id)
+            .and_then(|p| match p.status {
+                PlanStatus::Ok => {
+                    let (_, s) = polyline::closest(&p.waypoints_m, pos)?;
+                    polyline::point_at(&p.waypoints_m, s + self.cfg.lookahead_m)
+                }
+                PlanStatus::AtGoal => p.waypoints_m.last().map(|&g| (g, f64::NAN)),
+                _ => None,
+            });
         match target {
             Some((t, heading)) => {
                 sp.mode = Setpoint::POSITION;
                 sp.position_in_world_m = [t[0], t[1], z];
                 let d = [t[0] - pos[0], t[1] - pos[1]];
-                sp.heading_rad = if heading.is_finite() { heading } else { d[1].atan2(d[0]) };
+                sp.heading_rad = if heading.is_finite() {
+                    heading
+                } else {
+                    d[1].atan2(d[0])
+                };
             }
             None => {
                 sp.mode = Setpoint::HOLD;
@@ -431,7 +510,15 @@ impl Node for PlannerNode {
     }
 
     fn subscriptions(&self) -> Vec<String> {
-        ["SHOAL_POSE_[0-9]+", "SHOAL_OBSTACLE_[0-9]+", "SHOAL_GOAL", "SHOAL_FORMATION"].iter().map(|s| s.to_string()).collect()
+        [
+            "SHOAL_POSE_[0-9]+",
+            "SHOAL_OBSTACLE_[0-9]+",
+            "SHOAL_GOAL",
+            "SHOAL_FORMATION",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
     }
 
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {

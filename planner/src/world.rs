@@ -57,21 +57,40 @@ pub struct World {
 impl World {
     /// Parses TOML text; `file` names the source in errors.
     pub fn from_toml_str(file: &str, text: &str) -> Result<Self> {
-        let w: World = toml::from_str(text).map_err(|e| Error::World { file: file.into(), message: e.to_string() })?;
-        w.grid.validate().map_err(|e| Error::World { file: file.into(), message: e.to_string() })?;
+        let w: World = toml::from_str(text).map_err(|e| Error::World {
+            file: file.into(),
+            message: e.to_string(),
+        })?;
+        w.grid.validate().map_err(|e| Error::World {
+            file: file.into(),
+            message: e.to_string(),
+        })?;
         for (i, o) in w.obstacles.iter().enumerate() {
-            let c = Circle { x_m: o.position_m[0], y_m: o.position_m[1], radius_m: o.radius_m };
-            c.validate().map_err(|e| Error::World { file: file.into(), message: format!("obstacle {i}: {e}") })?;
+            let c = Circle {
+                x_m: o.position_m[0],
+                y_m: o.position_m[1],
+                radius_m: o.radius_m,
+            };
+            c.validate().map_err(|e| Error::World {
+                file: file.into(),
+                message: format!("obstacle {i}: {e}"),
+            })?;
         }
         if !w.start_m.iter().chain(&w.goal_m).all(|v| v.is_finite()) {
-            return Err(Error::World { file: file.into(), message: "start_m and goal_m must be finite".into() });
+            return Err(Error::World {
+                file: file.into(),
+                message: "start_m and goal_m must be finite".into(),
+            });
         }
         Ok(w)
     }
 
     /// Loads a world file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            file: path.display().to_string(),
+            source,
+        })?;
         Self::from_toml_str(&path.display().to_string(), &text)
     }
 
@@ -80,7 +99,14 @@ impl World {
         let mut g = Grid::new(&self.grid)?;
         for (i, o) in self.obstacles.iter().enumerate() {
             let id = o.id.unwrap_or(i as u64);
-            g.upsert_circle(id, Circle { x_m: o.position_m[0], y_m: o.position_m[1], radius_m: o.radius_m })?;
+            g.upsert_circle(
+                id,
+                Circle {
+                    x_m: o.position_m[0],
+                    y_m: o.position_m[1],
+                    radius_m: o.radius_m,
+                },
+            )?;
         }
         Ok(g)
     }

@@ -52,16 +52,30 @@ fn check(p: &GridPlanner, plan: &Plan, astar: &mut AStar) -> Result<(), TestCase
         PlanStatus::Ok
     };
     prop_assert_eq!(plan.status, expected);
-    let blocked: Vec<bool> = (0..g.num_cells() as NodeId).map(|c| !g.is_free(c)).collect();
-    let dij = common::dijkstra::shortest(&blocked, g.width() as usize, g.height() as usize, start as usize, goal as usize);
+    let blocked: Vec<bool> = (0..g.num_cells() as NodeId)
+        .map(|c| !g.is_free(c))
+        .collect();
+    let dij = common::dijkstra::shortest(
+        &blocked,
+        g.width() as usize,
+        g.height() as usize,
+        start as usize,
+        goal as usize,
+    );
     match plan.status {
         PlanStatus::Ok => {
             let a = astar.search(g, start, goal).unwrap();
             prop_assert_eq!(plan.cost, a.cost, "D* Lite cost differs from A*");
-            let len = common::check_path(g, &plan.cells, start, goal).map_err(TestCaseError::fail)?;
+            let len =
+                common::check_path(g, &plan.cells, start, goal).map_err(TestCaseError::fail)?;
             prop_assert!((len - plan.length_cells).abs() < 1e-12);
             let d = dij.unwrap();
-            prop_assert!(common::rel_diff(len, d) <= 1e-9, "D* Lite {} vs Dijkstra {}", len, d);
+            prop_assert!(
+                common::rel_diff(len, d) <= 1e-9,
+                "D* Lite {} vs Dijkstra {}",
+                len,
+                d
+            );
         }
         PlanStatus::NoPath => prop_assert!(dij.is_none()),
         _ => {}
@@ -69,7 +83,14 @@ fn check(p: &GridPlanner, plan: &Plan, astar: &mut AStar) -> Result<(), TestCase
     Ok(())
 }
 
-fn run(w: u32, h: u32, walls: Vec<bool>, s: (u8, u8), gl: (u8, u8), ops: Vec<Op>) -> Result<(), TestCaseError> {
+fn run(
+    w: u32,
+    h: u32,
+    walls: Vec<bool>,
+    s: (u8, u8),
+    gl: (u8, u8),
+    ops: Vec<Op>,
+) -> Result<(), TestCaseError> {
     let cfg = GridConfig {
         x_min_m: 0.0,
         x_max_m: f64::from(w),

@@ -13,7 +13,10 @@ use planner::grid_planner::{GridPlanner, PlanStatus};
 fn planner(w: u32, h: u32, start: (u32, u32), goal: (u32, u32)) -> GridPlanner {
     let g = Grid::with_size(w, h, 1.0).unwrap();
     let mut p = GridPlanner::new(g);
-    let (s, t) = (p.grid().index(start.0, start.1), p.grid().index(goal.0, goal.1));
+    let (s, t) = (
+        p.grid().index(start.0, start.1),
+        p.grid().index(goal.0, goal.1),
+    );
     p.set_start(Some(s));
     p.set_goal(Some(t));
     p
@@ -38,28 +41,50 @@ fn change_off_the_path_keeps_path_and_costs_few_expansions() {
     let first = p.plan().unwrap();
     assert_eq!(first.status, PlanStatus::Ok);
     let initial_expansions = first.expansions;
-    assert!(initial_expansions > 100, "initial search expanded {initial_expansions}");
+    assert!(
+        initial_expansions > 100,
+        "initial search expanded {initial_expansions}"
+    );
 
     // Far from the path: behind the goal, in the top corner.
     wall(&mut p, 39, 0, true);
     let far = p.plan().unwrap();
     assert_eq!(far.cells, first.cells);
-    assert_eq!(far.expansions, 0, "a change far off the path expanded cells");
+    assert_eq!(
+        far.expansions, 0,
+        "a change far off the path expanded cells"
+    );
 
     // Right next to the path but not on it, on the goal side of the wall.
-    let beside = first.cells.iter().map(|&c| p.grid().cell(c)).find(|&(x, _)| x == 30).unwrap();
+    let beside = first
+        .cells
+        .iter()
+        .map(|&c| p.grid().cell(c))
+        .find(|&(x, _)| x == 30)
+        .unwrap();
     let off = p.grid().index(beside.0, beside.1.saturating_sub(3));
     assert!(!first.cells.contains(&off));
     p.grid_mut().set_wall(off, true);
     let near = p.plan().unwrap();
     assert_eq!(near.cost, first.cost);
     assert_eq!(near.cells, first.cells);
-    assert!(near.expansions <= 5, "a change beside the path expanded {} cells", near.expansions);
+    assert!(
+        near.expansions <= 5,
+        "a change beside the path expanded {} cells",
+        near.expansions
+    );
 
     let mut a = AStar::new();
     let start = p.start().unwrap();
-    assert_eq!(a.search(p.grid(), start, p.goal().unwrap()).unwrap().cost, near.cost);
-    assert!(a.expansions() > 20 * near.expansions.max(1), "A* expanded only {}", a.expansions());
+    assert_eq!(
+        a.search(p.grid(), start, p.goal().unwrap()).unwrap().cost,
+        near.cost
+    );
+    assert!(
+        a.expansions() > 20 * near.expansions.max(1),
+        "A* expanded only {}",
+        a.expansions()
+    );
 }
 
 #[test]
@@ -83,7 +108,9 @@ fn no_path_then_path_reappears() {
     let open = p.plan().unwrap();
     assert_eq!(open.status, PlanStatus::Ok);
     assert!(open.cells.contains(&p.grid().index(10, 0)));
-    let a = AStar::new().search(p.grid(), p.start().unwrap(), p.goal().unwrap()).unwrap();
+    let a = AStar::new()
+        .search(p.grid(), p.start().unwrap(), p.goal().unwrap())
+        .unwrap();
     assert_eq!(open.cost, a.cost);
     // And closes again.
     wall(&mut p, 10, 0, true);
@@ -105,7 +132,9 @@ fn goal_change_reinitializes() {
     assert_eq!(second.status, PlanStatus::Ok);
     assert_eq!(second.cells.last(), Some(&new_goal));
     assert_eq!(second.cells.first(), Some(&first.cells[5]));
-    let a = AStar::new().search(p.grid(), first.cells[5], new_goal).unwrap();
+    let a = AStar::new()
+        .search(p.grid(), first.cells[5], new_goal)
+        .unwrap();
     assert_eq!(second.cost, a.cost);
     assert_eq!(p.dstar().unwrap().km(), 0, "km not reset with the goal");
     // Setting the same goal again does not restart the search.
@@ -117,7 +146,10 @@ fn goal_change_reinitializes() {
 fn statuses_for_degenerate_inputs() {
     let mut p = planner(10, 10, (3, 3), (3, 3));
     let at = p.plan().unwrap();
-    assert_eq!((at.status, at.cost, at.cells.len()), (PlanStatus::AtGoal, 0, 1));
+    assert_eq!(
+        (at.status, at.cost, at.cells.len()),
+        (PlanStatus::AtGoal, 0, 1)
+    );
 
     p.set_goal(None);
     assert_eq!(p.plan().unwrap().status, PlanStatus::NoGoal);
@@ -144,7 +176,12 @@ fn statuses_for_degenerate_inputs() {
 /// reach the goal in exactly the optimal number of steps, without loops.
 #[test]
 fn robot_follows_optimal_route_on_open_grid_with_ties() {
-    for (start, goal) in [((0, 0), (63, 40)), ((63, 0), (0, 63)), ((10, 50), (50, 10)), ((0, 31), (63, 31))] {
+    for (start, goal) in [
+        ((0, 0), (63, 40)),
+        ((63, 0), (0, 63)),
+        ((10, 50), (50, 10)),
+        ((0, 31), (63, 31)),
+    ] {
         let g = Grid::with_size(64, 64, 1.0).unwrap();
         let (s, t) = (g.index(start.0, start.1), g.index(goal.0, goal.1));
         let mut d = DStarLite::new(&g, s, t);
@@ -154,7 +191,11 @@ fn robot_follows_optimal_route_on_open_grid_with_ties() {
         let mut steps = 0;
         while pos != t {
             let path = d.path(&g).unwrap().unwrap();
-            assert_eq!(path.cost, g.heuristic(pos, t), "non-optimal on the open grid");
+            assert_eq!(
+                path.cost,
+                g.heuristic(pos, t),
+                "non-optimal on the open grid"
+            );
             pos = path.nodes[1];
             d.set_start(pos);
             d.compute_shortest_path(&g);

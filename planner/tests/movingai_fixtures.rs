@@ -30,15 +30,39 @@ fn check_scen(map_name: &str) -> usize {
     assert!(!scen.is_empty());
     let grid = map.to_grid().unwrap();
     for p in &scen {
-        assert_eq!((p.width, p.height), (map.width, map.height), "{map_name}:{}", p.line);
+        assert_eq!(
+            (p.width, p.height),
+            (map.width, map.height),
+            "{map_name}:{}",
+            p.line
+        );
         let (status, cells, len) = plan(&grid, p);
         assert_eq!(status, PlanStatus::Ok, "{map_name}:{}", p.line);
-        let (s, g) = (grid.index(p.start.0, p.start.1), grid.index(p.goal.0, p.goal.1));
+        let (s, g) = (
+            grid.index(p.start.0, p.start.1),
+            grid.index(p.goal.0, p.goal.1),
+        );
         let checked = common::check_path(&grid, &cells, s, g).unwrap();
         assert!((checked - len).abs() < 1e-12);
-        assert!(common::rel_diff(len, p.optimal) <= 1e-4, "{map_name}:{}: {len} vs optimal {}", p.line, p.optimal);
-        let d = common::dijkstra::shortest(&map.cells, map.width as usize, map.height as usize, s as usize, g as usize).unwrap();
-        assert!(common::rel_diff(len, d) <= 1e-9, "{map_name}:{}: {len} vs Dijkstra {d}", p.line);
+        assert!(
+            common::rel_diff(len, p.optimal) <= 1e-4,
+            "{map_name}:{}: {len} vs optimal {}",
+            p.line,
+            p.optimal
+        );
+        let d = common::dijkstra::shortest(
+            &map.cells,
+            map.width as usize,
+            map.height as usize,
+            s as usize,
+            g as usize,
+        )
+        .unwrap();
+        assert!(
+            common::rel_diff(len, d) <= 1e-9,
+            "{map_name}:{}: {len} vs Dijkstra {d}",
+            p.line
+        );
     }
     scen.len()
 }
@@ -71,14 +95,19 @@ fn hand_checked_lengths() {
 
 fn draw(map: &MovingAiMap, cells: &[NodeId], p: &Problem) -> String {
     let w = map.width as usize;
-    let mut rows: Vec<Vec<char>> =
-        map.cells.chunks(w).map(|r| r.iter().map(|&b| if b { '@' } else { '.' }).collect()).collect();
+    let mut rows: Vec<Vec<char>> = map
+        .cells
+        .chunks(w)
+        .map(|r| r.iter().map(|&b| if b { '@' } else { '.' }).collect())
+        .collect();
     for &c in cells {
         rows[c as usize / w][c as usize % w] = '*';
     }
     rows[p.start.1 as usize][p.start.0 as usize] = 'S';
     rows[p.goal.1 as usize][p.goal.0 as usize] = 'G';
-    rows.into_iter().map(|r| r.into_iter().collect::<String>() + "\n").collect()
+    rows.into_iter()
+        .map(|r| r.into_iter().collect::<String>() + "\n")
+        .collect()
 }
 
 #[test]
@@ -100,7 +129,8 @@ fn golden_paths_on_hand_drawn_maps() {
         if update {
             std::fs::write(&golden, &text).unwrap();
         }
-        let want = std::fs::read_to_string(&golden).unwrap_or_else(|e| panic!("{}: {e}", golden.display()));
+        let want = std::fs::read_to_string(&golden)
+            .unwrap_or_else(|e| panic!("{}: {e}", golden.display()));
         assert_eq!(text, want, "{m}: path differs from {}", golden.display());
     }
 }
@@ -122,10 +152,22 @@ fn closed_diagonal_wall_has_no_path() {
 #[test]
 fn malformed_fixtures_report_file_and_line() {
     let dir = fixtures();
-    let e = movingai::load_map(&dir.join("bad_row.map")).unwrap_err().to_string();
-    assert!(e.contains("bad_row.map:6:") && e.contains("row 1 has 3 characters"), "{e}");
-    let e = movingai::load_scen(&dir.join("bad_fields.scen")).unwrap_err().to_string();
-    assert!(e.contains("bad_fields.scen:3:") && e.contains("9 tab-separated fields"), "{e}");
-    let e = movingai::load_map(&dir.join("missing.map")).unwrap_err().to_string();
+    let e = movingai::load_map(&dir.join("bad_row.map"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad_row.map:6:") && e.contains("row 1 has 3 characters"),
+        "{e}"
+    );
+    let e = movingai::load_scen(&dir.join("bad_fields.scen"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad_fields.scen:3:") && e.contains("9 tab-separated fields"),
+        "{e}"
+    );
+    let e = movingai::load_map(&dir.join("missing.map"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing.map"), "{e}");
 }

@@ -34,7 +34,9 @@ fn feed(node: &mut PlannerNode, channel: &str, bytes: Vec<u8>) -> Out {
         match ch.as_str() {
             "SHOAL_PATH" => o.paths.push(Path::decode(&data).unwrap()),
             "SHOAL_OBSTACLES" => o.obstacles.push(ObstacleList::decode(&data).unwrap()),
-            c if c.starts_with("SHOAL_SETPOINT_") => o.setpoints.push((ch.clone(), Setpoint::decode(&data).unwrap())),
+            c if c.starts_with("SHOAL_SETPOINT_") => o
+                .setpoints
+                .push((ch.clone(), Setpoint::decode(&data).unwrap())),
             other => panic!("unexpected channel {other}"),
         }
     }
@@ -42,17 +44,32 @@ fn feed(node: &mut PlannerNode, channel: &str, bytes: Vec<u8>) -> Out {
 }
 
 fn pose(id: i32, utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
-    let p = Pose { utime, robot_id: id, position_in_world_m: [x, y, -1.0], ..Pose::default() };
+    let p = Pose {
+        utime,
+        robot_id: id,
+        position_in_world_m: [x, y, -1.0],
+        ..Pose::default()
+    };
     (format!("SHOAL_POSE_{id}"), p.encode().unwrap())
 }
 
 fn goal(utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
-    let g = Goal { utime, position_in_world_m: [x, y, -1.5], tolerance_m: 0.3 };
+    let g = Goal {
+        utime,
+        position_in_world_m: [x, y, -1.5],
+        tolerance_m: 0.3,
+    };
     ("SHOAL_GOAL".into(), g.encode().unwrap())
 }
 
 fn obstacle(reporter: i32, utime: i64, id: i32, x: f64, y: f64, r: f64) -> (String, Vec<u8>) {
-    let o = ObstacleReport { utime, robot_id: reporter, obstacle_id: id, position_in_world_m: [x, y], radius_m: r };
+    let o = ObstacleReport {
+        utime,
+        robot_id: reporter,
+        obstacle_id: id,
+        position_in_world_m: [x, y],
+        radius_m: r,
+    };
     (format!("SHOAL_OBSTACLE_{reporter}"), o.encode().unwrap())
 }
 
@@ -77,12 +94,17 @@ fn send(node: &mut PlannerNode, m: (String, Vec<u8>)) -> Out {
 
 /// Distance from a point to the polyline of a path.
 fn dist_to_path(p: &Path, x: f64, y: f64) -> f64 {
-    planner::polyline::closest(&p.waypoints_in_world_m, [x, y]).unwrap().0
+    planner::polyline::closest(&p.waypoints_in_world_m, [x, y])
+        .unwrap()
+        .0
 }
 
 fn started() -> (PlannerNode, Path) {
     let mut n = PlannerNode::new(cfg()).unwrap();
-    assert!(send(&mut n, pose(0, 1_000_000, 1.0, 5.0)).paths.is_empty(), "no path without a goal");
+    assert!(
+        send(&mut n, pose(0, 1_000_000, 1.0, 5.0)).paths.is_empty(),
+        "no path without a goal"
+    );
     let o = send(&mut n, goal(1_000_100, 19.0, 5.0));
     assert_eq!(o.paths.len(), 1);
     (n, o.paths[0].clone())
@@ -104,7 +126,11 @@ fn plans_to_the_goal_and_steers_the_leader() {
     assert_eq!(sp.mode, Setpoint::POSITION);
     assert!(sp.position_in_world_m[0] > 1.5 && (sp.position_in_world_m[1] - 5.25).abs() < 0.3);
     assert_eq!(sp.position_in_world_m[2], -1.5);
-    assert!(sp.heading_rad.abs() < 0.2, "heading along +x, got {}", sp.heading_rad);
+    assert!(
+        sp.heading_rad.abs() < 0.2,
+        "heading along +x, got {}",
+        sp.heading_rad
+    );
     assert_eq!(sp.max_speed_m_s, 0.3);
     // The path is repeated after path_repeat_s of message time.
     let o = send(&mut n, pose(0, 2_200_000, 1.1, 5.0));
@@ -125,7 +151,10 @@ fn replans_only_when_obstacles_change_cells() {
     for w in p1.waypoints_in_world_m.windows(2) {
         // Every waypoint stays out of the inflated obstacle (1.0 + 0.2 + 0.1).
         for q in [w[0], w[1]] {
-            assert!((q[0] - 10.0).hypot(q[1] - 5.2) > 1.3 - 0.36, "waypoint {q:?} inside the obstacle");
+            assert!(
+                (q[0] - 10.0).hypot(q[1] - 5.2) > 1.3 - 0.36,
+                "waypoint {q:?} inside the obstacle"
+            );
         }
     }
     // The same report again (another robot, later): nothing changes, nothing republished.
@@ -166,7 +195,10 @@ fn leader_change_replans_from_new_leader_with_known_obstacles() {
     assert_eq!(p.waypoints_in_world_m[0], [2.25, 2.25]);
     assert_eq!(n.leader_id(), 1);
     for q in &p.waypoints_in_world_m {
-        assert!((q[0] - 10.0).hypot(q[1] - 2.0) > 1.8 - 0.36, "{q:?}: path ignores the known obstacle");
+        assert!(
+            (q[0] - 10.0).hypot(q[1] - 2.0) > 1.8 - 0.36,
+            "{q:?}: path ignores the known obstacle"
+        );
     }
     assert_eq!(o.setpoints[0].0, "SHOAL_SETPOINT_1");
 }
@@ -180,7 +212,10 @@ fn virtual_leader_gets_a_path_but_no_setpoints() {
     assert_eq!(p.waypoints_in_world_m[0], [1.25, 1.25]);
     assert!(o.setpoints.is_empty());
     let o = send(&mut n, pose(0, 1_600_000, 1.0, 5.0));
-    assert!(o.setpoints.is_empty(), "the formation owns the setpoints in V mode");
+    assert!(
+        o.setpoints.is_empty(),
+        "the formation owns the setpoints in V mode"
+    );
 }
 
 #[test]
@@ -194,7 +229,10 @@ fn faulty_robot_is_an_obstacle() {
     assert!(dist_to_path(p, 10.0, 5.25) > 0.15 + 0.3 - 0.36);
     // The faulty robot drifts: the obstacle moves with it.
     let o = send(&mut n, pose(2, 1_250_000, 10.0, 2.0));
-    assert!(o.paths.is_empty(), "moving the obstacle off the path alone does not replan");
+    assert!(
+        o.paths.is_empty(),
+        "moving the obstacle off the path alone does not replan"
+    );
     assert!(!n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
     // Fault cleared: the obstacle goes away.
     send(&mut n, formation(1_300_000, 0, &[0, 1, 2], &[0, 0, 0]));
@@ -207,7 +245,17 @@ fn statuses_no_path_start_blocked_at_goal() {
     // A wall of obstacles across the grid at x = 10.
     let mut last = Out::default();
     for (i, y) in (0..=10).enumerate() {
-        last = send(&mut n, obstacle(1, 1_200_000 + i as i64, 100 + i as i32, 10.0, f64::from(y), 0.6));
+        last = send(
+            &mut n,
+            obstacle(
+                1,
+                1_200_000 + i as i64,
+                100 + i as i32,
+                10.0,
+                f64::from(y),
+                0.6,
+            ),
+        );
     }
     assert_eq!(last.paths[0].status, Path::NO_PATH);
     assert!(last.paths[0].waypoints_in_world_m.is_empty());
@@ -238,17 +286,26 @@ fn goal_change_replans() {
     let o = send(&mut n, goal(1_300_000, 3.0, 9.0));
     assert_eq!(o.paths[0].waypoints_in_world_m.last(), Some(&[3.0, 9.0]));
     let o = send(&mut n, goal(1_400_000, 30.0, 9.0));
-    assert_eq!(o.paths[0].status, Path::GOAL_BLOCKED, "a goal outside the grid");
+    assert_eq!(
+        o.paths[0].status,
+        Path::GOAL_BLOCKED,
+        "a goal outside the grid"
+    );
 }
 
 #[test]
 fn garbage_is_counted_and_ignored() {
     let (mut n, _) = started();
     let before = n.counters();
-    assert!(send(&mut n, ("SHOAL_POSE_0".into(), vec![1, 2, 3])).paths.is_empty());
+    assert!(send(&mut n, ("SHOAL_POSE_0".into(), vec![1, 2, 3]))
+        .paths
+        .is_empty());
     send(&mut n, pose(0, 1_300_000, f64::NAN, 5.0));
     // Robot 3's pose on robot 4's channel.
-    send(&mut n, ("SHOAL_POSE_4".into(), pose(3, 1_300_000, 1.0, 5.0).1));
+    send(
+        &mut n,
+        ("SHOAL_POSE_4".into(), pose(3, 1_300_000, 1.0, 5.0).1),
+    );
     send(&mut n, obstacle(1, 1_300_000, 9, f64::NAN, 5.0, 1.0));
     send(&mut n, obstacle(1, 1_300_000, 9, 10.0, 5.0, -1.0));
     send(&mut n, obstacle(1, 1_300_000, 9, 10.0, 5.0, 1e9));
@@ -294,7 +351,15 @@ fn deterministic_given_the_same_messages() {
 #[test]
 fn subscriptions_cover_the_inputs() {
     let n = PlannerNode::new(cfg()).unwrap();
-    assert_eq!(n.subscriptions(), vec!["SHOAL_POSE_[0-9]+", "SHOAL_OBSTACLE_[0-9]+", "SHOAL_GOAL", "SHOAL_FORMATION"]);
+    assert_eq!(
+        n.subscriptions(),
+        vec![
+            "SHOAL_POSE_[0-9]+",
+            "SHOAL_OBSTACLE_[0-9]+",
+            "SHOAL_GOAL",
+            "SHOAL_FORMATION"
+        ]
+    );
     let mut bad = cfg();
     bad.lookahead_m = f64::NAN;
     assert!(PlannerNode::new(bad).is_err());

@@ -20,7 +20,13 @@ impl Ord for Item {
 
 /// Shortest path length in cells from `start` to `goal` (cell ids `y * width + x`), `None`
 /// if unreachable. `blocked[i]` marks blocked cells.
-pub fn shortest(blocked: &[bool], width: usize, height: usize, start: usize, goal: usize) -> Option<f64> {
+pub fn shortest(
+    blocked: &[bool],
+    width: usize,
+    height: usize,
+    start: usize,
+    goal: usize,
+) -> Option<f64> {
     let n = width * height;
     if start >= n || goal >= n || blocked[start] || blocked[goal] {
         return None;
@@ -30,7 +36,13 @@ pub fn shortest(blocked: &[bool], width: usize, height: usize, start: usize, goa
     let mut heap = BinaryHeap::new();
     dist[start] = 0.0;
     heap.push(Item(0.0, start));
-    let open = |x: i64, y: i64| x >= 0 && y >= 0 && (x as usize) < width && (y as usize) < height && !blocked[y as usize * width + x as usize];
+    let open = |x: i64, y: i64| {
+        x >= 0
+            && y >= 0
+            && (x as usize) < width
+            && (y as usize) < height
+            && !blocked[y as usize * width + x as usize]
+    };
     while let Some(Item(d, u)) = heap.pop() {
         if done[u] {
             continue;

@@ -10,7 +10,12 @@ use planner::grid::Grid;
 /// Checks that `cells` is a legal path from `start` to `goal` on `grid`: every cell free,
 /// consecutive cells 8-neighbours, no diagonal cutting a blocked corner. Returns the exact
 /// length in cells or a description of the first violation.
-pub fn check_path(grid: &Grid, cells: &[NodeId], start: NodeId, goal: NodeId) -> Result<f64, String> {
+pub fn check_path(
+    grid: &Grid,
+    cells: &[NodeId],
+    start: NodeId,
+    goal: NodeId,
+) -> Result<f64, String> {
     if cells.first() != Some(&start) {
         return Err(format!("path starts at {:?}, not {start}", cells.first()));
     }
