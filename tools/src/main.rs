@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod backend;
 mod cmd;
+mod mission;
 
 #[derive(Parser)]
 #[command(name = "shoal", version, about = "Runtime and tools for teams of small spherical underwater robots")]
@@ -16,6 +17,8 @@ struct Cli {
 enum Command {
     /// Generate Rust code from LCM schemas.
     LcmGen(cmd::lcm_gen::Args),
+    /// Run a mission scenario (TOML) and write its log, summary and plot.
+    Run(cmd::run::Args),
     /// Run one robot's driver node on a live bus.
     Robot(cmd::robot::Args),
     /// Run the formation node (V/triangle, line, fault handling) on a live bus.
@@ -39,6 +42,7 @@ fn main() -> anyhow::Result<()> {
         Command::LcmGen(a) => cmd::lcm_gen::run(a),
         Command::Robot(a) => cmd::robot::run(a),
         Command::Formation(a) => cmd::formation::run(a),
+        Command::Run(a) => cmd::run::run(a),
         Command::Plan(a) => cmd::plan::run(a),
         Command::Planner(a) => cmd::planner::run(a),
     }

@@ -3,3 +3,4 @@ pub mod formation;
 pub mod robot;
 pub mod plan;
 pub mod planner;
+pub mod run;

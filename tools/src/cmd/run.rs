@@ -1,0 +1,61 @@
+//! `shoal run SCENARIO.toml`: a whole mission on the sim backend, in one process, lockstep.
+
+use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+
+use anyhow::Context;
+use clap::Args as ClapArgs;
+
+use crate::mission::runner::{self, RunOptions};
+use crate::mission::scenario::Scenario;
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// Scenario file (see docs/mission.md).
+    pub scenario: PathBuf,
+    /// Run directory (default: runs/<scenario-name>-seed<N>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Bus: memq:// (default, in-process) or udpm://ADDR:PORT?ttl=0 to make the run visible to
+    /// lcm-spy, `shoal spy` and lcm-logger.
+    #[arg(long, default_value = "memq://")]
+    pub lcm_url: String,
+    /// Pace sim time to the wall clock.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Skip plot.svg / plot.png.
+    #[arg(long)]
+    pub no_plot: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scenario = Scenario::from_file(&args.scenario)?;
+    runner::check_lcm_url(&args.lcm_url)?;
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let out_dir = args.out.clone().unwrap_or_else(|| runner::default_out_dir(&scenario, seed));
+    let mut opts = RunOptions::new(out_dir);
+    opts.seed = Some(seed);
+    opts.lcm_url = args.lcm_url.clone();
+    opts.realtime = args.realtime;
+    opts.progress = true;
+    opts.plot = !args.no_plot;
+    let stop = opts.stop.clone();
+    ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
+    let out = runner::run(&scenario, &opts)?;
+    println!("{}", out.summary.table());
+    println!("log:     {}", out.log_path.display());
+    println!("summary: {}", out.summary_path.display());
+    if let Some(p) = &out.plot_svg {
+        println!("plot:    {}", p.display());
+    }
+    if let Some(p) = &out.plot_png {
+        println!("plot:    {}", p.display());
+    }
+    if out.summary.end_reason == "interrupted" {
+        eprintln!("interrupted: the log and summary cover the first {:.1} s", out.summary.sim_time_s);
+    }
+    Ok(())
+}

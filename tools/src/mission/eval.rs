@@ -1,0 +1,1 @@
+//! `shoal eval`: many seeds of one scenario, aggregated (filled in below).

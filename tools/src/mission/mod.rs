@@ -1,0 +1,17 @@
+//! The mission runner: `shoal run SCENARIO.toml` and `shoal eval`.
+//!
+//! - [`scenario`]: the TOML schema and its validation;
+//! - [`setup`]: sim, driver, planner and formation configurations from a scenario;
+//! - [`transport`]: the bus (`memq://` in manual dispatch, or `udpm://` with `ttl=0`);
+//! - [`runner`]: the deterministic lockstep loop, the run directory;
+//! - [`analysis`] and [`summary`]: metrics from the logged messages;
+//! - [`plot`]: `plot.svg` / `plot.png`; [`eval`]: many seeds, aggregated.
+
+pub mod analysis;
+pub mod eval;
+pub mod plot;
+pub mod runner;
+pub mod scenario;
+pub mod setup;
+pub mod summary;
+pub mod transport;

@@ -1,0 +1,384 @@
+//! The lockstep mission runner: one process, one bus, a fixed order per sim step.
+//!
+//! Per step `k` (sim time `t`):
+//! 1. the world steps (`World::step`);
+//! 2. the runner publishes `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate)
+//!    and `SHOAL_GOAL` (from `goal.at_s`, then at 1 Hz);
+//! 3. each robot driver steps at `t` (by id) and its outbox is published;
+//! 4. rounds until the bus is quiet: collect everything delivered (memq: `Lcm::drain`) — each
+//!    message is written to `run.lcmlog` at `t`, fed to the recorder and queued for every node
+//!    whose regexes match it — then the planner, the formation node and the drivers (by id)
+//!    handle their queues in that order, each outbox published right after its node.
+//!
+//! Nothing here reads the wall clock except `--realtime` pacing (after a step) and the wall
+//! time reported in the summary, so the same scenario and seed give a byte-identical log.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use bus::eventlog::LogWriter;
+use bus::node::{Node, Outbox};
+use bus::ChannelMatcher;
+use formation::node::FormationNode;
+use hal::backend::{boxed, DynBackend};
+use hal::driver::node::{DriverNode, TimeSource};
+use hal::driver::RobotDriver;
+use lcm_types::shoal::Goal;
+use lcm_types::Message;
+use planner::node::PlannerNode;
+use sim_backend::{messages, SharedWorld, SimRobot, World};
+
+use super::analysis::Recorder;
+use super::scenario::Scenario;
+use super::setup;
+use super::summary::{Summary, Timing};
+use super::transport::Transport;
+
+/// Rounds of delivery per step before the runner gives up (a message loop between nodes).
+const MAX_ROUNDS: usize = 64;
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Run directory (created).
+    pub out_dir: PathBuf,
+    /// Overrides the scenario's seed.
+    pub seed: Option<u64>,
+    /// `memq://` or `udpm://...?ttl=0`.
+    pub lcm_url: String,
+    /// Pace sim time to the wall clock.
+    pub realtime: bool,
+    /// Show a progress bar (only drawn when stderr is a terminal).
+    pub progress: bool,
+    /// Write plot.svg / plot.png.
+    pub plot: bool,
+    /// Set to end the run early (Ctrl-C); the log and summary are still written.
+    pub stop: Arc<AtomicBool>,
+}
+
+impl RunOptions {
+    /// Defaults: memq, no pacing, no progress bar, with plot.
+    pub fn new(out_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            out_dir: out_dir.into(),
+            seed: None,
+            lcm_url: "memq://".into(),
+            realtime: false,
+            progress: false,
+            plot: true,
+            stop: Arc::new(AtomicBool::new(false)),
+        }
+    }
+}
+
+/// What a run produced.
+#[derive(Debug, Clone)]
+pub struct RunOutput {
+    pub summary: Summary,
+    pub dir: PathBuf,
+    pub log_path: PathBuf,
+    pub summary_path: PathBuf,
+    pub plot_svg: Option<PathBuf>,
+    pub plot_png: Option<PathBuf>,
+}
+
+/// The default run directory: `runs/<name>-seed<N>`.
+pub fn default_out_dir(s: &Scenario, seed: u64) -> PathBuf {
+    PathBuf::from("runs").join(format!("{}-seed{seed}", s.name))
+}
+
+struct Routed<N> {
+    matcher: ChannelMatcher,
+    queue: Vec<(String, Vec<u8>)>,
+    node: N,
+}
+
+impl<N: Node> Routed<N> {
+    fn new(node: N) -> anyhow::Result<Self> {
+        Ok(Self {
+            matcher: ChannelMatcher::new(&node.subscriptions())
+                .with_context(|| format!("subscriptions of node {}", node.name()))?,
+            queue: Vec::new(),
+            node,
+        })
+    }
+
+    fn offer(&mut self, channel: &str, data: &[u8]) {
+        if self.matcher.matches(channel) {
+            self.queue.push((channel.to_owned(), data.to_vec()));
+        }
+    }
+
+    fn handle(&mut self, out: &mut Outbox) {
+        for (c, d) in std::mem::take(&mut self.queue) {
+            self.node.on_message(&c, &d, out);
+        }
+    }
+}
+
+struct Mission {
+    transport: Transport,
+    log: LogWriter,
+    recorder: Recorder,
+    world: SharedWorld,
+    planner: Routed<PlannerNode>,
+    formation: Option<Routed<FormationNode>>,
+    drivers: Vec<Routed<DriverNode<DynBackend>>>,
+    out: Outbox,
+    inbox: Vec<(String, Vec<u8>)>,
+    goal: Goal,
+    goal_first_us: i64,
+    next_goal_us: i64,
+    truth_every: u64,
+}
+
+impl Mission {
+    fn publish_out(&mut self) -> anyhow::Result<()> {
+        for (c, d) in self.out.drain() {
+            self.transport.publish(&c, &d)?;
+        }
+        Ok(())
+    }
+
+    fn publish<T: Message>(&mut self, channel: &str, msg: &T) -> anyhow::Result<()> {
+        let bytes = msg.encode().with_context(|| format!("encoding {channel}"))?;
+        self.transport.publish(channel, &bytes)
+    }
+
+    fn sim_phase(&mut self, utime: i64) -> anyhow::Result<()> {
+        let (clock, events, truth) = {
+            let mut w = sim_backend::lock(&self.world)?;
+            let clock = messages::clock_msg(&w);
+            let events = w.drain_collisions();
+            let truth = (w.step_count() % self.truth_every == 0).then(|| w.truth());
+            (clock, events, truth)
+        };
+        self.publish("SHOAL_CLOCK", &clock)?;
+        for e in &events {
+            self.publish("SHOAL_COLLISION", &messages::collision_msg(e)?)?;
+        }
+        if let Some(t) = truth {
+            self.publish("SHOAL_TRUTH", &messages::truth_msg(&t)?)?;
+        }
+        if utime >= self.goal_first_us && utime >= self.next_goal_us {
+            let mut g = self.goal.clone();
+            g.utime = utime;
+            self.publish("SHOAL_GOAL", &g)?;
+            self.next_goal_us = utime + 1_000_000;
+        }
+        Ok(())
+    }
+
+    /// One whole step at `utime` (the world has already been stepped to it).
+    fn step(&mut self, utime: i64) -> anyhow::Result<()> {
+        self.sim_phase(utime)?;
+        for d in &mut self.drivers {
+            d.node.step(utime, &mut self.out);
+            for (c, data) in self.out.drain() {
+                self.transport.publish(&c, &data)?;
+            }
+        }
+        for round in 0.. {
+            if round >= MAX_ROUNDS {
+                bail!("messages still flowing after {MAX_ROUNDS} rounds at t = {utime} µs");
+            }
+            self.inbox.clear();
+            self.transport.collect(&mut self.inbox)?;
+            if self.inbox.is_empty() {
+                break;
+            }
+            for (c, d) in &self.inbox {
+                self.log.write_event(utime, c, d)?;
+                self.recorder.observe(utime, c, d);
+                self.planner.offer(c, d);
+                if let Some(f) = &mut self.formation {
+                    f.offer(c, d);
+                }
+                for dr in &mut self.drivers {
+                    dr.offer(c, d);
+                }
+            }
+            self.planner.handle(&mut self.out);
+            self.publish_out()?;
+            if let Some(f) = &mut self.formation {
+                f.handle(&mut self.out);
+                self.publish_out()?;
+            }
+            for i in 0..self.drivers.len() {
+                if let Some(d) = self.drivers.get_mut(i) {
+                    d.handle(&mut self.out);
+                }
+                self.publish_out()?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn open_backends(s: &Scenario, world: &SharedWorld) -> anyhow::Result<Vec<DynBackend>> {
+    s.robots_by_id()
+        .iter()
+        .enumerate()
+        .map(|(index, r)| {
+            if r.backend.starts_with("sim:") {
+                Ok(boxed(SimRobot::new(world.clone(), index)?))
+            } else {
+                crate::backend::open(&r.backend).with_context(|| format!("robot {} backend {}", r.id, r.backend))
+            }
+        })
+        .collect()
+}
+
+/// Runs `scenario` and writes the log, summary and plot into `opts.out_dir`.
+pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> {
+    let seed = opts.seed.unwrap_or(scenario.seed);
+    setup::check(scenario)?;
+    std::fs::create_dir_all(&opts.out_dir)
+        .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
+    let log_path = opts.out_dir.join("run.lcmlog");
+    let world = sim_backend::shared(World::new(setup::sim_config(scenario, seed)).context("building the world")?);
+    let backends = open_backends(scenario, &world)?;
+    let mut drivers = Vec::new();
+    for (b, r) in backends.into_iter().zip(scenario.robots_by_id()) {
+        let driver = RobotDriver::new(b, setup::driver_config(scenario, r.id))
+            .with_context(|| format!("robot {} driver", r.id))?;
+        drivers.push(Routed::new(DriverNode::new(driver, TimeSource::External))?);
+    }
+    let planner = Routed::new(PlannerNode::new(setup::planner_config(scenario)).context("planner node")?)?;
+    let formation = match setup::formation_config(scenario) {
+        Some(f) => Some(Routed::new(FormationNode::new(f).context("formation node")?)?),
+        None => None,
+    };
+    let dt_us = setup::dt_us(scenario);
+    let truth_every = ((1e6 / scenario.run.truth_rate_hz / dt_us as f64).round() as u64).max(1);
+    let goal_first_us = (scenario.goal.at_s * 1e6).round() as i64;
+    let mut m = Mission {
+        transport: Transport::open(&opts.lcm_url)?,
+        log: LogWriter::create(&log_path)?,
+        recorder: Recorder::new(scenario),
+        world,
+        planner,
+        formation,
+        drivers,
+        out: Outbox::new(),
+        inbox: Vec::new(),
+        goal: Goal {
+            utime: 0,
+            position_in_world_m: [scenario.goal.position_m[0], scenario.goal.position_m[1], setup::mission_z_m(scenario)],
+            tolerance_m: scenario.goal.tolerance_m,
+        },
+        goal_first_us,
+        next_goal_us: goal_first_us,
+        truth_every,
+    };
+
+    let duration_us = (scenario.run.duration_s * 1e6).round() as i64;
+    let linger_us = (scenario.run.end_after_goal_s * 1e6).round() as i64;
+    let bar = progress_bar(opts.progress, duration_us);
+    let mut pacer = if opts.realtime { Some(sim_backend::Pacer::new(1.0)?) } else { None };
+    let started = Instant::now();
+    let mut utime = 0;
+    let mut result = m.step(utime);
+    let end_reason = loop {
+        if let Err(e) = result {
+            let _ = m.log.flush();
+            return Err(e.context(format!("run stopped at t = {:.2} s", utime as f64 * 1e-6)));
+        }
+        if opts.stop.load(Ordering::Relaxed) {
+            break "interrupted";
+        }
+        if m.recorder.complete_utime().is_some_and(|c| utime >= c + linger_us) {
+            break "mission complete";
+        }
+        if utime >= duration_us {
+            break "duration reached";
+        }
+        utime = {
+            let mut w = sim_backend::lock(&m.world)?;
+            w.step();
+            w.utime()
+        };
+        result = m.step(utime);
+        if let Some(p) = &mut pacer {
+            p.pace(utime);
+        }
+        if let Some(b) = &bar {
+            if utime % 100_000 == 0 {
+                b.set_position(u64::try_from(utime / 100_000).unwrap_or(0));
+            }
+        }
+    };
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    m.log.flush()?;
+    drop(m.log);
+    let mut summary = m.recorder.summary(seed, end_reason);
+    summary.timing = Some(Timing {
+        wall_s,
+        sim_over_wall: if wall_s > 0.0 { utime as f64 * 1e-6 / wall_s } else { f64::INFINITY },
+    });
+    let summary_path = opts.out_dir.join("summary.json");
+    write_json(&summary_path, &summary)?;
+    let (mut plot_svg, mut plot_png) = (None, None);
+    if opts.plot {
+        let svg = super::plot::render_svg(scenario, &m.recorder.plot_data(), &summary);
+        let svg_path = opts.out_dir.join("plot.svg");
+        std::fs::write(&svg_path, &svg).with_context(|| format!("writing {}", svg_path.display()))?;
+        plot_svg = Some(svg_path);
+        let png_path = opts.out_dir.join("plot.png");
+        match super::plot::rasterize(&svg, &png_path) {
+            Ok(()) => plot_png = Some(png_path),
+            Err(e) => tracing::warn!(error = %e, "plot.png not written"),
+        }
+    }
+    Ok(RunOutput {
+        summary,
+        dir: opts.out_dir.clone(),
+        log_path,
+        summary_path,
+        plot_svg,
+        plot_png,
+    })
+}
+
+/// Writes pretty JSON.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+fn progress_bar(enabled: bool, duration_us: i64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !enabled || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(u64::try_from(duration_us / 100_000).unwrap_or(0)),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} sim {pos:>5}/{len} x0.1 s [{bar:40}] {elapsed_precise} (ends early when the mission completes)") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    Some(bar)
+}
+
+/// Re-analyses a run's log with the recorder (same numbers as the run's summary, no timing).
+pub fn analyze_log(scenario: &Scenario, log: &Path, seed: u64, end_reason: &str) -> anyhow::Result<(Summary, super::analysis::PlotData)> {
+    let mut rec = Recorder::new(scenario);
+    let reader = bus::eventlog::LogReader::open(log)?;
+    for ev in reader {
+        let ev = ev?;
+        rec.observe(ev.utime, &ev.channel, &ev.data);
+    }
+    Ok((rec.summary(seed, end_reason), rec.plot_data()))
+}
+
+/// Fails if `url` would break the lockstep (kept separate for the CLI's early check).
+pub fn check_lcm_url(url: &str) -> anyhow::Result<()> {
+    Transport::open(url).map(|_| ())
+}
