@@ -215,3 +215,23 @@ fn corrupt_setpoint_bytes_are_counted_and_skipped() {
     assert_eq!(d.counters().setpoint_decode_errors, 3);
     assert!(d.setpoint().is_none());
 }
+
+#[test]
+fn future_stamped_setpoint_cannot_hold_off_the_failsafe() {
+    // A sender whose clock is far ahead (epoch vs sim time), before and after the first step.
+    for early in [true, false] {
+        let mut d = driver(300_000);
+        if !early {
+            run(&mut d, 0, 0, 10_000);
+        }
+        d.handle_setpoint(&far_setpoint(1_700_000_000_000_000))
+            .unwrap();
+        let ticks = run(&mut d, 10_000, 600_000, 10_000);
+        let first = ticks.iter().find(|(_, fs, _)| *fs).map(|t| t.0);
+        let rx = if early { 10_000 } else { 0 };
+        assert!(
+            first.is_some_and(|t| t - rx > 300_000 && t - rx <= 320_000),
+            "{first:?}"
+        );
+    }
+}

@@ -109,6 +109,8 @@ pub struct RobotDriver<B: Backend> {
     orientation: UnitQuaternion<f64>,
     setpoint: Option<ValidSetpoint>,
     last_setpoint_rx_utime: Option<i64>,
+    /// A setpoint arrived before the first step: its receive time is that step's time.
+    setpoint_rx_pending: bool,
     last_imu_rx_utime: Option<i64>,
     faults: FaultTimes,
     failsafe: bool,
@@ -141,6 +143,7 @@ impl<B: Backend> RobotDriver<B> {
             orientation: UnitQuaternion::identity(),
             setpoint: None,
             last_setpoint_rx_utime: None,
+            setpoint_rx_pending: false,
             last_imu_rx_utime: None,
             faults: FaultTimes::default(),
             failsafe: false,
@@ -203,19 +206,24 @@ impl<B: Backend> RobotDriver<B> {
         self.last_angle_rad
     }
 
-    /// Checks and (if valid) adopts a setpoint, received at the driver's current time.
+    /// Checks and (if valid) adopts a setpoint, received at the driver's current time (the
+    /// last time given to [`Self::step`]; before the first step, at that step's time). The
+    /// message's own `utime` orders setpoints but never extends their freshness, so a
+    /// sender with a skewed clock cannot hold off the failsafe.
     pub fn handle_setpoint(&mut self, msg: &Setpoint) -> std::result::Result<(), Rejection> {
-        let rx = self.now_utime.unwrap_or(msg.utime);
         match self.validator.validate(&convert::setpoint_request(msg)) {
             Ok(sp) => {
                 self.counters.setpoints_accepted += 1;
                 self.setpoint = Some(sp);
-                self.last_setpoint_rx_utime = Some(rx);
+                match self.now_utime {
+                    Some(now) => self.last_setpoint_rx_utime = Some(now),
+                    None => self.setpoint_rx_pending = true,
+                }
                 Ok(())
             }
             Err(r) => {
                 tracing::debug!(robot = self.config.robot_id, reason = %r, "setpoint rejected");
-                self.faults.bad_setpoint = Some(rx);
+                self.faults.bad_setpoint = Some(self.now_utime.unwrap_or(0));
                 Err(r)
             }
         }
@@ -256,6 +264,9 @@ impl<B: Backend> RobotDriver<B> {
             return Vec::new();
         }
         self.now_utime = Some(now_utime);
+        if std::mem::take(&mut self.setpoint_rx_pending) {
+            self.last_setpoint_rx_utime = Some(now_utime);
+        }
         if let Err(e) = self.backend.advance_to(now_utime) {
             self.counters.backend_errors += 1;
             self.faults.backend_error = Some(now_utime);
