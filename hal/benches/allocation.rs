@@ -42,7 +42,10 @@ fn bench(c: &mut Criterion) {
     let wrenches: Vec<Wrench> = (0..64)
         .map(|i| {
             let a = i as f64 * 0.3;
-            Wrench::new(Vector3::new(3.0 * a.cos(), 3.0 * a.sin(), 0.5), 0.2 * a.sin())
+            Wrench::new(
+                Vector3::new(3.0 * a.cos(), 3.0 * a.sin(), 0.5),
+                0.2 * a.sin(),
+            )
         })
         .collect();
     let mut alloc = Allocator::new(Geometry::default()).unwrap();
