@@ -9,6 +9,9 @@
 //! (exact discretisation `x' = a x + s sqrt(1 - a^2) n`, `a = exp(-dt/T)`), i.e. the
 //! small-scale eddies one robot feels; its stationary standard deviation and correlation
 //! time are configured.
+//!
+//! Both are evaluated at `update_rate_hz` (default 20 Hz) per robot and held between updates
+//! (see [`CurrentConfig::update_rate_hz`]); [`update_interval_steps`] gives the step count.
 
 use crate::error::{check_range, Result};
 use crate::rng::{stream, Subsystem, WORLD};
@@ -38,6 +41,10 @@ pub struct CurrentConfig {
     pub turbulence_vertical_ratio: f64,
     /// Correlation time of turbulence, s.
     pub turbulence_time_constant_s: f64,
+    /// How often the water velocity at each robot (field + turbulence) is re-evaluated, Hz
+    /// (rounded to whole steps); held in between. The field varies over metres and minutes and
+    /// the turbulence over seconds, so 20 Hz loses nothing and saves most of the cost.
+    pub update_rate_hz: f64,
 }
 
 impl Default for CurrentConfig {
@@ -51,6 +58,7 @@ impl Default for CurrentConfig {
             turbulence_std_m_s: 0.005,
             turbulence_vertical_ratio: 0.3,
             turbulence_time_constant_s: 2.0,
+            update_rate_hz: 20.0,
         }
     }
 }
@@ -92,6 +100,7 @@ impl CurrentConfig {
             0.0,
             10.0,
         )?;
+        check_range("current.update_rate_hz", self.update_rate_hz, 1e-3, 1e6)?;
         check_range(
             "current.turbulence_time_constant_s",
             self.turbulence_time_constant_s,
@@ -100,6 +109,11 @@ impl CurrentConfig {
         )?;
         Ok(())
     }
+}
+
+/// Steps between two water-velocity updates for a step of `dt_us`.
+pub fn update_interval_steps(cfg: &CurrentConfig, dt_us: i64) -> u64 {
+    (1e6 / cfg.update_rate_hz / dt_us as f64).round().max(1.0) as u64
 }
 
 /// One travelling mode of the stream function.
@@ -183,7 +197,7 @@ pub struct Turbulence {
 }
 
 impl Turbulence {
-    /// A process for `robot`, started from its stationary distribution.
+    /// A process for `robot` advanced every `dt_s`, started from its stationary distribution.
     pub fn new(cfg: &CurrentConfig, dt_s: f64, seed: u64, robot: u32) -> Self {
         let mut rng = stream(seed, robot, Subsystem::Turbulence);
         let a = (-dt_s / cfg.turbulence_time_constant_s).exp();
@@ -207,7 +221,7 @@ impl Turbulence {
         }
     }
 
-    /// Advances one step and returns the new turbulent velocity, m/s.
+    /// Advances one interval and returns the new turbulent velocity, m/s.
     #[inline]
     pub fn step(&mut self) -> Vector3<f64> {
         if self.scale_h > 0.0 {

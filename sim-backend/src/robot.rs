@@ -2,7 +2,7 @@
 
 use crate::actuators::Actuators;
 use crate::config::{RobotConfig, SimConfig};
-use crate::current::Turbulence;
+use crate::current::{update_interval_steps, Turbulence};
 use crate::dynamics::{wrap_angle_rad, RigidState};
 use crate::faults::FaultState;
 use crate::imu_model::ImuModel;
@@ -33,7 +33,8 @@ pub struct RobotSim {
     pub faults: FaultState,
     /// Acceleration over the last step, world frame, m/s^2 (what the IMU senses).
     pub accel_in_world_m_s2: Vector3<f64>,
-    /// Water velocity the robot felt during the last step (current + turbulence), m/s.
+    /// Water velocity the robot feels (current + turbulence), m/s; refreshed at the
+    /// current's update rate.
     pub water_velocity_in_world_m_s: Vector3<f64>,
     /// Command counters.
     pub commands: CommandCounters,
@@ -59,7 +60,12 @@ impl RobotSim {
             accel_in_world_m_s2: Vector3::zeros(),
             water_velocity_in_world_m_s: Vector3::zeros(),
             commands: CommandCounters::default(),
-            turbulence: Turbulence::new(&cfg.current, cfg.dt_s(), cfg.seed, index),
+            turbulence: Turbulence::new(
+                &cfg.current,
+                update_interval_steps(&cfg.current, cfg.dt_us) as f64 * cfg.dt_s(),
+                cfg.seed,
+                index,
+            ),
             imu: ImuModel::new(&cfg.imu, cfg.dt_us, cfg.seed, index, start_utime),
             sensor: ObstacleSensor::new(&cfg.sensing, cfg.dt_us, cfg.seed, index, start_utime),
             depth_rng: stream(cfg.seed, index, Subsystem::Depth),

@@ -11,7 +11,7 @@ use crate::collision::{
     CollisionEvent, CollisionKind, Contact, ContactKey,
 };
 use crate::config::SimConfig;
-use crate::current::CurrentField;
+use crate::current::{update_interval_steps, CurrentField};
 use crate::dynamics::{Dynamics, RigidState};
 use crate::error::{Error, Result};
 use crate::faults::{FaultKind, FaultSchedule};
@@ -54,6 +54,7 @@ pub struct World {
     utime: i64,
     step: u64,
     dt_s: f64,
+    water_interval_steps: u64,
     dynamics: Dynamics,
     actuator_model: ActuatorModel,
     field: CurrentField,
@@ -89,6 +90,7 @@ impl World {
             utime: 0,
             step: 0,
             dt_s,
+            water_interval_steps: update_interval_steps(&cfg.current, cfg.dt_us),
             obstacles,
             robots,
             contacts: Vec::new(),
@@ -196,16 +198,20 @@ impl World {
         let field = &self.field;
         let dynamics = &self.dynamics;
         let model = &self.actuator_model;
+        let refresh_water = self.step % self.water_interval_steps == 0;
         for r in &mut self.robots {
             r.actuators.step(model, &r.faults.producing());
             let wrench = r.actuators.wrench(model);
-            let p = &r.state.position_in_world_m;
-            let large = field.velocity_m_s(&Vector2::new(p.x, p.y), t_s);
-            let water = Vector3::new(large.x, large.y, 0.0) + r.turbulence.step();
+            if refresh_water {
+                let p = &r.state.position_in_world_m;
+                let large = field.velocity_m_s(&Vector2::new(p.x, p.y), t_s);
+                r.water_velocity_in_world_m_s =
+                    Vector3::new(large.x, large.y, 0.0) + r.turbulence.step();
+            }
+            let water = r.water_velocity_in_world_m_s;
             let next = dynamics.step_rk4(&r.state, &wrench, &water, dt);
             r.accel_in_world_m_s2 =
                 (next.velocity_in_world_m_s - r.state.velocity_in_world_m_s) / dt;
-            r.water_velocity_in_world_m_s = water;
             r.state = next;
         }
         self.utime += self.cfg.dt_us;
