@@ -351,9 +351,11 @@ fn histogram_report(transport: &str, size: usize, samples: usize, out: &mut Stri
     }
     let mut lat: Vec<Vec<Duration>> = vec![Vec::new(); ALL.len()];
     let mut lost = [0usize; ALL.len()];
-    for _ in 0..samples {
-        for (i, imp) in imps.iter().enumerate() {
-            match round_trip(&t, *imp, &data) {
+    // Rotate which implementation goes first each round so none always follows the same one.
+    let order = |round: usize| (0..imps.len()).map(move |j| (round + j) % imps.len());
+    for round in 0..samples {
+        for i in order(round) {
+            match round_trip(&t, imps[i], &data) {
                 Some(d) => lat[i].push(d),
                 None => lost[i] += 1,
             }
@@ -362,9 +364,9 @@ fn histogram_report(transport: &str, size: usize, samples: usize, out: &mut Stri
     let k = batch_len(transport, size);
     let rounds = (samples / k).clamp(20, 400);
     let mut thr: Vec<Vec<Duration>> = vec![Vec::new(); ALL.len()];
-    for _ in 0..rounds {
-        for (i, imp) in imps.iter().enumerate() {
-            match batch(&t, *imp, &data, k) {
+    for round in 0..rounds {
+        for i in order(round) {
+            match batch(&t, imps[i], &data, k) {
                 Some(d) => thr[i].push(d),
                 None => lost[i] += k,
             }

@@ -31,6 +31,9 @@
 //!   fingerprint vs corrupt body) are counted per subscription and per channel ([`Lcm::stats`]).
 //!   liblcm's own queue is unlimited by default so these are the only drops (besides the
 //!   kernel's, for udpm).
+//! - [`Lcm::subscribe_callback`] runs a closure in place on the dispatching thread with the
+//!   payload borrowed from liblcm (no copy, no queue); it may publish, subscribe and unsubscribe
+//!   but not dispatch ([`Lcm::handle_timeout`] returns [`Error::InCallback`] there).
 //! - `recv_utime` comes from an injected [`Clock`] (default [`SystemClock`]); it is metadata for
 //!   tools and never used by module logic.
 //!
