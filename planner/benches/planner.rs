@@ -11,7 +11,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode};
-use planner::astar::AStar;
+use planner::astar::{AStar, TieBreak};
 use planner::cost::Cost;
 use planner::dstar::DStarLite;
 use planner::graph::{Graph, NodeId};
@@ -156,11 +156,20 @@ fn nav_setup(map: &MovingAiMap) -> (Grid, NodeId, NodeId) {
     (g, s, t)
 }
 
+const NAV_KINDS: [&str; 3] = ["dstar", "astar", "astar_small_g"];
+
 fn run_nav(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32, timer: &mut Timer) -> NavStats {
-    let res = if kind == "dstar" {
-        nav::navigate(g, s, t, r, &mut DStarReplanner::default(), timer)
-    } else {
-        nav::navigate(g, s, t, r, &mut AStarReplanner::default(), timer)
+    let res = match kind {
+        "dstar" => nav::navigate(g, s, t, r, &mut DStarReplanner::default(), timer),
+        "astar" => nav::navigate(g, s, t, r, &mut AStarReplanner::default(), timer),
+        _ => nav::navigate(
+            g,
+            s,
+            t,
+            r,
+            &mut AStarReplanner::with_tie_break(TieBreak::SmallerG),
+            timer,
+        ),
     };
     res.expect("navigation")
 }
@@ -175,7 +184,7 @@ struct NavRow {
     radius: u32,
     replans: u64,
     steps: u64,
-    exp: [u64; 2],
+    exp: [u64; 3],
 }
 
 fn main() {
@@ -235,20 +244,24 @@ fn main() {
             };
             let ds = run_nav("dstar", &g, s, t, r, &mut tm);
             let asx = run_nav("astar", &g, s, t, r, &mut tm);
-            assert_eq!(ds.reached, asx.reached, "{name} r={r}");
+            let asg = run_nav("astar_small_g", &g, s, t, r, &mut tm);
+            assert!(
+                ds.reached && asx.reached && asg.reached,
+                "{name} r={r}: goal not reached"
+            );
             nav_rows.push(NavRow {
                 map: name,
                 radius: r,
                 replans: ds.replans,
                 steps: ds.steps,
-                exp: [ds.expansions, asx.expansions],
+                exp: [ds.expansions, asx.expansions, asg.expansions],
             });
             let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
             grp.sample_size(10)
                 .warm_up_time(Duration::from_millis(200))
                 .measurement_time(Duration::from_secs(2));
             grp.sampling_mode(SamplingMode::Flat);
-            for kind in ["dstar", "astar"] {
+            for kind in NAV_KINDS {
                 let id = format!("navigate/{name}/r{r}/{kind}");
                 grp.bench_function(BenchmarkId::from_parameter(kind), |b| {
                     b.iter_custom(|iters| {
@@ -298,30 +311,48 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
             t[2] / r.exp[2] as f64,
         );
     }
-    println!(
-        "\n### navigation in unknown terrain (freespace assumption; total replanning per run)\n"
-    );
-    println!("| map | sensor r | steps | replans | D* Lite time | A* time | time ratio A*/D* | D* exp | A* exp | exp ratio A*/D* | ns/exp D* | ns/exp A* |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("\n### navigation in unknown terrain (freespace assumption; replanning time and expansions per run)\n");
+    println!("A* = A* from scratch at every change, ties to larger g; A*sg = same with ties to smaller g (the order of D* Lite's keys).\n");
+    println!("| map | r | steps | replans | D* Lite | A* | A*sg | A*/D* time | A*/D* exp | A*sg/D* time | A*sg/D* exp | ns/exp D* | ns/exp A* |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut sums = [0.0f64; 3];
+    let mut exps = [0u64; 3];
     for r in navs {
-        let d = mean_ns(&format!("navigate/{}/r{}/dstar", r.map, r.radius));
-        let a = mean_ns(&format!("navigate/{}/r{}/astar", r.map, r.radius));
+        let t: Vec<f64> = NAV_KINDS
+            .iter()
+            .map(|k| mean_ns(&format!("navigate/{}/r{}/{k}", r.map, r.radius)))
+            .collect();
+        for i in 0..3 {
+            sums[i] += t[i];
+            exps[i] += r.exp[i];
+        }
         println!(
-            "| {} | {} | {} | {} | {:.2} ms | {:.2} ms | {:.1}x | {} | {} | {:.1}x | {:.0} | {:.0} |",
+            "| {} | {} | {} | {} | {:.2} ms / {} | {:.2} ms / {} | {:.2} ms / {} | {:.1}x | {:.1}x | {:.1}x | {:.1}x | {:.0} | {:.0} |",
             r.map,
             r.radius,
             r.steps,
             r.replans,
-            d / 1e6,
-            a / 1e6,
-            a / d,
+            t[0] / 1e6,
             r.exp[0],
+            t[1] / 1e6,
             r.exp[1],
+            t[2] / 1e6,
+            r.exp[2],
+            t[1] / t[0],
             r.exp[1] as f64 / r.exp[0] as f64,
-            d / r.exp[0] as f64,
-            a / r.exp[1] as f64,
+            t[2] / t[0],
+            r.exp[2] as f64 / r.exp[0] as f64,
+            t[0] / r.exp[0] as f64,
+            t[1] / r.exp[1] as f64,
         );
     }
+    println!(
+        "\nAll navigation runs together: A*/D* Lite time {:.1}x, expansions {:.1}x; A*sg/D* Lite time {:.1}x, expansions {:.1}x.",
+        sums[1] / sums[0],
+        exps[1] as f64 / exps[0] as f64,
+        sums[2] / sums[0],
+        exps[2] as f64 / exps[0] as f64
+    );
     println!(
         "\nD* Lite state: {} bytes per cell (g, rhs: u64; heap position: u32) + {} bytes per queued cell = at most {} bytes per cell.",
         DStarLite::STATE_BYTES_PER_NODE,

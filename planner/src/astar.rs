@@ -1,7 +1,10 @@
 //! A* from scratch on the same [`Graph`] and costs as D* Lite: the baseline and test oracle.
 //!
 //! Forward search from start to goal with a binary heap and lazy deletion; ties on `f`
-//! go to the larger `g` (the vertex nearer the goal), then to the smaller id. Buffers are
+//! go to the larger `g` (the vertex nearer the goal; [`TieBreak::LargerG`], the default),
+//! or to the smaller `g` ([`TieBreak::SmallerG`], the convention of D* Lite's keys, which
+//! expands every cell of an open region that lies on some optimal path), then to the
+//! smaller id. Buffers are
 //! kept between searches and reset lazily with a generation stamp, so a search costs time
 //! proportional to what it touches, not to the grid size.
 //!
@@ -23,9 +26,20 @@ use crate::cost::{add, Cost, INF};
 use crate::dstar::SearchPath;
 use crate::graph::{Graph, NodeId};
 
+/// How A* orders vertices with equal `f`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TieBreak {
+    /// Larger `g` first (deepest first): few expansions on open grids.
+    #[default]
+    LargerG,
+    /// Smaller `g` first, as D* Lite's second key component.
+    SmallerG,
+}
+
 /// Reusable A* search buffers.
 #[derive(Debug, Clone, Default)]
 pub struct AStar {
+    tie: TieBreak,
     g: Vec<Cost>,
     parent: Vec<NodeId>,
     /// Generation in which `g`/`parent` were last written; bit 31 marks "closed".
@@ -37,10 +51,27 @@ pub struct AStar {
 
 const CLOSED: u32 = 1 << 31;
 
+/// Second heap component for a `g` (the heap pops the largest); its own inverse.
+#[inline]
+fn tie_key(tie: TieBreak, g: Cost) -> Cost {
+    match tie {
+        TieBreak::LargerG => g,
+        TieBreak::SmallerG => INF - g,
+    }
+}
+
 impl AStar {
     /// Empty buffers; they grow to the graph size on first use.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A* with the given tie-breaking.
+    pub fn with_tie_break(tie: TieBreak) -> Self {
+        Self {
+            tie,
+            ..Self::default()
+        }
     }
 
     /// Vertices expanded by the last search.
@@ -87,11 +118,16 @@ impl AStar {
             return None;
         }
         let gen = self.generation;
+        let tie = self.tie;
         self.g[start as usize] = 0;
         self.stamp[start as usize] = gen;
-        self.open
-            .push((Reverse(graph.heuristic(start, goal)), 0, Reverse(start)));
-        while let Some((_, g_u, Reverse(u))) = self.open.pop() {
+        self.open.push((
+            Reverse(graph.heuristic(start, goal)),
+            tie_key(tie, 0),
+            Reverse(start),
+        ));
+        while let Some((_, key, Reverse(u))) = self.open.pop() {
+            let g_u = tie_key(tie, key); // the transform is its own inverse
             let ui = u as usize;
             if self.stamp[ui] & CLOSED != 0 || g_u != self.g[ui] {
                 continue;
@@ -114,7 +150,8 @@ impl AStar {
                     self.parent[vi] = u;
                     self.stamp[vi] = gen;
                     let f = add(cand, graph.heuristic(v, goal));
-                    self.open.push((Reverse(f), cand, Reverse(v)));
+                    let tk = tie_key(tie, cand);
+                    self.open.push((Reverse(f), tk, Reverse(v)));
                 }
             });
         }

@@ -64,6 +64,7 @@ pub struct DStarLite {
     last: NodeId,
     km: Cost,
     expansions_total: u64,
+    rekeys_total: u64,
     scratch: Vec<(NodeId, Cost)>,
 }
 
@@ -80,6 +81,7 @@ impl DStarLite {
             last: start,
             km: 0,
             expansions_total: 0,
+            rekeys_total: 0,
             scratch: Vec::with_capacity(16),
         };
         s.init_goal(graph);
@@ -158,6 +160,11 @@ impl DStarLite {
     /// Vertices expanded since this planner was created.
     pub fn expansions_total(&self) -> u64 {
         self.expansions_total
+    }
+
+    /// Queue entries re-keyed (popped with a stale key and re-inserted) since creation.
+    pub fn rekeys_total(&self) -> u64 {
+        self.rekeys_total
     }
 
     /// Number of vertices in the queue.
@@ -255,6 +262,7 @@ impl DStarLite {
             let k1_new = self.key1(graph, u);
             let [g_u, rhs_u] = self.g_rhs(u);
             if k1_old < k1_new {
+                self.rekeys_total += 1;
                 let gr = &self.gr;
                 self.heap.upsert(u, k1_new, &|x| min_gr(gr, x));
             } else if g_u > rhs_u {

@@ -27,6 +27,10 @@ pub mod node;
 pub mod polyline;
 pub mod world;
 
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
+
 /// Errors of the planner crate.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {

@@ -6,7 +6,7 @@
 //! The sensor sees every cell within Chebyshev distance `sensor_radius_cells` (>= 1, so the
 //! next cell of a path is always known before the robot enters it).
 
-use crate::astar::AStar;
+use crate::astar::{AStar, TieBreak};
 use crate::cost::INF;
 use crate::dstar::DStarLite;
 use crate::graph::NodeId;
@@ -41,6 +41,13 @@ pub struct DStarReplanner {
     dstar: Option<DStarLite>,
 }
 
+impl DStarReplanner {
+    /// The search state, after the first replan.
+    pub fn dstar(&self) -> Option<&DStarLite> {
+        self.dstar.as_ref()
+    }
+}
+
 impl Replanner for DStarReplanner {
     fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)> {
         let changes = known.take_changes();
@@ -70,6 +77,16 @@ pub struct AStarReplanner {
     astar: AStar,
     path: Vec<NodeId>,
     idx: usize,
+}
+
+impl AStarReplanner {
+    /// A* with the given tie-breaking.
+    pub fn with_tie_break(tie: TieBreak) -> Self {
+        Self {
+            astar: AStar::with_tie_break(tie),
+            ..Self::default()
+        }
+    }
 }
 
 impl Replanner for AStarReplanner {

@@ -359,9 +359,39 @@ impl PlannerNode {
         }
     }
 
+    /// `s` if free, else the nearest free cell at most `safety_margin_m` away (first in scan
+    /// order on ties), else `s`.
+    fn escape_cell(&self, s: crate::graph::NodeId) -> crate::graph::NodeId {
+        let grid = self.planner.grid();
+        if grid.is_free(s) {
+            return s;
+        }
+        let reach = (self.cfg.grid.safety_margin_m / grid.resolution_m()).ceil() as i64;
+        let (cx, cy) = grid.cell(s);
+        let (w, h) = (i64::from(grid.width()), i64::from(grid.height()));
+        let mut best: Option<(i64, crate::graph::NodeId)> = None;
+        for dy in -reach..=reach {
+            for dx in -reach..=reach {
+                let (x, y) = (i64::from(cx) + dx, i64::from(cy) + dy);
+                let d2 = dx * dx + dy * dy;
+                if x < 0 || y < 0 || x >= w || y >= h || d2 > reach * reach {
+                    continue;
+                }
+                let id = grid.index(x as u32, y as u32);
+                if grid.is_free(id) && best.is_none_or(|(bd, _)| d2 < bd) {
+                    best = Some((d2, id));
+                }
+            }
+        }
+        best.map_or(s, |(_, id)| id)
+    }
+
     fn replan(&mut self, now: i64, out: &mut Outbox) {
         let pos = self.leader_position();
         let start = pos.and_then(|p| self.planner.grid().cell_at(p[0], p[1]));
+        // A robot pushed into the safety margin (sensing noise, a drifting neighbour) plans
+        // from the nearest free cell within the margin instead of holding (START_BLOCKED).
+        let start = start.map(|s| self.escape_cell(s));
         self.planner.set_start(start);
         let plan = match self.planner.plan() {
             Ok(p) => p,

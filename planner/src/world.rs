@@ -28,7 +28,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{Grid, GridConfig};
-use crate::grid_planner::{GridPlanner, Plan};
+use crate::grid_planner::{GridPlanner, Plan, PlanStatus};
 use crate::inflation::Circle;
 use crate::{Error, Result};
 
@@ -119,7 +119,11 @@ impl World {
         let mut p = GridPlanner::new(grid);
         p.set_start(start);
         p.set_goal(goal);
-        let plan = p.plan()?;
+        let mut plan = p.plan()?;
+        if goal.is_none() {
+            // The goal lies outside the grid.
+            plan.status = PlanStatus::GoalBlocked;
+        }
         Ok((p, plan))
     }
 }

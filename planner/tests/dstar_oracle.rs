@@ -3,7 +3,7 @@
 
 mod common;
 
-use planner::astar::AStar;
+use planner::astar::{AStar, TieBreak};
 use planner::graph::NodeId;
 use planner::grid::{Grid, GridConfig};
 use planner::grid_planner::{GridPlanner, Plan, PlanStatus};
@@ -66,6 +66,10 @@ fn check(p: &GridPlanner, plan: &Plan, astar: &mut AStar) -> Result<(), TestCase
         PlanStatus::Ok => {
             let a = astar.search(g, start, goal).unwrap();
             prop_assert_eq!(plan.cost, a.cost, "D* Lite cost differs from A*");
+            let a2 = AStar::with_tie_break(TieBreak::SmallerG)
+                .search(g, start, goal)
+                .unwrap();
+            prop_assert_eq!(a2.cost, a.cost, "A* tie-breaks disagree");
             let len =
                 common::check_path(g, &plan.cells, start, goal).map_err(TestCaseError::fail)?;
             prop_assert!((len - plan.length_cells).abs() < 1e-12);
