@@ -15,7 +15,7 @@
 //! - Publishes `SHOAL_PATH` on every replan and every `path_repeat_s`, `SHOAL_OBSTACLES`
 //!   when the fused obstacle set changes, and `SHOAL_SETPOINT_<leader>` every
 //!   `setpoint_period_s` (POSITION towards the point `lookahead_m` ahead on the path,
-//!   heading along the path; HOLD without a path).
+//!   heading along the path; HOLD without a path; nothing before the first goal).
 //! - Time is the largest accepted message `utime`; nothing reads the wall clock.
 //! - Garbage (undecodable bytes, NaN or infinite values, negative or huge radii, channel/id
 //!   mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored.
@@ -485,7 +485,8 @@ impl PlannerNode {
 
     fn publish_setpoint(&mut self, now: i64, out: &mut Outbox) {
         self.next_setpoint_utime = now.saturating_add((self.cfg.setpoint_period_s * 1e6) as i64);
-        if !self.commands_leader() {
+        if !self.commands_leader() || self.goal.is_none() {
+            // No mission yet: leave the leader to whoever commands it.
             return;
         }
         let Some(pose) = self.poses.get(&self.leader_id).copied() else {
