@@ -69,11 +69,21 @@ fn problems(map: &MovingAiMap, seed: u64) -> Vec<(NodeId, NodeId)> {
         .collect()
 }
 
+/// Largest D* Lite allocation seen (bytes), for the bytes-per-cell report.
+static PEAK_BYTES: Mutex<usize> = Mutex::new(0);
+
+fn note_bytes(d: &DStarLite) {
+    if let Ok(mut p) = PEAK_BYTES.lock() {
+        *p = (*p).max(d.allocated_bytes());
+    }
+}
+
 fn dstar_solve(g: &Grid, ps: &[(NodeId, NodeId)]) -> (Cost, u64) {
     let (mut total, mut exp) = (0, 0);
     for &(s, t) in ps {
         let mut d = DStarLite::new(g, s, t);
         exp += d.compute_shortest_path(g);
+        note_bytes(&d);
         total += d.path(g).ok().flatten().map_or(0, |p| p.cost);
     }
     (total, exp)
@@ -160,7 +170,14 @@ const NAV_KINDS: [&str; 3] = ["dstar", "astar", "astar_small_g"];
 
 fn run_nav(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32, timer: &mut Timer) -> NavStats {
     let res = match kind {
-        "dstar" => nav::navigate(g, s, t, r, &mut DStarReplanner::default(), timer),
+        "dstar" => {
+            let mut rp = DStarReplanner::default();
+            let res = nav::navigate(g, s, t, r, &mut rp, timer);
+            if let Some(d) = rp.dstar() {
+                note_bytes(d);
+            }
+            res
+        }
         "astar" => nav::navigate(g, s, t, r, &mut AStarReplanner::default(), timer),
         _ => nav::navigate(
             g,
@@ -353,8 +370,15 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
         sums[2] / sums[0],
         exps[2] as f64 / exps[0] as f64
     );
+    let cells = f64::from(SIZE) * f64::from(SIZE);
+    let peak = PEAK_BYTES.lock().map(|p| *p).unwrap_or(0);
     println!(
-        "\nD* Lite state: {} bytes per cell (g, rhs: u64; heap position: u32) + {} bytes per queued cell = at most {} bytes per cell.",
+        "\nMeasured: largest D* Lite allocation {} bytes = {:.2} bytes per cell (arrays plus queue capacity).",
+        peak,
+        peak as f64 / cells
+    );
+    println!(
+        "D* Lite state: {} bytes per cell (g, rhs: u64; heap position: u32) + {} bytes per queued cell = at most {} bytes per cell.",
         DStarLite::STATE_BYTES_PER_NODE,
         planner::heap::KeyHeap::ENTRY_BYTES,
         DStarLite::MAX_BYTES_PER_NODE
