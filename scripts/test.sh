@@ -15,6 +15,9 @@ cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+echo "== cargo build (the shoal binary is used by the cross-crate tests)"
+cargo build --workspace --bins --locked
+
 echo "== cargo test"
 cargo test --workspace --locked --no-fail-fast
 

@@ -2,3 +2,4 @@
 
 pub mod netns;
 pub mod peers;
+pub mod shoal_bin;

@@ -5,6 +5,8 @@ use clap::{Parser, Subcommand};
 mod backend;
 mod cmd;
 mod mission;
+mod spyjar;
+mod types;
 
 #[derive(Parser)]
 #[command(name = "shoal", version, about = "Runtime and tools for teams of small spherical underwater robots")]
@@ -17,6 +19,14 @@ struct Cli {
 enum Command {
     /// Generate Rust code from LCM schemas.
     LcmGen(cmd::lcm_gen::Args),
+    /// Monitor LCM traffic in the terminal (or start lcm-spy with --gui).
+    Spy(cmd::spy::Args),
+    /// Print decoded messages on matching channels as JSON lines.
+    Echo(cmd::echo::Args),
+    /// Publish a message given as JSON.
+    Pub(cmd::publish::Args),
+    /// Inspect .lcmlog event logs.
+    Log(cmd::log::Args),
     /// Run a mission scenario (TOML) and write its log, summary and plot.
     Run(cmd::run::Args),
     /// Run one robot's driver node on a live bus.
@@ -40,6 +50,10 @@ fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::LcmGen(a) => cmd::lcm_gen::run(a),
+        Command::Spy(a) => cmd::spy::run(a),
+        Command::Echo(a) => cmd::echo::run(a),
+        Command::Pub(a) => cmd::publish::run(a),
+        Command::Log(a) => cmd::log::run(a),
         Command::Robot(a) => cmd::robot::run(a),
         Command::Formation(a) => cmd::formation::run(a),
         Command::Run(a) => cmd::run::run(a),

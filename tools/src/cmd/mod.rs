@@ -1,6 +1,10 @@
 pub mod lcm_gen;
-pub mod formation;
 pub mod robot;
+pub mod echo;
+pub mod log;
+pub mod publish;
+pub mod spy;
+pub mod formation;
 pub mod plan;
 pub mod planner;
 pub mod run;

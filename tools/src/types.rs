@@ -1,0 +1,52 @@
+//! Message types known to the bus tools: shoal's own schemas plus users' `--types DIR`s, decoded
+//! with the dynamic codec.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use lcm_types::dynamic::TypeRegistry;
+use serde_json::{json, Value};
+
+/// `--types DIR` (repeatable): more `.lcm` schemas, added to shoal's own.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct TypesArgs {
+    /// Directory of extra `.lcm` schemas (searched recursively); may be repeated.
+    #[arg(long = "types", value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+}
+
+impl TypesArgs {
+    /// shoal's registry plus every `--types` directory.
+    pub fn registry(&self) -> Result<TypeRegistry> {
+        let mut reg = TypeRegistry::shoal();
+        for d in &self.dirs {
+            reg.add_dir(d)
+                .with_context(|| format!("loading schemas from --types {}", d.display()))?;
+        }
+        Ok(reg)
+    }
+}
+
+/// The default LCM URL: `$LCM_DEFAULT_URL`, else liblcm's own default with `ttl=0`.
+pub const DEFAULT_LCM_URL: &str = "udpm://239.255.76.67:7667?ttl=0";
+
+/// `--lcm-url URL`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct UrlArgs {
+    /// LCM provider URL (udpm://, memq://, file://). A udpm URL without a ttl gets ttl=0.
+    #[arg(long, env = "LCM_DEFAULT_URL", default_value = DEFAULT_LCM_URL)]
+    pub lcm_url: String,
+}
+
+/// Decodes one packet into `(type name, JSON)`, or `(None, {"error": ..})` when it cannot.
+pub fn decode_packet(reg: &TypeRegistry, data: &[u8]) -> (Option<String>, Value) {
+    match reg.decode(data) {
+        Ok((ty, v)) => (Some(ty), v),
+        Err(e) => (None, json!({ "error": e.to_string(), "bytes": data.len() })),
+    }
+}
+
+/// One JSON line as printed by `shoal echo` and `shoal log dump`.
+pub fn event_json(utime: i64, channel: &str, ty: Option<&str>, message: Value) -> Value {
+    json!({ "utime": utime, "channel": channel, "type": ty, "message": message })
+}
