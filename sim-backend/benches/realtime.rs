@@ -111,28 +111,40 @@ fn rtf(mut f: impl FnMut(), min_wall: Duration) -> f64 {
     sim_s as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Best-of-rounds real-time factors: the machine is shared, so each configuration is measured
+/// in several short rounds, interleaved with the others, and the best round counts (the one
+/// least disturbed by other processes).
 fn summary(quick: bool) {
-    let wall = Duration::from_millis(if quick { 100 } else { 3000 });
+    let (rounds, wall) = if quick {
+        (1, Duration::from_millis(50))
+    } else {
+        (8, Duration::from_millis(500))
+    };
     let dynamics = Dynamics::new(&SurParams::default());
     let mut s = RigidState::default();
-    let base = rtf(|| bare_second(&dynamics, &mut s), wall);
-    let mut out = Vec::new();
-    for n in [3usize, 50] {
-        let mut w = world(n);
-        let mut d = Driver(ChaCha8Rng::seed_from_u64(1));
-        let f = rtf(|| sim_second(&mut w, &mut d), wall);
-        out.push((n, f));
+    let mut worlds: Vec<(usize, World, Driver)> = [3usize, 50]
+        .iter()
+        .map(|&n| (n, world(n), Driver(ChaCha8Rng::seed_from_u64(1))))
+        .collect();
+    let mut base: f64 = 0.0;
+    let mut best = vec![0.0f64; worlds.len()];
+    for _ in 0..rounds {
+        base = base.max(rtf(|| bare_second(&dynamics, &mut s), wall));
+        for (slot, (_, w, d)) in best.iter_mut().zip(worlds.iter_mut()) {
+            *slot = slot.max(rtf(|| sim_second(w, d), wall));
+        }
     }
-    println!("\nsim-backend real-time factor (sim time / wall time, one core):");
+    println!(
+        "\nsim-backend real-time factor (sim time / wall time, one core, best of {rounds} rounds):"
+    );
     if cfg!(debug_assertions) || quick {
         println!("  (smoke run: debug build or test mode, not a measurement; use `cargo bench`)");
     }
     println!("  baseline bare RK4 dynamics, 1 robot: {base:>12.0} x");
-    for (n, f) in out {
-        let per_robot_base = base / n as f64;
+    for ((n, _, _), f) in worlds.iter().zip(best) {
         println!(
             "  world, {n:>2} robots, sensing on:        {f:>12.0} x   ({:.3} of baseline/{n}, {:.4} of baseline)",
-            f / per_robot_base,
+            f / (base / *n as f64),
             f / base
         );
     }

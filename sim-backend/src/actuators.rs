@@ -8,10 +8,9 @@
 //! leader fault: jets blocked, commands accepted) is invisible to feedback, while a single
 //! dead motor is visible.
 
-use crate::dynamics::{lag_alpha, Wrench};
+use crate::dynamics::{lag_alpha, small_sin_cos, Wrench};
 use crate::geometry::GeometryConfig;
 use crate::params::SurParams;
-use hal::allocation::thrust_axis;
 use hal::{ThrusterMeasurement, NUM_SERVOS, NUM_THRUSTERS};
 use nalgebra::Vector3;
 
@@ -29,7 +28,55 @@ pub struct Actuators {
     /// Servo angles reached, rad.
     pub servo_rad: [f64; NUM_SERVOS],
     axes: [Vector3<f64>; NUM_THRUSTERS],
-    axes_for: [f64; NUM_SERVOS],
+    trig: [ServoTrig; NUM_SERVOS],
+}
+
+/// Sine and cosine of a servo angle, tracked incrementally.
+///
+/// A servo moves at most `servo_max_rate * dt` (0.06 rad) per step, so the new sine and
+/// cosine follow from the old ones by angle addition with a short Taylor series
+/// ([`small_sin_cos`]) instead of a `sin_cos` call. Every [`EXACT_EVERY`] updates (and for
+/// any larger jump) they are recomputed exactly, so rounding cannot accumulate.
+#[derive(Debug, Clone, Copy)]
+struct ServoTrig {
+    angle: f64,
+    sin: f64,
+    cos: f64,
+    since_exact: u32,
+}
+
+const EXACT_EVERY: u32 = 64;
+
+impl ServoTrig {
+    fn exact(angle: f64) -> Self {
+        let (sin, cos) = angle.sin_cos();
+        Self {
+            angle,
+            sin,
+            cos,
+            since_exact: 0,
+        }
+    }
+
+    /// Moves to `angle`; returns true if it changed.
+    #[inline]
+    fn update(&mut self, angle: f64) -> bool {
+        if angle.to_bits() == self.angle.to_bits() {
+            return false;
+        }
+        let delta = angle - self.angle;
+        if self.since_exact >= EXACT_EVERY || delta.abs() > 0.1 {
+            *self = Self::exact(angle);
+        } else {
+            let (sd, cd) = small_sin_cos(delta);
+            let (s, c) = (self.sin, self.cos);
+            self.sin = s * cd + c * sd;
+            self.cos = c * cd - s * sd;
+            self.angle = angle;
+            self.since_exact += 1;
+        }
+        true
+    }
 }
 
 /// Constants for stepping actuators, derived once from params, geometry and dt.
@@ -120,7 +167,7 @@ impl Default for Actuators {
             believed_thrust_n: [0.0; NUM_THRUSTERS],
             servo_rad: [0.0; NUM_SERVOS],
             axes: [Vector3::x(); NUM_THRUSTERS],
-            axes_for: [0.0; NUM_SERVOS],
+            trig: [ServoTrig::exact(0.0); NUM_SERVOS],
         }
     }
 }
@@ -148,14 +195,13 @@ impl Actuators {
         let mut force = Vector3::zeros();
         let mut torque_z = 0.0;
         for k in 0..NUM_THRUSTERS {
-            let (az, el) = (self.servo_rad[2 * k], self.servo_rad[2 * k + 1]);
-            // Recompute the axis only when the servos moved (bitwise compare, deterministic).
-            if az.to_bits() != self.axes_for[2 * k].to_bits()
-                || el.to_bits() != self.axes_for[2 * k + 1].to_bits()
-            {
-                self.axes[k] = thrust_axis(az, el);
-                self.axes_for[2 * k] = az;
-                self.axes_for[2 * k + 1] = el;
+            // Recompute the axis only when the servos moved (bitwise compare, deterministic);
+            // same convention as `hal::allocation::thrust_axis`.
+            let moved_az = self.trig[2 * k].update(self.servo_rad[2 * k]);
+            let moved_el = self.trig[2 * k + 1].update(self.servo_rad[2 * k + 1]);
+            if moved_az || moved_el {
+                let (a, e) = (self.trig[2 * k], self.trig[2 * k + 1]);
+                self.axes[k] = Vector3::new(e.cos * a.cos, e.cos * a.sin, e.sin);
             }
             let f = self.axes[k] * self.thrust_n[k];
             let p = &m.mount_position_m[k];
@@ -194,6 +240,35 @@ mod tests {
         assert!((w.torque_z_n_m - 0.25).abs() < 1e-9);
         let (_, torque) = Geometry::default().forward(&out.thrust_n, &out.angle_rad);
         assert!((torque.z - w.torque_z_n_m).abs() < 1e-12);
+    }
+
+    #[test]
+    fn incremental_axes_track_hal_thrust_axis() {
+        let m = model(0.01);
+        let mut a = Actuators::default();
+        let mut rng_state = 12345u64;
+        let mut next = || {
+            rng_state = rng_state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng_state >> 11) as f64 / (1u64 << 53) as f64 * 3.0 - 1.5
+        };
+        a.thrust_n = [1.0; 4];
+        for step in 0..20_000 {
+            if step % 37 == 0 {
+                a.servo_command_rad = std::array::from_fn(|_| next());
+            }
+            a.step(&m, &[true; 4]);
+            a.wrench(&m);
+            for k in 0..4 {
+                let exact =
+                    hal::allocation::thrust_axis(a.servo_rad[2 * k], a.servo_rad[2 * k + 1]);
+                assert!(
+                    (a.axes[k] - exact).norm() < 1e-14,
+                    "step {step} thruster {k}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -107,6 +107,25 @@ impl Dynamics {
         water_velocity_in_world_m_s: &Vector3<f64>,
     ) -> Vector3<f64> {
         let (s, c) = heading_rad.sin_cos();
+        self.acceleration_sc(
+            velocity_in_world_m_s,
+            s,
+            c,
+            wrench,
+            water_velocity_in_world_m_s,
+        )
+    }
+
+    /// [`Self::acceleration`] with the heading given as its sine and cosine.
+    #[inline]
+    fn acceleration_sc(
+        &self,
+        velocity_in_world_m_s: &Vector3<f64>,
+        s: f64,
+        c: f64,
+        wrench: &Wrench,
+        water_velocity_in_world_m_s: &Vector3<f64>,
+    ) -> Vector3<f64> {
         let f = &wrench.force_in_body_n;
         let thrust = Vector3::new(c * f.x - s * f.y, s * f.x + c * f.y, f.z);
         let u = velocity_in_world_m_s - water_velocity_in_world_m_s;
@@ -121,23 +140,36 @@ impl Dynamics {
         (torque_z_n_m - (self.yaw_quad_drag * r.abs() + self.yaw_lin_drag) * r) * self.inv_inertia
     }
 
+    /// Derivative at the step's start state offset by `d * h` (`d` = None: no offset).
+    /// `(s0, c0)` are the sine and cosine of the start heading; the offset heading's are
+    /// found by angle addition, so a step needs one `sin_cos` instead of four.
     #[inline]
-    fn deriv(&self, s: &RigidState, w: &Wrench, water: &Vector3<f64>) -> Deriv {
+    fn deriv(
+        &self,
+        start: &RigidState,
+        s0: f64,
+        c0: f64,
+        offset: Option<(&Deriv, f64)>,
+        w: &Wrench,
+        water: &Vector3<f64>,
+    ) -> Deriv {
+        let (velocity, yaw_rate, s, c) = match offset {
+            None => (start.velocity_in_world_m_s, start.yaw_rate_rad_s, s0, c0),
+            Some((d, h)) => {
+                let (sd, cd) = small_sin_cos(d.yaw_rate * h);
+                (
+                    start.velocity_in_world_m_s + d.accel * h,
+                    start.yaw_rate_rad_s + d.yaw_accel * h,
+                    s0 * cd + c0 * sd,
+                    c0 * cd - s0 * sd,
+                )
+            }
+        };
         Deriv {
-            velocity: s.velocity_in_world_m_s,
-            accel: self.acceleration(&s.velocity_in_world_m_s, s.heading_rad, w, water),
-            yaw_rate: s.yaw_rate_rad_s,
-            yaw_accel: self.yaw_acceleration(s.yaw_rate_rad_s, w.torque_z_n_m),
-        }
-    }
-
-    #[inline]
-    fn offset(s: &RigidState, d: &Deriv, h: f64) -> RigidState {
-        RigidState {
-            position_in_world_m: s.position_in_world_m + d.velocity * h,
-            velocity_in_world_m_s: s.velocity_in_world_m_s + d.accel * h,
-            heading_rad: s.heading_rad + d.yaw_rate * h,
-            yaw_rate_rad_s: s.yaw_rate_rad_s + d.yaw_accel * h,
+            velocity,
+            accel: self.acceleration_sc(&velocity, s, c, w, water),
+            yaw_rate,
+            yaw_accel: self.yaw_acceleration(yaw_rate, w.torque_z_n_m),
         }
     }
 
@@ -163,10 +195,11 @@ impl Dynamics {
         dt_s: f64,
     ) -> RigidState {
         let w = water_velocity_in_world_m_s;
-        let k1 = self.deriv(state, wrench, w);
-        let k2 = self.deriv(&Self::offset(state, &k1, 0.5 * dt_s), wrench, w);
-        let k3 = self.deriv(&Self::offset(state, &k2, 0.5 * dt_s), wrench, w);
-        let k4 = self.deriv(&Self::offset(state, &k3, dt_s), wrench, w);
+        let (s0, c0) = state.heading_rad.sin_cos();
+        let k1 = self.deriv(state, s0, c0, None, wrench, w);
+        let k2 = self.deriv(state, s0, c0, Some((&k1, 0.5 * dt_s)), wrench, w);
+        let k3 = self.deriv(state, s0, c0, Some((&k2, 0.5 * dt_s)), wrench, w);
+        let k4 = self.deriv(state, s0, c0, Some((&k3, dt_s)), wrench, w);
         let h6 = dt_s / 6.0;
         let heading = state.heading_rad
             + h6 * (k1.yaw_rate + 2.0 * k2.yaw_rate + 2.0 * k3.yaw_rate + k4.yaw_rate);
@@ -180,6 +213,19 @@ impl Dynamics {
                 + h6 * (k1.yaw_accel + 2.0 * k2.yaw_accel + 2.0 * k3.yaw_accel + k4.yaw_accel),
         }
     }
+}
+
+/// `(sin x, cos x)`: Taylor series (to x^9 / x^8, error below 3e-17) for |x| <= 0.1, the
+/// usual `sin_cos` beyond. Per-step heading changes are almost always that small.
+#[inline]
+pub fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() > 0.1 {
+        return x.sin_cos();
+    }
+    let x2 = x * x;
+    let s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+    let c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0)));
+    (s, c)
 }
 
 /// Wraps an angle to (-pi, pi].
@@ -263,6 +309,66 @@ mod tests {
                     < 1e-9
             );
         }
+    }
+
+    #[test]
+    fn small_sin_cos_matches_libm() {
+        for i in -2000..=2000 {
+            let x = i as f64 * 1e-4 * 1.37;
+            let (s, c) = small_sin_cos(x);
+            assert!((s - x.sin()).abs() < 1e-16, "{x}");
+            assert!((c - x.cos()).abs() < 2e-16, "{x}");
+        }
+        assert_eq!(small_sin_cos(0.5), 0.5f64.sin_cos());
+    }
+
+    #[test]
+    fn rk4_matches_a_reference_with_exact_rotation() {
+        // Turning while pushed: the angle-addition stages agree with per-stage sin_cos.
+        let d = Dynamics::new(&SurParams::default());
+        let w = Wrench {
+            force_in_body_n: Vector3::new(3.0, 1.0, -0.5),
+            torque_z_n_m: 0.6,
+        };
+        let water = Vector3::new(0.02, -0.01, 0.0);
+        let f = |s: &RigidState| {
+            (
+                s.velocity_in_world_m_s,
+                d.acceleration(&s.velocity_in_world_m_s, s.heading_rad, &w, &water),
+                s.yaw_rate_rad_s,
+                d.yaw_acceleration(s.yaw_rate_rad_s, w.torque_z_n_m),
+            )
+        };
+        let add = |s: &RigidState, k: &(Vector3<f64>, Vector3<f64>, f64, f64), h: f64| RigidState {
+            position_in_world_m: s.position_in_world_m + k.0 * h,
+            velocity_in_world_m_s: s.velocity_in_world_m_s + k.1 * h,
+            heading_rad: s.heading_rad + k.2 * h,
+            yaw_rate_rad_s: s.yaw_rate_rad_s + k.3 * h,
+        };
+        let mut a = RigidState::default();
+        let mut b = RigidState::default();
+        let h = 0.01;
+        for _ in 0..3000 {
+            a = d.step_rk4(&a, &w, &water, h);
+            let k1 = f(&b);
+            let k2 = f(&add(&b, &k1, h / 2.0));
+            let k3 = f(&add(&b, &k2, h / 2.0));
+            let k4 = f(&add(&b, &k3, h));
+            b = RigidState {
+                position_in_world_m: b.position_in_world_m
+                    + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (h / 6.0),
+                velocity_in_world_m_s: b.velocity_in_world_m_s
+                    + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (h / 6.0),
+                heading_rad: wrap_angle_rad(
+                    b.heading_rad + (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2) * (h / 6.0),
+                ),
+                yaw_rate_rad_s: b.yaw_rate_rad_s
+                    + (k1.3 + 2.0 * k2.3 + 2.0 * k3.3 + k4.3) * (h / 6.0),
+            };
+        }
+        assert!(a.yaw_rate_rad_s > 3.0, "it spins: {}", a.yaw_rate_rad_s);
+        assert!((a.position_in_world_m - b.position_in_world_m).norm() < 1e-9);
+        assert!((a.velocity_in_world_m_s - b.velocity_in_world_m_s).norm() < 1e-12);
     }
 
     #[test]
