@@ -13,7 +13,10 @@ use super::scenario::{Scenario, WorldKind};
 use super::summary::Summary;
 
 const COLORS: [&str; 8] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2"];
-const MAX_PX: f64 = 900.0;
+const MAX_W_PX: f64 = 1100.0;
+const MAX_H_PX: f64 = 800.0;
+/// White outline behind labels.
+const HALO: &str = r##"paint-order="stroke" stroke="#ffffff" stroke-width="3" stroke-linejoin="round""##;
 const LEGEND_W: f64 = 330.0;
 
 /// World to pixel mapping.
@@ -49,24 +52,40 @@ fn polyline(v: &View, pts: impl Iterator<Item = (f64, f64)>) -> String {
 }
 
 fn extent(s: &Scenario, d: &PlotData) -> ([f64; 2], [f64; 2]) {
-    let (mut lo, mut hi) = (s.world.min_m, s.world.max_m);
-    let mut grow = |x: f64, y: f64| {
-        lo = [lo[0].min(x), lo[1].min(y)];
-        hi = [hi[0].max(x), hi[1].max(y)];
+    let inflation = s.inflation_m();
+    let g = s.goal.position_m;
+    let (mut lo, mut hi) = (g, g);
+    let mut grow = |x: f64, y: f64, r: f64| {
+        lo = [lo[0].min(x - r), lo[1].min(y - r)];
+        hi = [hi[0].max(x + r), hi[1].max(y + r)];
     };
     for t in d.trajectories.values() {
         for &(_, x, y) in t {
-            grow(x, y);
+            grow(x, y, s.robot.radius_m);
         }
     }
-    let m = 0.03 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    ([lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m])
+    for r in &s.robots {
+        grow(r.start_m[0], r.start_m[1], s.robot.radius_m);
+    }
+    for o in &s.obstacles {
+        grow(o.position_m[0], o.position_m[1], o.radius_m + inflation);
+    }
+    let m = (0.06 * (hi[0] - lo[0]).max(hi[1] - lo[1])).max(0.1);
+    let (mut lo, mut hi) = ([lo[0] - m, lo[1] - m], [hi[0] + m, hi[1] + m]);
+    // A tank is drawn whole; open water is cropped to what happened.
+    if s.world.kind == WorldKind::Tank {
+        let w = &s.world;
+        let wm = 0.04 * (w.max_m[0] - w.min_m[0]).max(w.max_m[1] - w.min_m[1]);
+        lo = [lo[0].min(w.min_m[0] - wm), lo[1].min(w.min_m[1] - wm)];
+        hi = [hi[0].max(w.max_m[0] + wm), hi[1].max(w.max_m[1] + wm)];
+    }
+    (lo, hi)
 }
 
 /// The plot as SVG text.
 pub fn render_svg(s: &Scenario, d: &PlotData, summary: &Summary) -> String {
     let (lo, hi) = extent(s, d);
-    let scale = MAX_PX / (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let scale = (MAX_W_PX / (hi[0] - lo[0])).min(MAX_H_PX / (hi[1] - lo[1]));
     let pad = 40.0;
     let v = View { min: lo, scale, height_px: (hi[1] - lo[1]) * scale, pad };
     let w_px = (hi[0] - lo[0]) * scale + 2.0 * pad + LEGEND_W;
@@ -80,8 +99,15 @@ pub fn render_svg(s: &Scenario, d: &PlotData, summary: &Summary) -> String {
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w_px:.0}" height="{h_px:.0}" viewBox="0 0 {w_px:.0} {h_px:.0}" font-family="DejaVu Sans, sans-serif">"#
     );
     let _ = writeln!(o, r##"<rect x="0" y="0" width="{w_px:.0}" height="{h_px:.0}" fill="#ffffff"/>"##);
-    // Water / tank.
-    let (x0, y1, x1, y0) = (v.x(s.world.min_m[0]), v.y(s.world.min_m[1]), v.x(s.world.max_m[0]), v.y(s.world.max_m[1]));
+    // Water / tank (open water clipped to the view).
+    let (wmin, wmax) = match s.world.kind {
+        WorldKind::Tank => (s.world.min_m, s.world.max_m),
+        WorldKind::OpenWater => (
+            [s.world.min_m[0].max(lo[0]), s.world.min_m[1].max(lo[1])],
+            [s.world.max_m[0].min(hi[0]), s.world.max_m[1].min(hi[1])],
+        ),
+    };
+    let (x0, y1, x1, y0) = (v.x(wmin[0]), v.y(wmin[1]), v.x(wmax[0]), v.y(wmax[1]));
     match s.world.kind {
         WorldKind::Tank => {
             let _ = writeln!(o, r##"<rect x="{x0:.1}" y="{y0:.1}" width="{:.1}" height="{:.1}" fill="#eaf4fb" stroke="#333" stroke-width="4"/>"##, x1 - x0, y1 - y0);
@@ -109,7 +135,7 @@ pub fn render_svg(s: &Scenario, d: &PlotData, summary: &Summary) -> String {
         let fill = if ob.appear_at_s > 0.0 { "#c98f6f" } else { "#7f6a5a" };
         let _ = writeln!(o, r##"<circle cx="{cx:.1}" cy="{cy:.1}" r="{:.1}" fill="{fill}" stroke="#4a3a30" stroke-width="1"/>"##, v.len(ob.radius_m));
         let label = if ob.appear_at_s > 0.0 { format!("{} (t={:.0}s)", ob.id, ob.appear_at_s) } else { ob.id.to_string() };
-        let _ = writeln!(o, r##"<text x="{cx:.1}" y="{:.1}" font-size="10" fill="#4a3a30" text-anchor="middle">{}</text>"##, cy - v.len(ob.radius_m) - 3.0, esc(&label));
+        let _ = writeln!(o, r##"<text x="{cx:.1}" y="{:.1}" font-size="10" fill="#4a3a30" text-anchor="middle" {HALO}>{}</text>"##, cy - v.len(ob.radius_m) - 3.0, esc(&label));
     }
     // Planned paths: every plan faint, the last plan of each robot (and the VL) stronger.
     let ok: Vec<_> = d.plans.iter().filter(|p| p.status == PathMsg::OK && p.waypoints_m.len() >= 2).collect();
@@ -140,7 +166,7 @@ pub fn render_svg(s: &Scenario, d: &PlotData, summary: &Summary) -> String {
             let _ = writeln!(o, r##"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="{c}" fill-opacity="0.12" stroke="{c}" stroke-width="1"/>"##, v.x(*x), v.y(*y), v.len(r_robot));
         }
         if let Some((_, x, y)) = snap.robots.first() {
-            let _ = writeln!(o, r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#333">{:.0}s {}</text>"##, v.x(*x) + v.len(r_robot) + 2.0, v.y(*y) - 2.0, snap.t_s, mode_name(snap.mode));
+            let _ = writeln!(o, r##"<text x="{:.1}" y="{:.1}" font-size="10" fill="#333" {HALO}>{:.0} s</text>"##, v.x(*x) - 8.0, v.y(*y) - v.len(r_robot) - 4.0, snap.t_s);
         }
     }
     // Trajectories.
@@ -161,11 +187,11 @@ pub fn render_svg(s: &Scenario, d: &PlotData, summary: &Summary) -> String {
     // Mode switches, faults, collisions.
     for m in &d.mode_marks {
         let (x, y) = (v.x(m.position_m[0]), v.y(m.position_m[1]));
-        let _ = writeln!(o, r##"<path d="M {x:.1} {:.1} L {:.1} {y:.1} L {x:.1} {:.1} L {:.1} {y:.1} Z" fill="#ff8c00" stroke="#000" stroke-width="0.8"/><text x="{:.1}" y="{:.1}" font-size="11" fill="#a85a00">{} {:.1}s</text>"##, y - 8.0, x + 8.0, y + 8.0, x - 8.0, x + 10.0, y + 4.0, esc(&m.label), m.t_s);
+        let _ = writeln!(o, r##"<path d="M {x:.1} {:.1} L {:.1} {y:.1} L {x:.1} {:.1} L {:.1} {y:.1} Z" fill="#ff8c00" stroke="#000" stroke-width="0.8"/><text x="{:.1}" y="{:.1}" font-size="11" fill="#a85a00" {HALO}>{} {:.1} s</text>"##, y - 8.0, x + 8.0, y + 8.0, x - 8.0, x - 20.0, y - 14.0, esc(&m.label), m.t_s);
     }
     for (k, f) in d.fault_marks.iter().enumerate() {
         let (x, y) = (v.x(f.position_m[0]), v.y(f.position_m[1]));
-        let _ = writeln!(o, r##"<path d="M {:.1} {:.1} L {:.1} {:.1} M {:.1} {:.1} L {:.1} {:.1}" stroke="#e00000" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="11" fill="#c00000">{} {:.1}s</text>"##, x - 7.0, y - 7.0, x + 7.0, y + 7.0, x - 7.0, y + 7.0, x + 7.0, y - 7.0, x + 10.0, y + 16.0 + 13.0 * k as f64, esc(&f.label), f.t_s);
+        let _ = writeln!(o, r##"<path d="M {:.1} {:.1} L {:.1} {:.1} M {:.1} {:.1} L {:.1} {:.1}" stroke="#e00000" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="11" fill="#c00000" {HALO}>{} {:.1} s</text>"##, x - 7.0, y - 7.0, x + 7.0, y + 7.0, x - 7.0, y + 7.0, x + 7.0, y - 7.0, x + 4.0, y + 22.0 + 14.0 * k as f64, esc(&f.label), f.t_s);
     }
     for c in &d.collision_marks {
         let _ = writeln!(o, r##"<circle cx="{:.1}" cy="{:.1}" r="6" fill="none" stroke="#ff0000" stroke-width="2.5"/>"##, v.x(c.position_m[0]), v.y(c.position_m[1]));

@@ -157,6 +157,13 @@ pub struct RobotModel {
     /// Driver failsafe: thrusters off after this long without a setpoint, s.
     #[serde(default = "d_setpoint_timeout")]
     pub setpoint_timeout_s: f64,
+    /// Overrides hal's horizontal position gain (1/s); with POSITION setpoints that move, the
+    /// steady lag behind the target is speed / gain.
+    #[serde(default)]
+    pub position_gain_1_s: Option<f64>,
+    /// Overrides hal's velocity gain (1/s).
+    #[serde(default)]
+    pub velocity_gain_1_s: Option<f64>,
 }
 
 impl Default for RobotModel {
@@ -164,6 +171,8 @@ impl Default for RobotModel {
         Self {
             radius_m: d_radius(),
             setpoint_timeout_s: d_setpoint_timeout(),
+            position_gain_1_s: None,
+            velocity_gain_1_s: None,
         }
     }
 }
@@ -456,6 +465,12 @@ impl Scenario {
             bail!("robot.radius_m: {} m is not a small robot (at most 5 m)", m.radius_m);
         }
         positive("robot.setpoint_timeout_s", m.setpoint_timeout_s)?;
+        if let Some(g) = m.position_gain_1_s {
+            positive("robot.position_gain_1_s", g)?;
+        }
+        if let Some(g) = m.velocity_gain_1_s {
+            positive("robot.velocity_gain_1_s", g)?;
+        }
         if w.water_depth_m < 2.0 * m.radius_m {
             bail!(
                 "world.water_depth_m: {} m is shallower than a robot ({} m)",

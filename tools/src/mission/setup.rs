@@ -99,6 +99,12 @@ pub fn driver_config(s: &Scenario, id: i32) -> DriverConfig {
     c.geometry.mount_radius_m = s.robot.radius_m;
     c.control.mass_kg = p.mass_kg * (1.0 + p.added_mass_coefficient);
     c.control.yaw_inertia_kg_m2 = p.yaw_inertia_kg_m2 + p.yaw_added_inertia_kg_m2;
+    if let Some(g) = s.robot.position_gain_1_s {
+        c.control.position_gain_1_s = g;
+    }
+    if let Some(g) = s.robot.velocity_gain_1_s {
+        c.control.velocity_gain_1_s = g;
+    }
     c
 }
 
