@@ -62,3 +62,35 @@ fn error_type_exposes_location() {
         "{e}"
     );
 }
+
+#[test]
+fn references_to_packages_neither_emitted_nor_extern_are_errors() {
+    let ts = TypeSet::from_sources(&[
+        ("a.lcm", "package a; struct x_t { int8_t v; }"),
+        ("b.lcm", "package b;\nstruct y_t {\n  a.x_t x;\n}"),
+    ])
+    .unwrap();
+    let only_b = EmitOptions {
+        packages: Some(vec!["b".into()]),
+        ..EmitOptions::default()
+    };
+    assert_eq!(
+        emit_rust(&ts, &only_b).unwrap_err().to_string(),
+        "b.lcm:3:3: error: type `a.x_t` is in package a, which is neither generated nor known"
+    );
+    let with_extern = EmitOptions {
+        extern_packages: vec![("a".into(), "::other::a".into())],
+        ..only_b.clone()
+    };
+    assert!(emit_rust(&ts, &with_extern)
+        .unwrap()
+        .contains("pub x: ::other::a::X,"));
+    let missing = EmitOptions {
+        packages: Some(vec!["c".into()]),
+        ..EmitOptions::default()
+    };
+    assert!(emit_rust(&ts, &missing)
+        .unwrap_err()
+        .to_string()
+        .contains("no types in this package"));
+}

@@ -170,6 +170,55 @@ impl MemberCode<'_> {
         s
     }
 
+    /// Encoded size when it never changes: fixed-size primitive, every dimension fixed.
+    pub fn static_size(&self) -> Option<usize> {
+        Some(self.elem_size()?.saturating_mul(self.fixed_product(0)?))
+    }
+
+    /// Statements that write this (static-size) member into the block buffer `b` at `off`.
+    /// Runs of such members are encoded into one stack buffer and appended at once, which
+    /// saves a capacity check per field.
+    pub fn encode_into_block(&self, out: &mut String, off: usize, depth: usize) {
+        let pad = ind(depth);
+        let size = self.static_size().unwrap_or(0);
+        let end = off + size;
+        let field = format!("self.{}", self.field);
+        let is_bool = matches!(self.elem, Elem::Prim(Primitive::Boolean));
+        let is_byte = matches!(self.elem, Elem::Prim(Primitive::Byte));
+        if self.k() == 0 {
+            let line = if is_bool {
+                format!("b[{off}] = u8::from({field});")
+            } else if is_byte {
+                format!("b[{off}] = {field};")
+            } else {
+                format!("b[{off}..{end}].copy_from_slice(&{field}.to_be_bytes());")
+            };
+            out.push_str(&format!("{pad}{line}\n"));
+            return;
+        }
+        let mut flat = field.clone();
+        for _ in 1..self.k() {
+            flat.push_str(".as_flattened()");
+        }
+        let es = self.elem_size().unwrap_or(1);
+        if is_byte {
+            let src = if self.k() == 1 {
+                format!("&{flat}")
+            } else {
+                flat
+            };
+            out.push_str(&format!("{pad}b[{off}..{end}].copy_from_slice({src});\n"));
+        } else if is_bool {
+            out.push_str(&format!(
+                "{pad}for (c, v) in b[{off}..{end}].iter_mut().zip({flat}.iter()) {{\n{pad}    *c = u8::from(*v);\n{pad}}}\n"
+            ));
+        } else {
+            out.push_str(&format!(
+                "{pad}for (c, v) in b[{off}..{end}].chunks_exact_mut({es}).zip({flat}.iter()) {{\n{pad}    c.copy_from_slice(&v.to_be_bytes());\n{pad}}}\n"
+            ));
+        }
+    }
+
     /// Statements that encode `expr` (level `j`; `is_ref` when `expr` is a reference).
     pub fn encode(&self, out: &mut String, expr: &str, is_ref: bool, j: usize, depth: usize) {
         let pad = ind(depth);

@@ -432,9 +432,7 @@ impl<'a> Ctx<'a> {
         o.push_str(&format!(
             "    #[inline]\n    fn encode_body(\n        &self,\n        {w}: &mut {rt}::runtime::Writer,\n    ) -> ::core::result::Result<(), {rt}::EncodeError> {{\n"
         ));
-        for m in &members {
-            m.encode(&mut o, &format!("self.{}", m.field), false, 0, 2);
-        }
+        encode_members(&members, &mut o);
         o.push_str("        Ok(())\n    }\n\n");
 
         o.push_str(&format!(
@@ -487,6 +485,42 @@ impl<'a> Ctx<'a> {
             "    #[inline]\n    fn body_size(&self) -> usize {{\n        {sum}\n    }}\n}}\n"
         ));
         Ok(o)
+    }
+}
+
+/// Largest block of static-size members encoded through one stack buffer.
+const MAX_BLOCK: usize = 256;
+
+/// Encoder statements: runs of two or more consecutive static-size members (up to
+/// [`MAX_BLOCK`] bytes) go through one stack buffer, the rest member by member.
+fn encode_members(members: &[MemberCode<'_>], o: &mut String) {
+    let mut i = 0;
+    while i < members.len() {
+        let mut end = i;
+        let mut total = 0usize;
+        while let Some(sz) = members.get(end).and_then(MemberCode::static_size) {
+            if total + sz > MAX_BLOCK {
+                break;
+            }
+            total += sz;
+            end += 1;
+        }
+        if end - i >= 2 {
+            o.push_str(&format!(
+                "        {{\n            let mut b = [0u8; {total}];\n"
+            ));
+            let mut off = 0;
+            for m in &members[i..end] {
+                m.encode_into_block(o, off, 3);
+                off += m.static_size().unwrap_or(0);
+            }
+            o.push_str("            w.put_bytes(&b);\n        }\n");
+            i = end;
+        } else {
+            let m = &members[i];
+            m.encode(o, &format!("self.{}", m.field), false, 0, 2);
+            i += 1;
+        }
     }
 }
 
