@@ -42,6 +42,20 @@ pub trait Backend: Send {
         let _ = now_utime;
         Ok(())
     }
+
+    /// The link to the robot, for a backend that has one (serial); the driver zeroes thrust
+    /// and flags `FAULT_LINK` while it is down and publishes its counters.
+    fn link(&self) -> Option<&dyn LinkCounters> {
+        None
+    }
+}
+
+/// Optional ability of a backend that talks to its robot over a link (`serial://`).
+pub trait LinkCounters {
+    /// True while the link is up (handshake done, valid frames arriving).
+    fn link_up(&self) -> bool;
+    /// Named counters (`serial_crc_errors`, ...) in a fixed order.
+    fn link_counters(&self) -> Vec<(String, u64)>;
 }
 
 /// Four separate device values as one [`Backend`].
@@ -172,6 +186,10 @@ where
     fn advance_to(&mut self, now_utime: i64) -> Result<(), AnyError> {
         self.0.advance_to(now_utime)
     }
+
+    fn link(&self) -> Option<&dyn LinkCounters> {
+        self.0.link()
+    }
 }
 
 /// A transparent view of `D` whose device errors are erased; lets a `&mut D` be used as a
@@ -263,6 +281,10 @@ impl<B: Backend + ?Sized> Backend for Box<B> {
 
     fn advance_to(&mut self, now_utime: i64) -> Result<(), AnyError> {
         (**self).advance_to(now_utime)
+    }
+
+    fn link(&self) -> Option<&dyn LinkCounters> {
+        (**self).link()
     }
 }
 

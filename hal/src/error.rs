@@ -99,9 +99,9 @@ pub enum Error {
     /// A backend URL could not be parsed.
     #[error("bad backend URL `{url}`: {reason}")]
     BadUrl { url: String, reason: String },
-    /// The serial backend is not implemented yet.
-    #[error("serial backend not built yet (issue 8): cannot open {device}")]
-    SerialNotBuilt { device: String },
+    /// The serial backend could not open or talk to its robot.
+    #[error(transparent)]
+    Serial(#[from] crate::serial::SerialError),
     /// A configuration value is out of its allowed range.
     #[error("invalid configuration `{field}` = {value}: {reason}")]
     Config {

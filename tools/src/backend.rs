@@ -14,7 +14,8 @@ pub struct Opened {
 
 /// Opens the backend a URL names (`sim://`, `serial://`, `replay://`).
 ///
-/// `serial://` parses but fails here with "serial backend not built yet (issue 8)".
+/// `serial://` connects and handshakes here (`hal::serial::open`), failing clearly when the
+/// robot is not there.
 #[allow(dead_code)] // the entry point for commands that need no time origin (mission runner)
 pub fn open(url: &str) -> anyhow::Result<DynBackend> {
     Ok(open_with_origin(url)?.backend)
@@ -75,11 +76,11 @@ mod tests {
 
     #[test]
     fn serial_fails_clearly_at_open() {
-        let err = open("serial:///dev/ttyUSB0?baud=115200").err().map(|e| e.to_string());
-        assert_eq!(
-            err.as_deref(),
-            Some("serial backend not built yet (issue 8): cannot open /dev/ttyUSB0")
-        );
+        let err = open("serial:///dev/shoal-no-such-tty?baud=115200")
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(err.contains("/dev/shoal-no-such-tty does not exist"), "{err}");
     }
 
     #[test]

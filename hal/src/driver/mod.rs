@@ -396,7 +396,9 @@ impl<B: Backend> RobotDriver<B> {
             );
         }
         let imu_fresh = self.imu_fresh(now);
-        let active = if self.failsafe || !imu_fresh {
+        // A backend whose link to the robot is down gets zero thrust (host failsafe).
+        let link_down = self.backend.link().is_some_and(|l| !l.link_up());
+        let active = if self.failsafe || !imu_fresh || link_down {
             None
         } else {
             self.setpoint

@@ -24,7 +24,8 @@ impl<B: Backend> RobotDriver<B> {
         if recent(self.faults.thruster_error) {
             flags |= RobotStatus::FAULT_THRUSTER;
         }
-        if recent(self.faults.backend_error) {
+        let link_down = self.backend.link().is_some_and(|l| !l.link_up());
+        if recent(self.faults.backend_error) || link_down {
             flags |= RobotStatus::FAULT_LINK;
         }
         flags
@@ -49,6 +50,10 @@ impl<B: Backend> RobotDriver<B> {
             .chain(self.validator.counters())
         {
             names.push(name.to_string());
+            values.push(i64::try_from(value).unwrap_or(i64::MAX));
+        }
+        for (name, value) in self.backend.link().map(|l| l.link_counters()).unwrap_or_default() {
+            names.push(name);
             values.push(i64::try_from(value).unwrap_or(i64::MAX));
         }
         RobotStatus {
