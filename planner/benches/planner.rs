@@ -202,6 +202,8 @@ struct NavRow {
     replans: u64,
     steps: u64,
     exp: [u64; 3],
+    /// D* Lite queue entries popped with a stale key and re-inserted (not expansions).
+    rekeys: u64,
 }
 
 fn main() {
@@ -266,12 +268,16 @@ fn main() {
                 ds.reached && asx.reached && asg.reached,
                 "{name} r={r}: goal not reached"
             );
+            let mut rp = DStarReplanner::default();
+            nav::navigate(&g, s, t, r, &mut rp, &mut tm).expect("navigation");
+            let rekeys = rp.dstar().map_or(0, |d| d.rekeys_total());
             nav_rows.push(NavRow {
                 map: name,
                 radius: r,
                 replans: ds.replans,
                 steps: ds.steps,
                 exp: [ds.expansions, asx.expansions, asg.expansions],
+                rekeys,
             });
             let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
             grp.sample_size(10)
@@ -330,8 +336,8 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
     }
     println!("\n### navigation in unknown terrain (freespace assumption; replanning time and expansions per run)\n");
     println!("A* = A* from scratch at every change, ties to larger g; A*sg = same with ties to smaller g (the order of D* Lite's keys).\n");
-    println!("| map | r | steps | replans | D* Lite | A* | A*sg | A*/D* time | A*/D* exp | A*sg/D* time | A*sg/D* exp | ns/exp D* | ns/exp A* |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| map | r | steps | replans | D* Lite | D* re-keys | A* | A*sg | A*/D* time | A*/D* exp | A*sg/D* time | A*sg/D* exp | ns/exp D* | ns/exp A* |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut sums = [0.0f64; 3];
     let mut exps = [0u64; 3];
     for r in navs {
@@ -344,13 +350,14 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
             exps[i] += r.exp[i];
         }
         println!(
-            "| {} | {} | {} | {} | {:.2} ms / {} | {:.2} ms / {} | {:.2} ms / {} | {:.1}x | {:.1}x | {:.1}x | {:.1}x | {:.0} | {:.0} |",
+            "| {} | {} | {} | {} | {:.2} ms / {} | {} | {:.2} ms / {} | {:.2} ms / {} | {:.1}x | {:.1}x | {:.1}x | {:.1}x | {:.0} | {:.0} |",
             r.map,
             r.radius,
             r.steps,
             r.replans,
             t[0] / 1e6,
             r.exp[0],
+            r.rekeys,
             t[1] / 1e6,
             r.exp[1],
             t[2] / 1e6,

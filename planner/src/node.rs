@@ -198,7 +198,9 @@ impl PlannerNode {
                 },
             );
             if self.faulty.contains(&id) {
+                // A faulty robot is a moving obstacle: replan if it covers other cells now.
                 self.update_faulty_circle(id);
+                return self.planner.grid().pending_change_count() > 0;
             }
             return id == self.leader_id && self.leader_moved_off_plan();
         }

@@ -246,10 +246,16 @@ fn open_grid_with_obstacles_appearing_ahead() {
 fn planner_state_fits_32_bytes_per_cell() {
     let map = planner::mapgen::random_map(100, 100, 0.25, 3);
     let g = map.to_grid().unwrap();
-    let free: Vec<u32> = (0..g.num_cells() as u32).filter(|&c| g.is_free(c)).collect();
+    let free: Vec<u32> = (0..g.num_cells() as u32)
+        .filter(|&c| g.is_free(c))
+        .collect();
     let mut d = DStarLite::new(&g, free[0], free[free.len() - 1]);
     d.compute_shortest_path(&g);
     let cells = g.num_cells();
-    assert!(d.allocated_bytes() <= 32 * cells, "{} bytes for {cells} cells", d.allocated_bytes());
+    assert!(
+        d.allocated_bytes() <= 32 * cells,
+        "{} bytes for {cells} cells",
+        d.allocated_bytes()
+    );
     assert_eq!(DStarLite::MAX_BYTES_PER_NODE, 32);
 }

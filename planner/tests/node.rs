@@ -227,13 +227,15 @@ fn faulty_robot_is_an_obstacle() {
     assert_eq!(p.plan_seq, 2);
     assert!(p.cost_m > p0.cost_m);
     assert!(dist_to_path(p, 10.0, 5.25) > 0.15 + 0.3 - 0.36);
-    // The faulty robot drifts: the obstacle moves with it.
+    // The faulty robot drifts: the obstacle moves with it and the path straightens again.
     let o = send(&mut n, pose(2, 1_250_000, 10.0, 2.0));
-    assert!(
-        o.paths.is_empty(),
-        "moving the obstacle off the path alone does not replan"
-    );
     assert!(!n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
+    assert!(n.grid().is_free(n.grid().cell_at(10.0, 5.25).unwrap()));
+    assert_eq!(o.paths[0].plan_seq, 3);
+    assert!((o.paths[0].cost_m - p0.cost_m).abs() < 1e-9);
+    // A few millimetres: same cells, no replan.
+    let o = send(&mut n, pose(2, 1_260_000, 10.001, 2.0));
+    assert!(o.paths.is_empty());
     // Fault cleared: the obstacle goes away.
     send(&mut n, formation(1_300_000, 0, &[0, 1, 2], &[0, 0, 0]));
     assert!(n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
