@@ -149,7 +149,18 @@ impl Emulator {
             );
             states.push(PortState::new(spec, pty, &cfg, i as u64));
         }
-        let status = Arc::new(Mutex::new(EmulatorStatus::default()));
+        let status = Arc::new(Mutex::new(EmulatorStatus {
+            pty_paths: states
+                .iter()
+                .map(|p| {
+                    p.pty
+                        .as_ref()
+                        .map(|d| d.path().to_path_buf())
+                        .unwrap_or_default()
+                })
+                .collect(),
+            ..Default::default()
+        }));
         let (ctl, rx) = crossbeam_channel::unbounded();
         let status2 = status.clone();
         let thread = std::thread::Builder::new()
@@ -235,7 +246,6 @@ struct PortState {
     to_host: FaultInjector,
     to_robot: FaultInjector,
     host_baud: Option<u32>,
-    next_baud_check_ns: i64,
     silent_until_ns: Option<i64>,
     closed_until_ns: Option<i64>,
     stalled_until_ns: Option<i64>,
@@ -257,7 +267,6 @@ impl PortState {
             to_host: FaultInjector::new(cfg.faults_to_host, cfg.seed ^ (index * 2 + 1)),
             to_robot: FaultInjector::new(cfg.faults_to_robot, cfg.seed ^ (index * 2 + 2)),
             host_baud: None,
-            next_baud_check_ns: 0,
             silent_until_ns: None,
             closed_until_ns: None,
             stalled_until_ns: None,
@@ -390,10 +399,8 @@ impl Engine {
             let Some(pty) = p.pty.as_mut() else {
                 continue;
             };
-            if now_ns >= p.next_baud_check_ns {
-                p.host_baud = pty.host_baud();
-                p.next_baud_check_ns = now_ns + 100_000_000;
-            }
+            // The host may change its rate at any time (one ioctl per step).
+            p.host_baud = pty.host_baud();
             p.read_buf.clear();
             if let Err(err) = pty.read_available(&mut p.read_buf) {
                 self.status.last_error = Some(err.to_string());

@@ -58,13 +58,15 @@ pub fn baud_value(rate: BaudRate) -> Option<u32> {
     .find(|b| baud_rate(*b) == Some(rate))
 }
 
-/// Puts a tty in raw 8N1 mode at `baud` with non-blocking reads (VMIN = VTIME = 0).
+/// Puts a tty in raw 8N1 mode at `baud`. VMIN = 1, VTIME = 0: with `O_NONBLOCK` a read
+/// then fails with `EAGAIN` when nothing is there and returns 0 only at a hang-up
+/// (VMIN = 0 would return 0 for both).
 fn make_raw(fd: impl AsFd, baud: BaudRate) -> nix::Result<()> {
     let mut t = termios::tcgetattr(&fd)?;
     termios::cfmakeraw(&mut t);
     t.control_flags |= ControlFlags::CLOCAL | ControlFlags::CREAD | ControlFlags::CS8;
     t.control_flags &= !(ControlFlags::CSTOPB | ControlFlags::PARENB | ControlFlags::CRTSCTS);
-    t.control_chars[SpecialCharacterIndices::VMIN as usize] = 0;
+    t.control_chars[SpecialCharacterIndices::VMIN as usize] = 1;
     t.control_chars[SpecialCharacterIndices::VTIME as usize] = 0;
     termios::cfsetspeed(&mut t, baud)?;
     termios::tcsetattr(&fd, SetArg::TCSANOW, &t)
