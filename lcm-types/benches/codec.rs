@@ -2,8 +2,9 @@
 //! same schemas, compiled into this bench by `build_c_bench.rs` (feature `c-bench`).
 //!
 //! Run: `cargo bench -p lcm-types --bench codec`. After criterion's own report the bench
-//! prints a Markdown table of Rust/C time ratios (below 1 means Rust is faster), read back
-//! from the estimates criterion just saved.
+//! prints a Markdown table of Rust/C time ratios (below 1 means Rust is faster): a paired
+//! ratio (median over many back-to-back Rust and C batches, robust on a loaded machine) next
+//! to criterion's estimates from the same run.
 //!
 //! Both sides hold the same message: the C struct is decoded once from the bytes Rust encoded,
 //! before timing, and the bench checks that C re-encodes it to exactly those bytes. The timed
@@ -17,6 +18,8 @@
 use std::ffi::{c_int, c_void};
 use std::hint::black_box;
 use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::{Instant, SystemTime};
 
 use criterion::{criterion_group, Criterion, Throughput};
 use lcm_types::shoal::{ObstacleList, ObstacleReport, Path, Pose};
@@ -169,8 +172,55 @@ fn path(n: usize) -> Path {
     }
 }
 
+/// Paired Rust/C ratios measured by `paired_ratio` for one message.
+struct Paired {
+    group: &'static str,
+    bytes: usize,
+    encode: f64,
+    decode: f64,
+}
+
+/// Filled while benchmarking, printed at the end.
+static PAIRED: Mutex<Vec<Paired>> = Mutex::new(Vec::new());
+
+/// True when criterion only smoke-tests (`cargo test --benches`), lists or profiles.
+fn quick_mode() -> bool {
+    std::env::args().any(|a| a == "--test" || a == "--list" || a == "--profile-time")
+}
+
+/// Median over many rounds of (time of a batch of `rust`) / (time of a batch of `c`), the two
+/// batches run back to back in alternating order. Unlike two separate criterion runs this is
+/// robust against load that changes over time on a shared machine.
+fn paired_ratio(rust: &mut dyn FnMut(), c: &mut dyn FnMut()) -> f64 {
+    fn batch(f: &mut dyn FnMut(), n: u32) -> f64 {
+        let t = Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        t.elapsed().as_secs_f64()
+    }
+    // A batch of at least ~50 us of the slower side keeps timer noise small.
+    let mut n = 1u32;
+    while batch(rust, n).max(batch(c, n)) < 50e-6 && n < (1 << 24) {
+        n *= 2;
+    }
+    let mut ratios: Vec<f64> = (0..401)
+        .map(|round| {
+            if round % 2 == 0 {
+                let r = batch(rust, n);
+                r / batch(c, n)
+            } else {
+                let c_time = batch(c, n);
+                batch(rust, n) / c_time
+            }
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    ratios[ratios.len() / 2]
+}
+
 /// Benchmarks one message: Rust and C encode and decode of the same content.
-fn bench_message<T: Message>(c: &mut Criterion, group_name: &str, msg: &T, codec: &CCodec) {
+fn bench_message<T: Message>(c: &mut Criterion, group: &'static str, msg: &T, codec: &CCodec) {
     let bytes = msg.encode().expect("benchmark message encodes");
     let cmsg = CMsg::from_bytes(codec, &bytes);
     assert_eq!(cmsg.encoded_size(), bytes.len(), "C and Rust sizes differ");
@@ -180,7 +230,7 @@ fn bench_message<T: Message>(c: &mut Criterion, group_name: &str, msg: &T, codec
     assert_eq!(c_decode(codec, &bytes), bytes.len() as c_int);
     assert_eq!(&T::decode(&bytes).expect("Rust decodes its own bytes"), msg);
 
-    let mut g = c.benchmark_group(group_name);
+    let mut g = c.benchmark_group(group);
     g.throughput(Throughput::Bytes(bytes.len() as u64));
     g.bench_function("encode/rust", |b| {
         b.iter(|| black_box(black_box(msg).encode()))
@@ -198,6 +248,34 @@ fn bench_message<T: Message>(c: &mut Criterion, group_name: &str, msg: &T, codec
         b.iter(|| black_box(c_decode(codec, black_box(&bytes))))
     });
     g.finish();
+
+    if quick_mode() {
+        return;
+    }
+    let encode = paired_ratio(
+        &mut || {
+            black_box(black_box(msg).encode().ok());
+        },
+        &mut || {
+            black_box(black_box(&cmsg).encode_alloc());
+        },
+    );
+    let decode = paired_ratio(
+        &mut || {
+            black_box(T::decode(black_box(&bytes)).ok());
+        },
+        &mut || {
+            black_box(c_decode(codec, black_box(&bytes)));
+        },
+    );
+    if let Ok(mut rows) = PAIRED.lock() {
+        rows.push(Paired {
+            group,
+            bytes: bytes.len(),
+            encode,
+            decode,
+        });
+    }
 }
 
 const GROUPS: [&str; 3] = ["codec_pose", "codec_obstacle_list_50", "codec_path_200"];
@@ -228,13 +306,16 @@ fn criterion_dir() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("target/criterion"))
 }
 
-/// Time in ns of one benchmark from criterion's saved estimates: the slope of the linear
-/// regression (the figure criterion prints), or the mean when there is none.
-fn time_ns(group: &str, bench: &str) -> Option<f64> {
+/// Time in ns of one benchmark from the estimates criterion saved during this run (`since`):
+/// the slope of the linear regression (the figure criterion prints), or the mean.
+fn time_ns(group: &str, bench: &str, since: SystemTime) -> Option<f64> {
     let file = criterion_dir()
         .join(group)
         .join(bench.replace('/', "_"))
         .join("new/estimates.json");
+    if std::fs::metadata(&file).ok()?.modified().ok()? < since {
+        return None; // left over from an earlier run (e.g. filtered out this time)
+    }
     let text = std::fs::read_to_string(file).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     ["slope", "mean"]
@@ -242,33 +323,41 @@ fn time_ns(group: &str, bench: &str) -> Option<f64> {
         .find_map(|k| v.get(k)?.get("point_estimate")?.as_f64())
 }
 
-fn print_ratios() {
-    println!("\nRust/C time ratios (< 1 means Rust is faster):");
+fn print_ratios(since: SystemTime) {
+    let Ok(rows) = PAIRED.lock() else { return };
+    if rows.is_empty() {
+        return;
+    }
     println!(
-        "| message | Rust encode ns | C encode ns | Rust/C | C encode_into ns | Rust decode ns | C decode ns | Rust/C |"
+        "\nRust/C time ratios (< 1 means Rust is faster). \"paired\" = median of 401 back-to-back"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    for group in GROUPS {
-        let get = |b: &str| time_ns(group, b);
-        match (
+    println!("batch pairs; the ns columns are criterion's estimates from this run.");
+    println!(
+        "| message | bytes | Rust encode ns | C encode ns | encode Rust/C (paired) | C encode_into ns | Rust decode ns | C decode ns | decode Rust/C (paired) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for row in rows.iter() {
+        let get = |b: &str| {
+            time_ns(row.group, b, since).map_or_else(|| "-".to_string(), |t| format!("{t:.1}"))
+        };
+        println!(
+            "| {} | {} | {} | {} | {:.2} | {} | {} | {} | {:.2} |",
+            row.group,
+            row.bytes,
             get("encode/rust"),
             get("encode/c"),
+            row.encode,
             get("encode_into/c"),
             get("decode/rust"),
             get("decode/c"),
-        ) {
-            (Some(er), Some(ec), Some(ei), Some(dr), Some(dc)) => println!(
-                "| {group} | {er:.1} | {ec:.1} | {:.2} | {ei:.1} | {dr:.1} | {dc:.1} | {:.2} |",
-                er / ec,
-                dr / dc
-            ),
-            _ => println!("| {group} | (not measured in this run) |"),
-        }
+            row.decode
+        );
     }
 }
 
 fn main() {
+    let start = SystemTime::now();
     codec();
     Criterion::default().configure_from_args().final_summary();
-    print_ratios();
+    print_ratios(start);
 }

@@ -488,9 +488,6 @@ impl PyPeer {
     }
 }
 
-/// A `PyPeer` usable from proptest's `Fn` test closures.
-pub type SharedPy = RefCell<PyPeer>;
-
 // ---- the generated Rust types ------------------------------------------------------------------
 
 /// One generated Rust type, type-erased so tests can loop over all of them.
