@@ -366,3 +366,17 @@ fn subscriptions_cover_the_inputs() {
     bad.lookahead_m = f64::NAN;
     assert!(PlannerNode::new(bad).is_err());
 }
+
+#[test]
+fn example_config_file_loads() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/planner.toml");
+    let cfg = PlannerConfig::from_file(&path).unwrap();
+    assert_eq!(cfg.grid.resolution_m, 0.25);
+    assert_eq!(cfg.path_repeat_s, 1.0);
+    let n = PlannerNode::new(cfg).unwrap();
+    assert_eq!((n.grid().width(), n.grid().height()), (160, 160));
+    let e = PlannerConfig::from_toml_str("x.toml", "leader_id = 1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("x.toml") && e.contains("grid"), "{e}");
+}

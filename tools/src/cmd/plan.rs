@@ -2,7 +2,7 @@
 //! plan once in a world TOML (`--scenario FILE.toml`, schema in docs/planner.md) with D* Lite.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -49,7 +49,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
-fn run_scen(map_path: &PathBuf, scen_path: &PathBuf, as_json: bool) -> anyhow::Result<()> {
+fn run_scen(map_path: &Path, scen_path: &Path, as_json: bool) -> anyhow::Result<()> {
     let map = movingai::load_map(map_path)?;
     let problems = movingai::load_scen(scen_path)?;
     let grid = map.to_grid().context("building the grid")?;
@@ -127,7 +127,7 @@ fn run_scen(map_path: &PathBuf, scen_path: &PathBuf, as_json: bool) -> anyhow::R
     Ok(())
 }
 
-fn run_world(path: &PathBuf, as_json: bool) -> anyhow::Result<()> {
+fn run_world(path: &Path, as_json: bool) -> anyhow::Result<()> {
     let world = World::load(path)?;
     let t0 = Instant::now();
     let (gp, plan) = world.plan()?;
