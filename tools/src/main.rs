@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 mod backend;
 mod cmd;
+mod firmware;
 mod mission;
 mod spyjar;
 mod types;
@@ -37,6 +38,8 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Run the planner node (D* Lite path, leader setpoints) on a live bus.
     Planner(cmd::planner::Args),
+    /// Emulate robots' onboard controllers on pseudo-terminals (serial:// without hardware).
+    FirmwareEmu(cmd::firmware_emu::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -59,5 +62,6 @@ fn main() -> anyhow::Result<()> {
         Command::Run(a) => cmd::run::run(a),
         Command::Plan(a) => cmd::plan::run(a),
         Command::Planner(a) => cmd::planner::run(a),
+        Command::FirmwareEmu(a) => cmd::firmware_emu::run(a),
     }
 }

@@ -8,3 +8,4 @@ pub mod formation;
 pub mod plan;
 pub mod planner;
 pub mod run;
+pub mod firmware_emu;
