@@ -8,6 +8,7 @@ use crate::DecodeError;
 use serde_json::{Map, Number, Value};
 
 /// A JSON number for a float, or `"NaN"`, `"Infinity"`, `"-Infinity"`.
+#[inline]
 pub(crate) fn float_json(v: f64) -> Value {
     match Number::from_f64(v) {
         Some(n) => Value::Number(n),
@@ -34,7 +35,7 @@ impl Decoder<'_> {
     }
 
     fn members(&self, l: &Layout, r: &mut Reader<'_>) -> Result<Value, DecodeError> {
-        let mut map = Map::new();
+        let mut map = Map::with_capacity(l.members.len());
         // Values of integer scalars, for the variable dimensions that name them.
         let mut ints = vec![0i64; l.members.len()];
         for (i, m) in l.members.iter().enumerate() {
@@ -90,6 +91,7 @@ impl Decoder<'_> {
     }
 }
 
+#[inline]
 fn prim(p: Primitive, err: &'static str, r: &mut Reader<'_>) -> Result<Value, DecodeError> {
     Ok(match p {
         Primitive::Int8 => r.get_i8()?.into(),
@@ -104,7 +106,8 @@ fn prim(p: Primitive, err: &'static str, r: &mut Reader<'_>) -> Result<Value, De
     })
 }
 
-/// Reads `count * inner` fixed-size scalars in one take, then shapes them by `dims`.
+/// Reads `count * inner` fixed-size scalars in one take (as generated code does, so a
+/// truncation reports the same offset), then builds the nested arrays `dims` describes.
 fn bulk(
     p: Primitive,
     count: usize,
@@ -113,32 +116,30 @@ fn bulk(
     r: &mut Reader<'_>,
 ) -> Result<Value, DecodeError> {
     let size = p.wire_size().unwrap_or(1);
-    let n = count.saturating_mul(inner);
-    let bytes = r.take(n.saturating_mul(size))?;
-    let mut sub = Reader::new(bytes);
-    let mut flat = Vec::with_capacity(n);
-    for _ in 0..n {
-        flat.push(prim(p, "", &mut sub)?);
-    }
-    Ok(shape(flat, count, dims))
+    let bytes = r.take(count.saturating_mul(inner).saturating_mul(size))?;
+    build(p, count, dims, &mut Reader::new(bytes))
 }
 
-/// Nests a flat row-major list: `count` rows, each shaped by the (fixed) `dims`.
-fn shape(flat: Vec<Value>, count: usize, dims: &[DimL]) -> Value {
-    let mut level = flat;
-    for d in dims.iter().rev() {
-        let DimL::Fixed(n) = *d else { continue };
-        let mut rows = Vec::with_capacity(level.len() / n.max(1));
-        let mut it = level.into_iter();
-        loop {
-            let row: Vec<Value> = it.by_ref().take(n).collect();
-            if row.is_empty() {
-                break;
+fn build(
+    p: Primitive,
+    count: usize,
+    dims: &[DimL],
+    sub: &mut Reader<'_>,
+) -> Result<Value, DecodeError> {
+    let mut out = Vec::with_capacity(count);
+    match dims.split_first() {
+        None => {
+            for _ in 0..count {
+                out.push(prim(p, "", sub)?);
             }
-            rows.push(Value::Array(row));
         }
-        level = rows;
+        Some((DimL::Fixed(n), rest)) => {
+            for _ in 0..count {
+                out.push(build(p, *n, rest, sub)?);
+            }
+        }
+        // `bulk` is only used when every inner dimension is fixed.
+        Some((DimL::Var(_), _)) => {}
     }
-    debug_assert!(level.len() == count || count == 0);
-    Value::Array(level)
+    Ok(Value::Array(out))
 }

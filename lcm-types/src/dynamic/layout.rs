@@ -105,7 +105,13 @@ pub(crate) struct Layout {
 
 /// Compiles every type of `ts` (layouts are indexed like `ts.structs()`).
 pub(crate) fn compile(ts: &TypeSet) -> Vec<Layout> {
-    let index = |name: &str| ts.structs().iter().position(|s| s.full_name() == name);
+    let positions: std::collections::HashMap<String, usize> = ts
+        .structs()
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.full_name(), i))
+        .collect();
+    let index = |name: &str| positions.get(name).copied();
     ts.structs()
         .iter()
         .map(|s| {
