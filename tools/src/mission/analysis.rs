@@ -340,6 +340,11 @@ impl Recorder {
         if self.last_plan_seq == Some(m.plan_seq) {
             return;
         }
+        // Before the formation has started, the planner plans from a placeholder virtual
+        // leader: those plans are not part of the mission.
+        if self.scenario.formation.is_some() && self.formation.as_ref().is_none_or(|f| f.ranks.is_empty()) {
+            return;
+        }
         self.last_plan_seq = Some(m.plan_seq);
         let rec = PlanRecord {
             t_s: m.utime as f64 * 1e-6,
@@ -359,6 +364,8 @@ impl Recorder {
     }
 
     fn on_collision(&mut self, m: &Collision) {
+        let failed = |id: i32| self.failed.get(&id).copied().unwrap_or(false);
+        let unpowered = failed(m.robot_id) && (m.kind != Collision::WITH_ROBOT || failed(m.other_id));
         let c = &mut self.collisions;
         c.total += 1;
         let kind = match m.kind {
@@ -375,6 +382,9 @@ impl Recorder {
                 "wall"
             }
         };
+        if unpowered {
+            c.unpowered += 1;
+        }
         if c.first_events.len() < 20 {
             c.first_events.push((m.utime as f64 * 1e-6, m.robot_id, kind.into(), m.other_id));
         }
@@ -663,7 +673,7 @@ impl Recorder {
             .collect();
         let complete = self.complete_us.is_some();
         let success = complete
-            && self.collisions.total == 0
+            && self.collisions.total == self.collisions.unpowered
             && robots.iter().filter(|r| r.expected).all(|r| r.goal_reached)
             && robots.iter().any(|r| r.expected);
         Summary {

@@ -262,6 +262,7 @@ fn grid_step(span: f64) -> f64 {
 }
 
 fn fmt_num(x: f64) -> String {
+    let x = if x.abs() < 1e-9 { 0.0 } else { x };
     if (x - x.round()).abs() < 1e-9 {
         format!("{x:.0}")
     } else {

@@ -82,6 +82,9 @@ pub struct CollisionSummary {
     pub with_obstacle: u64,
     pub with_robot: u64,
     pub with_wall: u64,
+    /// Of all collisions, those of a robot whose propulsion had failed (drifting, it cannot
+    /// avoid anything) with an obstacle, a wall or another such robot.
+    pub unpowered: u64,
     /// The first events: (time s, robot, kind, other id).
     pub first_events: Vec<(f64, i32, String, i32)>,
 }
@@ -140,7 +143,7 @@ pub struct Timing {
 pub struct Summary {
     pub scenario: String,
     pub seed: u64,
-    /// Complete, every expected robot reached, no collisions.
+    /// Complete, every expected robot reached, no collisions (other than unpowered ones).
     pub success: bool,
     /// Formation DONE (team) or planner AT_GOAL (single robot) before the end.
     pub complete: bool,
@@ -205,7 +208,7 @@ impl Summary {
         row("min clearance obstacle", opt(self.min_obstacle_clearance_m, " m"));
         row("min clearance wall / robots", format!("{} / {}", opt(self.min_wall_clearance_m, " m"), opt(self.min_robot_separation_m, " m")));
         let c = &self.collisions;
-        row("collisions", format!("{} (obstacle {}, robot {}, wall {})", c.total, c.with_obstacle, c.with_robot, c.with_wall));
+        row("collisions", format!("{} (obstacle {}, robot {}, wall {}; unpowered {})", c.total, c.with_obstacle, c.with_robot, c.with_wall, c.unpowered));
         if let Some(f) = &self.formation {
             row("formation error V RMS / max", format!("{:.3} / {:.3} m ({} samples)", f.v_error.rms_m, f.v_error.max_m, f.v_error.samples));
             row("line spacing error RMS / max", format!("{:.3} / {:.3} m ({} samples)", f.line_spacing_error.rms_m, f.line_spacing_error.max_m, f.line_spacing_error.samples));
