@@ -17,6 +17,9 @@ pub enum BadSample {
 }
 
 /// `imu_sample_t` -> [`ImuReading`], normalising the quaternion.
+///
+/// A quaternion that is already unit to within rounding is taken as it is, so a sample that went
+/// through [`imu_to_msg`] comes back bit for bit (replaying a log reproduces the original run).
 pub fn imu_from_msg(m: &ImuSample) -> Result<ImuReading, BadSample> {
     let [w, x, y, z] = m.orientation_wxyz;
     let q = Quaternion::new(w, x, y, z);
@@ -28,7 +31,11 @@ pub fn imu_from_msg(m: &ImuSample) -> Result<ImuReading, BadSample> {
     }
     let reading = ImuReading {
         utime: m.utime,
-        orientation_body_to_world: UnitQuaternion::from_quaternion(q),
+        orientation_body_to_world: if (q.norm_squared() - 1.0).abs() <= 8.0 * f64::EPSILON {
+            UnitQuaternion::new_unchecked(q)
+        } else {
+            UnitQuaternion::from_quaternion(q)
+        },
         angular_rate_in_body_rad_s: Vector3::from(m.angular_rate_rad_s),
         linear_accel_in_body_m_s2: Vector3::from(m.linear_accel_m_s2),
         position_in_world_m: Vector3::from(m.position_in_world_m),
@@ -112,6 +119,26 @@ pub fn setpoint_request(m: &Setpoint) -> SetpointRequest {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn imu_round_trip_is_bit_exact_for_unit_quaternions() {
+        for (r, p, y) in [(0.0, 0.0, 0.01), (0.1, -0.2, 0.3), (3.0, 1.0, -2.5)] {
+            let reading = ImuReading {
+                orientation_body_to_world: UnitQuaternion::from_euler_angles(r, p, y),
+                ..Default::default()
+            };
+            let back = imu_from_msg(&imu_to_msg(0, &reading)).unwrap();
+            assert_eq!(
+                back.orientation_body_to_world.coords,
+                reading.orientation_body_to_world.coords
+            );
+        }
+        // A quaternion that is far from unit is still normalised.
+        let mut m = imu_to_msg(0, &ImuReading::default());
+        m.orientation_wxyz = [2.0, 0.0, 0.0, 0.0];
+        let back = imu_from_msg(&m).unwrap();
+        assert_eq!(back.orientation_body_to_world.w, 1.0);
+    }
 
     #[test]
     fn imu_round_trip_keeps_row_major_covariance() {
