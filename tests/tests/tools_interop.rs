@@ -110,7 +110,10 @@ fn python_subscriber_decodes_rust_publisher() {
         assert_eq!(m["utime"], json!(pose.utime));
         assert_eq!(m["robot_id"], json!(pose.robot_id));
         assert_eq!(m["position_in_world_m"], json!(pose.position_in_world_m));
-        assert_eq!(m["velocity_in_world_m_s"], json!(pose.velocity_in_world_m_s));
+        assert_eq!(
+            m["velocity_in_world_m_s"],
+            json!(pose.velocity_in_world_m_s)
+        );
         assert_eq!(m["heading_rad"], json!(pose.heading_rad));
         assert_eq!(m["yaw_rate_rad_s"], json!(pose.yaw_rate_rad_s));
         assert_eq!(m["position_std_m"], json!(pose.position_std_m));
@@ -146,15 +149,30 @@ fn shoal_echo_prints_what_python_publishes() {
         .unwrap();
         // Give echo a moment to subscribe; the publishers repeat anyway.
         std::thread::sleep(Duration::from_millis(300));
-        let goal = json!({"utime": 42, "position_in_world_m": [0.2, 2.3, -0.5], "tolerance_m": 0.1});
+        let goal =
+            json!({"utime": 42, "position_in_world_m": [0.2, 2.3, -0.5], "tolerance_m": 0.1});
         let thing = json!({"utime": -7, "n": 2, "names": ["a", "dé"], "ok": true});
         let p1 = python_peer(
             types.path(),
-            &["pub", "SHOAL_GOAL", "shoal.goal_t", &goal.to_string(), "0.05", "15"],
+            &[
+                "pub",
+                "SHOAL_GOAL",
+                "shoal.goal_t",
+                &goal.to_string(),
+                "0.05",
+                "15",
+            ],
         );
         let p2 = python_peer(
             types.path(),
-            &["pub", "MYLAB_THING", "mylab.thing_t", &thing.to_string(), "0.05", "15"],
+            &[
+                "pub",
+                "MYLAB_THING",
+                "mylab.thing_t",
+                &thing.to_string(),
+                "0.05",
+                "15",
+            ],
         );
         let (ok, stdout, stderr) = finish(echo, WAIT);
         for p in [p1, p2] {
@@ -236,7 +254,10 @@ fn shoal_pub_rejects_bad_json_clearly() {
     .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("position_in_world_m"), "error names the field: {err}");
+    assert!(
+        err.contains("position_in_world_m"),
+        "error names the field: {err}"
+    );
 }
 
 /// Publishes on WARMUP until `log` has data, so the logger is known to be subscribed.
@@ -318,13 +339,20 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
         // lcm-logger's event numbers count up from 0 with no gaps.
         let nums: Vec<i64> = events.iter().map(|e| e.eventnum).collect();
         assert_eq!(nums, (0..events.len() as i64).collect::<Vec<_>>());
-        assert!(stats.is_clean(), "lcm-logger's file reads cleanly: {stats:?}");
+        assert!(
+            stats.is_clean(),
+            "lcm-logger's file reads cleanly: {stats:?}"
+        );
 
         // shoal log info / dump agree.
         let out = shoal(&["log", "info", "--json", log.to_str().unwrap()])
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let info: Value = serde_json::from_slice(&out.stdout).unwrap();
         let chans = info["channels"].as_array().unwrap();
         let pose_info = chans
@@ -333,9 +361,15 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
             .unwrap();
         assert_eq!(pose_info["count"], 100);
         assert_eq!(pose_info["types"]["shoal.pose_t"], 100);
-        let out = shoal(&["log", "dump", "--channel", "SHOAL_GOAL", log.to_str().unwrap()])
-            .output()
-            .unwrap();
+        let out = shoal(&[
+            "log",
+            "dump",
+            "--channel",
+            "SHOAL_GOAL",
+            log.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
         assert!(out.status.success());
         let dumped: Vec<Value> = String::from_utf8_lossy(&out.stdout)
             .lines()
@@ -344,7 +378,10 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
         assert_eq!(dumped.len(), 50);
         assert_eq!(dumped[3]["type"], "shoal.goal_t");
         assert_eq!(dumped[3]["message"]["utime"], 6);
-        assert_eq!(dumped[3]["message"]["position_in_world_m"], json!([6.0, 0.5, 0.0]));
+        assert_eq!(
+            dumped[3]["message"]["position_in_world_m"],
+            json!([6.0, 0.5, 0.0])
+        );
     });
 }
 
@@ -427,10 +464,7 @@ fn lcm_logplayer_replays_shoal_log() {
             }
         }
         finish(player, WAIT);
-        let want: Vec<(String, Vec<u8>)> = expected
-            .into_iter()
-            .map(|(_, c, d)| (c, d))
-            .collect();
+        let want: Vec<(String, Vec<u8>)> = expected.into_iter().map(|(_, c, d)| (c, d)).collect();
         assert_eq!(got, want, "every event replayed, in order, byte for byte");
     });
 }
@@ -526,7 +560,10 @@ fn lcm_spy_type_database_decodes_rust_messages() {
         "fault_flags=[0, 1, 0]",
         "reason=leader 0 stopped",
     ] {
-        assert!(lines.iter().any(|l| l == want), "missing {want:?} in {lines:?}");
+        assert!(
+            lines.iter().any(|l| l == want),
+            "missing {want:?} in {lines:?}"
+        );
     }
 
     let list = ObstacleList {
@@ -561,45 +598,56 @@ fn lcm_spy_type_database_decodes_rust_messages() {
 
 #[test]
 fn shoal_spy_once_reports_channels_types_and_last_message() {
-    netns::run_isolated("shoal_spy_once_reports_channels_types_and_last_message", || {
-        let types = python_types(&[]);
-        let goal = json!({"utime": 77, "position_in_world_m": [3.0, 4.0, 0.0], "tolerance_m": 0.5});
-        let publisher = python_peer(
-            types.path(),
-            &["pub", "SHOAL_GOAL", "shoal.goal_t", &goal.to_string(), "0.02", "15"],
-        );
-        // Garbage on another channel: counted as undecodable, not fatal.
-        let lcm = Lcm::new(TEST_UDPM_URL).unwrap();
-        let spy = shoal(&["spy", "--once", "1.5", "--json"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let start = Instant::now();
-        let mut spy = Some(spy);
-        let mut result = None;
-        while start.elapsed() < WAIT {
-            lcm.publish_raw("SHOAL_JUNK", &[0xde, 0xad, 0xbe, 0xef, 1, 2, 3, 4, 5])
+    netns::run_isolated(
+        "shoal_spy_once_reports_channels_types_and_last_message",
+        || {
+            let types = python_types(&[]);
+            let goal =
+                json!({"utime": 77, "position_in_world_m": [3.0, 4.0, 0.0], "tolerance_m": 0.5});
+            let publisher = python_peer(
+                types.path(),
+                &[
+                    "pub",
+                    "SHOAL_GOAL",
+                    "shoal.goal_t",
+                    &goal.to_string(),
+                    "0.02",
+                    "15",
+                ],
+            );
+            // Garbage on another channel: counted as undecodable, not fatal.
+            let lcm = Lcm::new(TEST_UDPM_URL).unwrap();
+            let spy = shoal(&["spy", "--once", "1.5", "--json"])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
                 .unwrap();
-            std::thread::sleep(Duration::from_millis(50));
-            if let Some(s) = spy.as_mut() {
-                if s.try_wait().unwrap().is_some() {
-                    result = Some(finish(spy.take().unwrap(), Duration::ZERO));
-                    break;
+            let start = Instant::now();
+            let mut spy = Some(spy);
+            let mut result = None;
+            while start.elapsed() < WAIT {
+                lcm.publish_raw("SHOAL_JUNK", &[0xde, 0xad, 0xbe, 0xef, 1, 2, 3, 4, 5])
+                    .unwrap();
+                std::thread::sleep(Duration::from_millis(50));
+                if let Some(s) = spy.as_mut() {
+                    if s.try_wait().unwrap().is_some() {
+                        result = Some(finish(spy.take().unwrap(), Duration::ZERO));
+                        break;
+                    }
                 }
             }
-        }
-        finish(publisher, Duration::ZERO);
-        let (ok, stdout, stderr) = result.expect("spy finished");
-        assert!(ok, "{stderr}");
-        let v: Value = serde_json::from_str(stdout.trim()).unwrap();
-        let chans = v["channels"].as_array().unwrap();
-        let g = chans.iter().find(|c| c["channel"] == "SHOAL_GOAL").unwrap();
-        assert_eq!(g["type"], "shoal.goal_t");
-        assert!(g["count"].as_u64().unwrap() >= 1);
-        assert_eq!(g["last"], goal);
-        let j = chans.iter().find(|c| c["channel"] == "SHOAL_JUNK").unwrap();
-        assert_eq!(j["type"], Value::Null);
-        assert_eq!(j["undecodable"], j["count"]);
-    });
+            finish(publisher, Duration::ZERO);
+            let (ok, stdout, stderr) = result.expect("spy finished");
+            assert!(ok, "{stderr}");
+            let v: Value = serde_json::from_str(stdout.trim()).unwrap();
+            let chans = v["channels"].as_array().unwrap();
+            let g = chans.iter().find(|c| c["channel"] == "SHOAL_GOAL").unwrap();
+            assert_eq!(g["type"], "shoal.goal_t");
+            assert!(g["count"].as_u64().unwrap() >= 1);
+            assert_eq!(g["last"], goal);
+            let j = chans.iter().find(|c| c["channel"] == "SHOAL_JUNK").unwrap();
+            assert_eq!(j["type"], Value::Null);
+            assert_eq!(j["undecodable"], j["count"]);
+        },
+    );
 }
