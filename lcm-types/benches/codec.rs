@@ -183,9 +183,15 @@ struct Paired {
 /// Filled while benchmarking, printed at the end.
 static PAIRED: Mutex<Vec<Paired>> = Mutex::new(Vec::new());
 
-/// True when criterion only smoke-tests (`cargo test --benches`), lists or profiles.
+/// True unless this is a real measurement: `cargo bench` passes `--bench`; without it
+/// (`cargo test --benches`) criterion only smoke-tests each benchmark once. Listing and
+/// profiling (`--list`, `--profile-time`) skip the paired ratios too.
 fn quick_mode() -> bool {
-    std::env::args().any(|a| a == "--test" || a == "--list" || a == "--profile-time")
+    let args: Vec<String> = std::env::args().collect();
+    !args.iter().any(|a| a == "--bench")
+        || args
+            .iter()
+            .any(|a| a == "--test" || a == "--list" || a == "--profile-time")
 }
 
 /// Median over many rounds of (time of a batch of `rust`) / (time of a batch of `c`), the two
