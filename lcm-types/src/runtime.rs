@@ -103,6 +103,7 @@ pub trait Message: Sized + Clone + Debug + PartialEq + Default + Send + 'static 
     fn body_size(&self) -> usize;
 
     /// Encodes a top-level message: fingerprint then body.
+    #[inline]
     fn encode(&self) -> Result<Vec<u8>, EncodeError> {
         let mut w = Writer::with_capacity(8 + self.body_size());
         w.put_u64(Self::FINGERPRINT);
@@ -110,7 +111,24 @@ pub trait Message: Sized + Clone + Debug + PartialEq + Default + Send + 'static 
         Ok(w.into_bytes())
     }
 
+    /// Encodes a top-level message into `buf` (cleared first), reusing its allocation: a
+    /// publisher that keeps one buffer encodes without allocating.
+    #[inline]
+    fn encode_into(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+        buf.clear();
+        let mut w = Writer::from_vec(std::mem::take(buf));
+        w.reserve(8 + self.body_size());
+        w.put_u64(Self::FINGERPRINT);
+        let result = self.encode_body(&mut w);
+        *buf = w.into_bytes();
+        if result.is_err() {
+            buf.clear();
+        }
+        result
+    }
+
     /// Decodes a top-level message, checking the fingerprint and that nothing is left over.
+    #[inline]
     fn decode(buf: &[u8]) -> Result<Self, DecodeError> {
         let mut r = Reader::new(buf);
         let found = r.get_u64()?;
@@ -182,6 +200,14 @@ impl Writer {
         Self {
             buf: Vec::with_capacity(n),
         }
+    }
+    /// A writer appending to `buf` (its contents are kept).
+    pub fn from_vec(buf: Vec<u8>) -> Self {
+        Self { buf }
+    }
+    /// Reserves room for `n` more bytes.
+    pub fn reserve(&mut self, n: usize) {
+        self.buf.reserve(n);
     }
     pub fn into_bytes(self) -> Vec<u8> {
         self.buf

@@ -100,3 +100,24 @@ fn encode_rejects_length_mismatch_and_decode_rejects_bad_input() {
         Err(DecodeError::TrailingBytes { .. })
     ));
 }
+
+#[test]
+fn encode_into_reuses_the_buffer_and_matches_encode() {
+    let pose = Pose {
+        robot_id: 9,
+        heading_rad: -1.25,
+        ..Pose::default()
+    };
+    let mut buf = Vec::with_capacity(256);
+    buf.extend_from_slice(b"stale");
+    let ptr = buf.as_ptr();
+    pose.encode_into(&mut buf).unwrap();
+    assert_eq!(buf, pose.encode().unwrap());
+    assert_eq!(buf.as_ptr(), ptr, "no reallocation");
+    let bad = Path {
+        num_waypoints: 2,
+        ..Path::default()
+    };
+    assert!(bad.encode_into(&mut buf).is_err());
+    assert!(buf.is_empty(), "a failed encode leaves no partial message");
+}
