@@ -52,7 +52,12 @@ impl<B: Backend> RobotDriver<B> {
             names.push(name.to_string());
             values.push(i64::try_from(value).unwrap_or(i64::MAX));
         }
-        for (name, value) in self.backend.link().map(|l| l.link_counters()).unwrap_or_default() {
+        for (name, value) in self
+            .backend
+            .link()
+            .map(|l| l.link_counters())
+            .unwrap_or_default()
+        {
             names.push(name);
             values.push(i64::try_from(value).unwrap_or(i64::MAX));
         }

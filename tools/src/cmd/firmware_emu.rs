@@ -107,6 +107,10 @@ pub struct Args {
     /// Stop after this many seconds (default: until killed).
     #[arg(long)]
     pub duration_s: Option<f64>,
+    /// At exit (Ctrl-C / SIGINT or --duration-s), write the world's ground truth here as JSON
+    /// (robot positions, for comparing a run over serial with one on sim://).
+    #[arg(long)]
+    pub truth_out: Option<PathBuf>,
 }
 
 fn world_config(args: &Args) -> anyhow::Result<sim_backend::SimConfig> {
@@ -220,7 +224,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for r in &running {
         log_status(r);
     }
+    drop(running); // stops the robots' threads: the world stands still from here
+    if let Some(path) = &args.truth_out {
+        write_truth(&world, path)?;
+    }
     Ok(())
+}
+
+fn write_truth(world: &sim_backend::SharedWorld, path: &std::path::Path) -> anyhow::Result<()> {
+    let t = sim_backend::lock(world)?.truth();
+    let robots: Vec<serde_json::Value> = t
+        .robots
+        .iter()
+        .map(|r| {
+            let p = r.state.position_in_world_m;
+            serde_json::json!({
+                "id": r.id,
+                "position_in_world_m": [p.x, p.y, p.z],
+                "heading_rad": r.state.heading_rad,
+                "propulsion_failed": r.propulsion_failed,
+            })
+        })
+        .collect();
+    let doc = serde_json::json!({ "utime": t.utime, "robots": robots });
+    std::fs::write(path, serde_json::to_string_pretty(&doc)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 fn log_status(r: &crate::firmware::RunningRobot) {

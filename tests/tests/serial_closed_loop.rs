@@ -1,0 +1,282 @@
+//! The hal robot driver over `serial://` to `shoal firmware-emu` (the simulator's physics
+//! behind a real pty) reaches a waypoint like the same driver on `sim://` does — also
+//! through bit flips and an unplug/replug. The emulator runs in real time, so the serial
+//! runs are stepped with a monotonic clock (the edge); nothing here asserts how long
+//! anything took.
+
+use hal::backend::{Backend, DynBackend};
+use hal::driver::{DriverConfig, RobotDriver};
+use lcm_types::shoal::{RobotStatus, Setpoint};
+use nalgebra::Vector3;
+use shoal_tests::shoal_bin::shoal_bin;
+use std::io::{BufRead, BufReader, Read};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const TARGET: [f64; 3] = [2.0, 1.0, -1.0];
+
+/// A `shoal firmware-emu` process, killed on drop.
+struct Emu {
+    child: Child,
+    lines: Vec<String>,
+}
+
+impl Emu {
+    fn spawn(args: &[&str], robots: usize) -> Self {
+        let mut child = Command::new(shoal_bin())
+            .arg("firmware-emu")
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start shoal firmware-emu");
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        let mut lines = Vec::new();
+        for _ in 0..robots {
+            let mut l = String::new();
+            if out.read_line(&mut l).unwrap_or(0) == 0 {
+                let mut err = String::new();
+                let _ = child.stderr.take().unwrap().read_to_string(&mut err);
+                panic!("firmware-emu printed no device: {err}");
+            }
+            lines.push(l.trim().to_string());
+        }
+        Self { child, lines }
+    }
+}
+
+impl Drop for Emu {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn setpoint(utime: i64) -> Setpoint {
+    Setpoint {
+        utime,
+        robot_id: 0,
+        mode: Setpoint::POSITION,
+        position_in_world_m: TARGET,
+        heading_rad: 0.5,
+        max_speed_m_s: 0.3,
+        ..Default::default()
+    }
+}
+
+/// What one flight did (in the driver's pose estimate).
+struct Flight {
+    final_position: Vector3<f64>,
+    final_heading_rad: f64,
+    /// Closest approach to the target, m.
+    min_distance_m: f64,
+    max_speed_m_s: f64,
+    last_status: Option<RobotStatus>,
+    /// Control ticks in which the driver commanded thrust while its link was down.
+    pushed_while_down: u64,
+    link_down_ticks: u64,
+}
+
+/// Flies `driver` toward [`TARGET`] for `duration_us` of driver time. `now` yields the
+/// driver's clock; `pause` is called between steps (a sleep for the real-time runs).
+fn fly(
+    driver: &mut RobotDriver<DynBackend>,
+    duration_us: i64,
+    mut now: impl FnMut() -> i64,
+    mut pause: impl FnMut(),
+) -> Flight {
+    let start = now();
+    let mut next_sp = start;
+    let mut f = Flight {
+        final_position: Vector3::zeros(),
+        final_heading_rad: 0.0,
+        min_distance_m: f64::INFINITY,
+        max_speed_m_s: 0.0,
+        last_status: None,
+        pushed_while_down: 0,
+        link_down_ticks: 0,
+    };
+    let target = Vector3::from(TARGET);
+    let mut t = start;
+    while t - start < duration_us {
+        t = now();
+        if t >= next_sp {
+            let _ = driver.handle_setpoint(&setpoint(t));
+            next_sp = t + 100_000;
+        }
+        for m in driver.step(t) {
+            match m {
+                hal::driver::Outgoing::Status(s) => f.last_status = Some(s),
+                hal::driver::Outgoing::Thrust(_) => {
+                    if driver.backend().link().is_some_and(|l| !l.link_up()) {
+                        f.link_down_ticks += 1;
+                        if driver.last_thrust_n() != [0.0; 4] {
+                            f.pushed_while_down += 1;
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        if let Some(p) = driver.pose() {
+            f.final_position = p.position_in_world_m;
+            f.final_heading_rad = p.heading_rad;
+            f.min_distance_m = f
+                .min_distance_m
+                .min((p.position_in_world_m - target).norm());
+            f.max_speed_m_s = f.max_speed_m_s.max(p.velocity_in_world_m_s.norm());
+        }
+        pause();
+    }
+    f
+}
+
+fn sim_flight() -> Flight {
+    let backend = hal::backend::boxed(
+        sim_backend::SimUrl::parse("sim://?robot=0&advance=self")
+            .unwrap()
+            .open()
+            .unwrap(),
+    );
+    let mut driver = RobotDriver::new(backend, DriverConfig::new(0)).unwrap();
+    let mut t = 0;
+    fly(
+        &mut driver,
+        25_000_000,
+        || {
+            t += 10_000;
+            t
+        },
+        || {},
+    )
+}
+
+fn serial_flight(url: &str) -> (Flight, RobotDriver<DynBackend>) {
+    let parsed = hal::backend_url::BackendUrl::parse(url).unwrap();
+    let hal::backend_url::BackendUrl::Serial {
+        device,
+        baud,
+        obstacles,
+    } = parsed
+    else {
+        panic!("{url} is not serial");
+    };
+    let backend = hal::serial::open(&device, baud, obstacles.as_deref()).expect("connect");
+    let mut driver = RobotDriver::new(backend, DriverConfig::new(0)).unwrap();
+    let t0 = Instant::now();
+    let f = fly(
+        &mut driver,
+        25_000_000,
+        || i64::try_from(t0.elapsed().as_micros()).unwrap_or(i64::MAX),
+        || std::thread::sleep(Duration::from_millis(10)),
+    );
+    (f, driver)
+}
+
+fn counter(s: &RobotStatus, name: &str) -> i64 {
+    s.counter_names
+        .iter()
+        .position(|n| n == name)
+        .and_then(|i| s.counter_values.get(i).copied())
+        .unwrap_or_else(|| panic!("no counter {name} in {:?}", s.counter_names))
+}
+
+fn assert_like_sim(serial: &Flight, sim: &Flight) {
+    let target = Vector3::from(TARGET);
+    for (name, f) in [("sim", sim), ("serial", serial)] {
+        let d = (f.final_position - target).norm();
+        assert!(d < 0.1, "{name}: ended {d:.3} m from the waypoint");
+        assert!(f.max_speed_m_s < 0.45, "{name}: {:.2} m/s", f.max_speed_m_s);
+        assert!(
+            (f.final_heading_rad - 0.5).abs() < 0.1,
+            "{name}: heading {}",
+            f.final_heading_rad
+        );
+    }
+    let gap = (serial.final_position - sim.final_position).norm();
+    assert!(
+        gap < 0.12,
+        "serial ended {gap:.3} m from where sim:// ended"
+    );
+}
+
+#[test]
+fn driver_over_serial_reaches_the_waypoint_like_sim() {
+    let sim = sim_flight();
+    let emu = Emu::spawn(&["--baud", "921600", "--print", "url"], 1);
+    let (serial, driver) = serial_flight(&emu.lines[0]);
+    assert_like_sim(&serial, &sim);
+    let s = serial.last_status.expect("status published");
+    assert_eq!(s.backend, "serial");
+    assert_eq!(counter(&s, "serial_crc_errors"), 0);
+    assert_eq!(counter(&s, "serial_reconnects"), 0);
+    assert!(counter(&s, "serial_frames_ok") > 1000);
+    assert!(driver.counters().imu_samples > 500);
+}
+
+#[test]
+fn driver_over_serial_survives_bit_flips_and_an_unplug() {
+    let sim = sim_flight();
+    let dir = tempfile::tempdir().unwrap();
+    let link_dir = dir.path().to_str().unwrap().to_string();
+    let emu = Emu::spawn(
+        &[
+            "--baud",
+            "921600",
+            "--print",
+            "url",
+            "--link-dir",
+            &link_dir,
+            "--bit-flip-rate",
+            "0.001",
+            "--seed",
+            "3",
+            "--unplug",
+            "4:1.5",
+        ],
+        1,
+    );
+    assert!(
+        emu.lines[0].contains("/ttySUR0?baud=921600"),
+        "{}",
+        emu.lines[0]
+    );
+    let (serial, driver) = serial_flight(&emu.lines[0]);
+    assert_like_sim(&serial, &sim);
+    let s = serial.last_status.expect("status published");
+    assert!(counter(&s, "serial_crc_errors") > 0);
+    assert!(counter(&s, "serial_resyncs") >= counter(&s, "serial_crc_errors"));
+    assert!(counter(&s, "serial_disconnects") >= 1);
+    assert!(counter(&s, "serial_reconnects") >= 1);
+    assert!(counter(&s, "serial_device_watchdog_trips") >= 1);
+    // Host failsafe: while the link was down, no control tick commanded thrust.
+    assert!(
+        serial.link_down_ticks > 10,
+        "{} ticks down",
+        serial.link_down_ticks
+    );
+    assert_eq!(serial.pushed_while_down, 0);
+    assert!(driver.counters().imu_samples > 500);
+}
+
+#[test]
+fn wrong_baud_and_missing_robot_fail_clearly() {
+    let emu = Emu::spawn(&["--baud", "921600"], 1);
+    let e = hal::serial::open(emu.lines[0].as_ref(), 115_200, None)
+        .err()
+        .expect("115200 against a 921600 robot")
+        .to_string();
+    assert!(
+        e.contains("no valid frame") && e.contains("wrong baud rate"),
+        "{e}"
+    );
+    drop(emu);
+    let out = Command::new(shoal_bin())
+        .args(["firmware-emu", "--robot-id", "7"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--robot-id 7 but the world has 3 robot(s)")
+    );
+}

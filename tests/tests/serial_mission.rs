@@ -1,0 +1,150 @@
+//! The whole `three-robots.toml` mission with every robot on `serial://`: three firmware
+//! emulators (one pty each, the scenario's world behind them) and `shoal run --realtime`
+//! with the robots' backends changed to the emulators' URLs — nothing else changes. The
+//! outcome is compared with the same scenario on `sim://`.
+//!
+//! The run is real time (about 2.5 minutes): the robots' physics lives in the emulator and
+//! moves with the wall clock. The runner's own world only carries the sim clock there (its
+//! robots are never commanded), so the robots' true end positions come from the emulator
+//! (`--truth-out`), and completion from the runner's summary (planner and formation see
+//! only the drivers' messages).
+
+use shoal_tests::shoal_bin::shoal_bin;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+fn scenario_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/three-robots.toml")
+}
+
+fn read_json(p: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn run_mission(scenario: &Path, out: &Path, realtime: bool) -> serde_json::Value {
+    let mut cmd = Command::new(shoal_bin());
+    cmd.arg("run")
+        .arg(scenario)
+        .arg("--no-plot")
+        .arg("--out")
+        .arg(out);
+    if realtime {
+        cmd.arg("--realtime");
+    }
+    let res = cmd.output().expect("shoal run");
+    assert!(
+        res.status.success(),
+        "shoal run failed: {}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    read_json(&out.join("summary.json"))
+}
+
+/// The scenario text with `backend = URL` added to each `[[robots]]` entry.
+fn with_backends(text: &str, urls: &[String]) -> String {
+    let mut out = String::new();
+    let mut section = "";
+    for line in text.lines() {
+        if line.starts_with('[') {
+            section = line.trim();
+        }
+        out.push_str(line);
+        out.push('\n');
+        if section == "[[robots]]" {
+            if let Some(id) = line
+                .strip_prefix("id = ")
+                .and_then(|v| v.trim().parse::<usize>().ok())
+            {
+                out.push_str(&format!("backend = \"{}\"\n", urls[id]));
+            }
+        }
+    }
+    out
+}
+
+fn xy(v: &serde_json::Value) -> [f64; 2] {
+    [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()]
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+#[test]
+fn three_robot_mission_over_serial_matches_sim() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = scenario_path();
+    let sim = run_mission(&scenario, &dir.path().join("sim"), false);
+    assert_eq!(sim["complete"], true);
+
+    let truth_path = dir.path().join("truth.json");
+    let mut emu = Command::new(shoal_bin())
+        .arg("firmware-emu")
+        .arg("--scenario")
+        .arg(&scenario)
+        .args(["--team", "--baud", "921600", "--print", "url", "--link-dir"])
+        .arg(dir.path().join("dev"))
+        .arg("--truth-out")
+        .arg(&truth_path)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start the emulators");
+    let mut lines = BufReader::new(emu.stdout.take().unwrap()).lines();
+    let urls: Vec<String> = (0..3)
+        .map(|_| lines.next().expect("a URL per robot").unwrap())
+        .collect();
+    assert!(urls.iter().all(|u| u.starts_with("serial://")), "{urls:?}");
+    let text = std::fs::read_to_string(&scenario).unwrap();
+    let serial_scenario = dir.path().join("three-robots-serial.toml");
+    std::fs::write(&serial_scenario, with_backends(&text, &urls)).unwrap();
+
+    let serial = run_mission(&serial_scenario, &dir.path().join("serial"), true);
+    // Stop the emulators the way Ctrl-C does: they write the world's truth and exit.
+    let _ = Command::new("kill")
+        .arg("-INT")
+        .arg(emu.id().to_string())
+        .status();
+    let _ = emu.wait();
+    let truth = read_json(&truth_path);
+
+    // Completion and mission time (formation DONE: the leader at the goal).
+    assert_eq!(serial["complete"], true, "{serial}");
+    let t_sim = sim["mission_time_s"].as_f64().unwrap();
+    let t_serial = serial["mission_time_s"].as_f64().unwrap();
+    eprintln!("mission time: serial {t_serial:.1} s, sim {t_sim:.1} s");
+    assert!(
+        (t_serial - t_sim).abs() < 0.15 * t_sim,
+        "mission time {t_serial:.1} s over serial vs {t_sim:.1} s on sim"
+    );
+    assert_eq!(
+        serial["formation"]["final_mode"],
+        sim["formation"]["final_mode"]
+    );
+
+    // Where the robots really ended: the emulator's world vs the sim run's truth.
+    let goal = [20.0, 0.0];
+    let sim_robots = sim["robots"].as_array().unwrap();
+    let robots = truth["robots"].as_array().unwrap();
+    assert_eq!(robots.len(), 3);
+    for (id, tol) in [(1usize, 0.6), (2, 0.8)] {
+        let got = xy(&robots[id]["position_in_world_m"]);
+        let want = xy(&sim_robots[id]["final_position_m"]);
+        eprintln!(
+            "robot {id}: serial {got:?}, sim {want:?}, gap {:.3} m",
+            dist(got, want)
+        );
+        assert!(
+            dist(got, goal) < 1.5,
+            "robot {id} ended at {got:?}, far from the goal"
+        );
+        assert!(
+            dist(got, want) < tol,
+            "robot {id} ended at {got:?} over serial, {want:?} on sim"
+        );
+    }
+    // The leader's propulsion failed in both worlds (the scenario's fault, in the emulator).
+    assert_eq!(robots[0]["propulsion_failed"], true);
+}
