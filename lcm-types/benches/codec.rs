@@ -12,7 +12,8 @@
 //! Pairs compared like for like:
 //! - `encode`: Rust `Message::encode() -> Vec<u8>` vs C `encoded_size` + `malloc` + `encode` +
 //!   `free` (what `T_publish` does);
-//! - `encode_into`: C encoding into a caller's buffer, for reference (lcm-gen's fastest path);
+//! - `encode_into`: Rust `Message::encode_into(&mut Vec<u8>)` reusing one buffer vs C encoding
+//!   into a caller's buffer (no allocation on either side);
 //! - `decode`: Rust `Message::decode` + drop vs C `decode` + `decode_cleanup`.
 
 use std::ffi::{c_int, c_void};
@@ -177,6 +178,7 @@ struct Paired {
     group: &'static str,
     bytes: usize,
     encode: f64,
+    encode_into: f64,
     decode: f64,
 }
 
@@ -244,6 +246,13 @@ fn bench_message<T: Message>(c: &mut Criterion, group: &'static str, msg: &T, co
     g.bench_function("encode/c", |b| {
         b.iter(|| black_box(black_box(&cmsg).encode_alloc()))
     });
+    let mut rbuf = Vec::with_capacity(bytes.len());
+    msg.encode_into(&mut rbuf)
+        .expect("benchmark message encodes");
+    assert_eq!(rbuf, bytes, "encode_into differs from encode");
+    g.bench_function("encode_into/rust", |b| {
+        b.iter(|| black_box(black_box(msg).encode_into(black_box(&mut rbuf)).is_ok()))
+    });
     g.bench_function("encode_into/c", |b| {
         b.iter(|| black_box(black_box(&cmsg).encode_into(black_box(&mut cbuf))))
     });
@@ -266,6 +275,14 @@ fn bench_message<T: Message>(c: &mut Criterion, group: &'static str, msg: &T, co
             black_box(black_box(&cmsg).encode_alloc());
         },
     );
+    let encode_into = paired_ratio(
+        &mut || {
+            black_box(black_box(msg).encode_into(black_box(&mut rbuf)).is_ok());
+        },
+        &mut || {
+            black_box(black_box(&cmsg).encode_into(black_box(&mut cbuf)));
+        },
+    );
     let decode = paired_ratio(
         &mut || {
             black_box(T::decode(black_box(&bytes)).ok());
@@ -279,6 +296,7 @@ fn bench_message<T: Message>(c: &mut Criterion, group: &'static str, msg: &T, co
             group,
             bytes: bytes.len(),
             encode,
+            encode_into,
             decode,
         });
     }
@@ -339,21 +357,23 @@ fn print_ratios(since: SystemTime) {
     );
     println!("batch pairs; the ns columns are criterion's estimates from this run.");
     println!(
-        "| message | bytes | Rust encode ns | C encode ns | encode Rust/C (paired) | C encode_into ns | Rust decode ns | C decode ns | decode Rust/C (paired) |"
+        "| message | bytes | Rust encode ns | C encode ns | encode Rust/C (paired) | Rust encode_into ns | C encode_into ns | encode_into Rust/C (paired) | Rust decode ns | C decode ns | decode Rust/C (paired) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for row in rows.iter() {
         let get = |b: &str| {
             time_ns(row.group, b, since).map_or_else(|| "-".to_string(), |t| format!("{t:.1}"))
         };
         println!(
-            "| {} | {} | {} | {} | {:.2} | {} | {} | {} | {:.2} |",
+            "| {} | {} | {} | {} | {:.2} | {} | {} | {:.2} | {} | {} | {:.2} |",
             row.group,
             row.bytes,
             get("encode/rust"),
             get("encode/c"),
             row.encode,
+            get("encode_into/rust"),
             get("encode_into/c"),
+            row.encode_into,
             get("decode/rust"),
             get("decode/c"),
             row.decode
