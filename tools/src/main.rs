@@ -30,6 +30,8 @@ enum Command {
     Log(cmd::log::Args),
     /// Run a mission scenario (TOML) and write its log, summary and plot.
     Run(cmd::run::Args),
+    /// Run a scenario over many seeds and aggregate the results.
+    Eval(cmd::eval::Args),
     /// Run one robot's driver node on a live bus.
     Robot(cmd::robot::Args),
     /// Run the formation node (V/triangle, line, fault handling) on a live bus.
@@ -60,6 +62,7 @@ fn main() -> anyhow::Result<()> {
         Command::Robot(a) => cmd::robot::run(a),
         Command::Formation(a) => cmd::formation::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
         Command::Plan(a) => cmd::plan::run(a),
         Command::Planner(a) => cmd::planner::run(a),
         Command::FirmwareEmu(a) => cmd::firmware_emu::run(a),

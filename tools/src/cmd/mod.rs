@@ -9,3 +9,4 @@ pub mod plan;
 pub mod planner;
 pub mod run;
 pub mod firmware_emu;
+pub mod eval;

@@ -1,1 +1,304 @@
-//! `shoal eval`: many seeds of one scenario, aggregated (filled in below).
+//! `shoal eval SCENARIO --seeds N [--jobs J]`: runs seeds `first..first+N` of one scenario
+//! (each its own lockstep run on its own `memq://` bus), keeps every run's summary and
+//! aggregates them into `eval.json`.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+
+use super::runner::{self, RunOptions};
+use super::scenario::Scenario;
+use super::summary::Summary;
+
+/// How to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    pub first_seed: u64,
+    pub seeds: u64,
+    pub jobs: usize,
+    /// `eval.json` and `summaries/seed-<N>.json` go here.
+    pub out_dir: PathBuf,
+    /// Keep each run's directory (log, plot) under `runs/seed-<N>/`.
+    pub keep_runs: bool,
+    pub progress: bool,
+    pub stop: Arc<AtomicBool>,
+}
+
+/// Order statistics of a sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    pub n: usize,
+    pub mean: f64,
+    pub min: f64,
+    pub median: f64,
+    pub p95: f64,
+    pub max: f64,
+}
+
+impl Stats {
+    /// Statistics of the finite values of `v` (all zero when there are none).
+    pub fn of(v: &[f64]) -> Self {
+        let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+        if s.is_empty() {
+            return Self::default();
+        }
+        s.sort_by(f64::total_cmp);
+        let q = |p: f64| s[((s.len() - 1) as f64 * p).round() as usize];
+        Self {
+            n: s.len(),
+            mean: s.iter().sum::<f64>() / s.len() as f64,
+            min: s[0],
+            median: q(0.5),
+            p95: q(0.95),
+            max: s[s.len() - 1],
+        }
+    }
+}
+
+/// A run that did not succeed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Failure {
+    pub seed: u64,
+    pub reason: String,
+}
+
+/// The aggregate written to `eval.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    pub scenario: String,
+    pub first_seed: u64,
+    pub runs: usize,
+    pub jobs: usize,
+    pub successes: usize,
+    pub success_rate: f64,
+    pub runs_with_collisions: usize,
+    pub collisions_total: u64,
+    pub collisions_unpowered: u64,
+    pub planned_over_optimal: Stats,
+    pub tracking_rms_m: Stats,
+    pub min_obstacle_clearance_m: Stats,
+    pub formation_v_rms_m: Stats,
+    pub formation_v_max_m: Stats,
+    pub line_spacing_rms_m: Stats,
+    pub line_spacing_max_m: Stats,
+    pub faults_injected: usize,
+    pub faults_detected: usize,
+    pub fault_detection_rate: f64,
+    pub detection_latency_s: Stats,
+    /// Runs with a fault whose every fault was detected and that still succeeded, over runs
+    /// with a fault.
+    pub recovery_rate: f64,
+    pub leader_changes: Stats,
+    pub mission_time_s: Stats,
+    pub wall_s_per_run: Stats,
+    pub sim_over_wall: Stats,
+    /// Wall time of the whole evaluation, s.
+    pub total_wall_s: f64,
+    pub failures: Vec<Failure>,
+    /// Runs that errored or were interrupted (not in the numbers above).
+    pub errors: Vec<Failure>,
+}
+
+fn failure_reason(s: &Summary) -> String {
+    let mut r = Vec::new();
+    if !s.complete {
+        r.push(format!("not complete ({})", s.end_reason));
+    }
+    let powered = s.collisions.total - s.collisions.unpowered;
+    if powered > 0 {
+        r.push(format!("{powered} collisions"));
+    }
+    for x in s.robots.iter().filter(|x| x.expected && !x.goal_reached) {
+        r.push(format!("robot {} not at its place ({:.2} m from the goal)", x.id, x.final_distance_to_goal_m));
+    }
+    r.join("; ")
+}
+
+/// Aggregates summaries (in seed order).
+pub fn aggregate(scenario: &str, opts: &EvalOptions, runs: &[(u64, Summary)], errors: Vec<Failure>, total_wall_s: f64) -> EvalReport {
+    let col = |f: &dyn Fn(&Summary) -> Option<f64>| -> Vec<f64> { runs.iter().filter_map(|(_, s)| f(s)).collect() };
+    let successes = runs.iter().filter(|(_, s)| s.success).count();
+    let faults: Vec<_> = runs.iter().flat_map(|(_, s)| s.faults.iter()).collect();
+    let detected = faults.iter().filter(|f| f.detected_s.is_some()).count();
+    let with_fault: Vec<_> = runs.iter().filter(|(_, s)| !s.faults.is_empty()).collect();
+    let recovered = with_fault
+        .iter()
+        .filter(|(_, s)| s.success && s.faults.iter().all(|f| f.detected_s.is_some()))
+        .count();
+    let rate = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    let form = |f: &dyn Fn(&super::summary::FormationSummary) -> Option<f64>| col(&|s| s.formation.as_ref().and_then(f));
+    EvalReport {
+        scenario: scenario.to_string(),
+        first_seed: opts.first_seed,
+        runs: runs.len(),
+        jobs: opts.jobs,
+        successes,
+        success_rate: rate(successes, runs.len()),
+        runs_with_collisions: runs.iter().filter(|(_, s)| s.collisions.total > 0).count(),
+        collisions_total: runs.iter().map(|(_, s)| s.collisions.total).sum(),
+        collisions_unpowered: runs.iter().map(|(_, s)| s.collisions.unpowered).sum(),
+        planned_over_optimal: Stats::of(&col(&|s| s.path.planned_over_optimal)),
+        tracking_rms_m: Stats::of(&col(&|s| (s.tracking_error.samples > 0).then_some(s.tracking_error.rms_m))),
+        min_obstacle_clearance_m: Stats::of(&col(&|s| s.min_obstacle_clearance_m)),
+        formation_v_rms_m: Stats::of(&form(&|f| (f.v_error.samples > 0).then_some(f.v_error.rms_m))),
+        formation_v_max_m: Stats::of(&form(&|f| (f.v_error.samples > 0).then_some(f.v_error.max_m))),
+        line_spacing_rms_m: Stats::of(&form(&|f| (f.line_spacing_error.samples > 0).then_some(f.line_spacing_error.rms_m))),
+        line_spacing_max_m: Stats::of(&form(&|f| (f.line_spacing_error.samples > 0).then_some(f.line_spacing_error.max_m))),
+        faults_injected: faults.len(),
+        faults_detected: detected,
+        fault_detection_rate: rate(detected, faults.len()),
+        detection_latency_s: Stats::of(&faults.iter().filter_map(|f| f.latency_s).collect::<Vec<_>>()),
+        recovery_rate: rate(recovered, with_fault.len()),
+        leader_changes: Stats::of(&form(&|f| Some(f.leader_changes.len() as f64))),
+        mission_time_s: Stats::of(&col(&|s| s.mission_time_s)),
+        wall_s_per_run: Stats::of(&col(&|s| s.timing.map(|t| t.wall_s))),
+        sim_over_wall: Stats::of(&col(&|s| s.timing.map(|t| t.sim_over_wall))),
+        total_wall_s,
+        failures: runs
+            .iter()
+            .filter(|(_, s)| !s.success)
+            .map(|(seed, s)| Failure { seed: *seed, reason: failure_reason(s) })
+            .collect(),
+        errors,
+    }
+}
+
+fn stats_row(name: &str, s: &Stats, unit: &str) -> String {
+    if s.n == 0 {
+        return format!("  {name:<30} -\n");
+    }
+    format!(
+        "  {name:<30} mean {:.3}{unit}, median {:.3}{unit}, p95 {:.3}{unit}, min {:.3}{unit}, max {:.3}{unit} (n={})\n",
+        s.mean, s.median, s.p95, s.min, s.max, s.n
+    )
+}
+
+impl EvalReport {
+    /// The human-readable table.
+    pub fn table(&self) -> String {
+        let mut t = String::new();
+        t += &format!("  {:<30} {} seeds {}..{} ({} jobs)\n", "scenario", self.scenario, self.first_seed, self.first_seed + self.runs as u64 + self.errors.len() as u64 - 1, self.jobs);
+        t += &format!("  {:<30} {}/{} = {:.1}%\n", "success", self.successes, self.runs, 100.0 * self.success_rate);
+        t += &format!("  {:<30} {} in {} runs (unpowered {})\n", "collisions", self.collisions_total, self.runs_with_collisions, self.collisions_unpowered);
+        t += &stats_row("planned / optimal path", &self.planned_over_optimal, "");
+        t += &stats_row("tracking error RMS", &self.tracking_rms_m, " m");
+        t += &stats_row("min obstacle clearance", &self.min_obstacle_clearance_m, " m");
+        t += &stats_row("formation V error RMS", &self.formation_v_rms_m, " m");
+        t += &stats_row("line spacing error RMS", &self.line_spacing_rms_m, " m");
+        t += &format!("  {:<30} {}/{} = {:.1}%\n", "faults detected", self.faults_detected, self.faults_injected, 100.0 * self.fault_detection_rate);
+        t += &stats_row("detection latency", &self.detection_latency_s, " s");
+        t += &format!("  {:<30} {:.1}%\n", "recovery (fault runs)", 100.0 * self.recovery_rate);
+        t += &stats_row("leader changes", &self.leader_changes, "");
+        t += &stats_row("mission time", &self.mission_time_s, " s");
+        t += &stats_row("wall time per run", &self.wall_s_per_run, " s");
+        t += &stats_row("sim time / wall time", &self.sim_over_wall, "x");
+        t += &format!("  {:<30} {:.1} s\n", "total wall time", self.total_wall_s);
+        for f in &self.failures {
+            t += &format!("  failed seed {:<18} {}\n", f.seed, f.reason);
+        }
+        for e in &self.errors {
+            t += &format!("  error seed {:<19} {}\n", e.seed, e.reason);
+        }
+        t
+    }
+}
+
+fn run_one(scenario: &Scenario, opts: &EvalOptions, seed: u64) -> anyhow::Result<Summary> {
+    let keep = opts.out_dir.join("runs").join(format!("seed-{seed}"));
+    let tmp;
+    let dir: &Path = if opts.keep_runs {
+        &keep
+    } else {
+        tmp = tempfile::Builder::new().prefix("shoal-eval-").tempdir()?;
+        tmp.path()
+    };
+    let mut ro = RunOptions::new(dir);
+    ro.seed = Some(seed);
+    ro.plot = opts.keep_runs;
+    ro.stop = opts.stop.clone();
+    let out = runner::run(scenario, &ro)?;
+    runner::write_json(&opts.out_dir.join("summaries").join(format!("seed-{seed}.json")), &out.summary)?;
+    Ok(out.summary)
+}
+
+/// Runs the seeds on `opts.jobs` threads and writes `eval.json`.
+pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalReport> {
+    std::fs::create_dir_all(opts.out_dir.join("summaries"))
+        .with_context(|| format!("creating {}", opts.out_dir.display()))?;
+    let n = usize::try_from(opts.seeds).context("too many seeds")?;
+    let results: Mutex<Vec<Option<anyhow::Result<Summary>>>> = Mutex::new((0..n).map(|_| None).collect());
+    let next = AtomicUsize::new(0);
+    let bar = progress(opts.progress, opts.seeds);
+    let started = Instant::now();
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(|| loop {
+                if opts.stop.load(Ordering::Relaxed) {
+                    return;
+                }
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                if i >= n {
+                    return;
+                }
+                let seed = opts.first_seed + i as u64;
+                let r = run_one(scenario, opts, seed);
+                if let Ok(mut g) = results.lock() {
+                    if let Some(slot) = g.get_mut(i) {
+                        *slot = Some(r);
+                    }
+                }
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            });
+        }
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let total_wall_s = started.elapsed().as_secs_f64();
+    let results = results.into_inner().map_err(|_| anyhow::anyhow!("a run thread panicked"))?;
+    let mut runs = Vec::new();
+    let mut errors = Vec::new();
+    for (i, r) in results.into_iter().enumerate() {
+        let seed = opts.first_seed + i as u64;
+        match r {
+            Some(Ok(s)) if s.end_reason != "interrupted" => runs.push((seed, s)),
+            Some(Ok(_)) => errors.push(Failure { seed, reason: "interrupted".into() }),
+            Some(Err(e)) => errors.push(Failure { seed, reason: format!("{e:#}") }),
+            None => errors.push(Failure { seed, reason: "not run (interrupted)".into() }),
+        }
+    }
+    let report = aggregate(&scenario.name, opts, &runs, errors, total_wall_s);
+    runner::write_json(&opts.out_dir.join("eval.json"), &report)?;
+    Ok(report)
+}
+
+fn progress(enabled: bool, n: u64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !enabled || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::with_draw_target(Some(n), indicatif::ProgressDrawTarget::stderr());
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} runs {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    Some(bar)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_order() {
+        let s = Stats::of(&[3.0, 1.0, 2.0, f64::NAN, 4.0]);
+        assert_eq!((s.n, s.min, s.max, s.median), (4, 1.0, 4.0, 3.0));
+        assert!((s.mean - 2.5).abs() < 1e-12);
+        assert_eq!(Stats::of(&[]).n, 0);
+    }
+}
