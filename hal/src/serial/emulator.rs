@@ -25,7 +25,7 @@ use super::port::PtyDevice;
 use super::protocol::capability;
 use super::wire::{uart_resample, FaultInjector, FaultStats, WireFaults, WirePacer};
 use crossbeam_channel::{Receiver, Sender};
-use nix::poll::{PollFd, PollFlags, PollTimeout};
+use nix::poll::{PollFd, PollFlags};
 use std::collections::VecDeque;
 use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
@@ -535,34 +535,27 @@ impl Engine {
         wake
     }
 
-    /// Sleeps until `wake_ns`, returning early when a host writes (long waits use poll on
-    /// every pty; the last 2 ms are slept precisely).
+    /// Sleeps until `wake_ns`, returning early when a host writes: `ppoll` on every pty
+    /// with a nanosecond timeout (the kernel's timer slack, ~50 µs, is the precision).
     fn wait_until(&self, wake_ns: i64, clock_ns: impl Fn() -> i64) {
-        let now = clock_ns();
-        let left = wake_ns - now;
+        let left = wake_ns - clock_ns();
         if left <= 0 {
             return;
         }
-        let pending_rx = self.ports.iter().any(|p| !p.rx_pending.is_empty());
-        if left > 2_000_000 && !pending_rx {
-            let ms = u16::try_from((left - 1_000_000) / 1_000_000).unwrap_or(u16::MAX);
-            let mut fds: Vec<PollFd<'_>> = self
-                .ports
-                .iter()
-                .filter(|p| p.silent_until_ns.is_none())
-                .filter_map(|p| p.pty.as_ref())
-                .map(|pty| PollFd::new(pty.as_fd(), PollFlags::POLLIN))
-                .collect();
-            if fds.is_empty() {
-                std::thread::sleep(Duration::from_millis(u64::from(ms)));
-            } else {
-                let _ = nix::poll::poll(&mut fds, PollTimeout::from(ms));
-            }
-            return;
+        let timeout = nix::sys::time::TimeSpec::from_duration(Duration::from_nanos(
+            u64::try_from(left).unwrap_or(0),
+        ));
+        let mut fds: Vec<PollFd<'_>> = self
+            .ports
+            .iter()
+            .filter(|p| p.silent_until_ns.is_none())
+            .filter_map(|p| p.pty.as_ref())
+            .map(|pty| PollFd::new(pty.as_fd(), PollFlags::POLLIN))
+            .collect();
+        if nix::poll::ppoll(&mut fds, Some(timeout), None).is_err() {
+            // EINTR or a closed fd: fall back to a short sleep, the loop re-checks everything.
+            std::thread::sleep(Duration::from_micros(200));
         }
-        // Short waits: sleep, but look at the ptys at least every 200 µs while idle on rx.
-        let nap = if pending_rx { left } else { left.min(200_000) };
-        std::thread::sleep(Duration::from_nanos(u64::try_from(nap).unwrap_or(0)));
     }
 }
 
