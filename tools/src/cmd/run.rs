@@ -35,7 +35,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
     runner::check_lcm_url(&args.lcm_url)?;
     let seed = args.seed.unwrap_or(scenario.seed);
-    let out_dir = args.out.clone().unwrap_or_else(|| runner::default_out_dir(&scenario, seed));
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| runner::default_out_dir(&scenario, seed));
     let mut opts = RunOptions::new(out_dir);
     opts.seed = Some(seed);
     opts.lcm_url = args.lcm_url.clone();
@@ -43,9 +46,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     opts.progress = true;
     opts.plot = !args.no_plot;
     let stop = opts.stop.clone();
-    ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
+    ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
     let out = runner::run(&scenario, &opts)?;
     println!("{}", out.summary.table());
+    println!("run:     {}", out.dir.display());
     println!("log:     {}", out.log_path.display());
     println!("summary: {}", out.summary_path.display());
     if let Some(p) = &out.plot_svg {
@@ -55,7 +60,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("plot:    {}", p.display());
     }
     if out.summary.end_reason == "interrupted" {
-        eprintln!("interrupted: the log and summary cover the first {:.1} s", out.summary.sim_time_s);
+        eprintln!(
+            "interrupted: the log and summary cover the first {:.1} s",
+            out.summary.sim_time_s
+        );
     }
     Ok(())
 }

@@ -15,10 +15,7 @@ use lcm_types::Message;
 use nalgebra::Vector2;
 
 use super::scenario::{FaultKindSpec, Scenario, WorldKind};
-use super::summary::{
-    Accum, CollisionSummary, FaultSummary, FormationSummary, LeaderChange, ModeSwitch,
-    PathSummary, RobotSummary, Summary,
-};
+use super::summary::{Accum, CollisionSummary, LeaderChange, ModeSwitch};
 
 /// A line-mode follower counts once its spacing error first drops below this, m.
 pub const LINE_SETTLE_M: f64 = 0.15;
@@ -39,7 +36,6 @@ pub fn mode_name(code: i8) -> &'static str {
 /// A plan as published.
 #[derive(Debug, Clone)]
 pub struct PlanRecord {
-    pub t_s: f64,
     pub robot_id: i32,
     pub status: i8,
     pub cost_m: f64,
@@ -78,61 +74,61 @@ pub struct PlotData {
 }
 
 #[derive(Debug, Clone, Copy)]
-struct FaultTrack {
-    robot: i32,
-    kind: FaultKindSpec,
-    injected_us: i64,
-    detected_us: Option<i64>,
-    by: Option<&'static str>,
-    marked: bool,
+pub(super) struct FaultTrack {
+    pub(super) robot: i32,
+    pub(super) kind: FaultKindSpec,
+    pub(super) injected_us: i64,
+    pub(super) detected_us: Option<i64>,
+    pub(super) by: Option<&'static str>,
+    pub(super) marked: bool,
 }
 
 /// See the module docs.
 pub struct Recorder {
-    scenario: Scenario,
-    slots: Option<Vec<Slot>>,
-    line_spacing_m: f64,
-    target_tolerance_m: f64,
-    last_utime: i64,
-    counts: BTreeMap<String, u64>,
-    goal_first_us: Option<i64>,
-    complete_us: Option<i64>,
+    pub(super) scenario: Scenario,
+    pub(super) slots: Option<Vec<Slot>>,
+    pub(super) line_spacing_m: f64,
+    pub(super) target_tolerance_m: f64,
+    pub(super) last_utime: i64,
+    pub(super) counts: BTreeMap<String, u64>,
+    pub(super) goal_first_us: Option<i64>,
+    pub(super) complete_us: Option<i64>,
     // Latest state.
-    positions: BTreeMap<i32, [f64; 2]>,
-    failed: BTreeMap<i32, bool>,
-    plan: Option<PlanRecord>,
-    last_plan_seq: Option<i32>,
-    formation: Option<FormationState>,
-    known: Option<ObstacleList>,
+    pub(super) positions: BTreeMap<i32, [f64; 2]>,
+    pub(super) failed: BTreeMap<i32, bool>,
+    pub(super) plan: Option<PlanRecord>,
+    pub(super) last_plan_seq: Option<i32>,
+    pub(super) formation: Option<FormationState>,
+    pub(super) known: Option<ObstacleList>,
     // Accumulators.
-    travelled: BTreeMap<i32, f64>,
-    min_goal_distance: BTreeMap<i32, f64>,
-    trails: BTreeMap<i32, Trail>,
-    settled: BTreeMap<i32, bool>,
-    executed_m: f64,
-    last_lead_point: Option<[f64; 2]>,
-    tracking: Accum,
-    v_error: Accum,
-    line_error: Accum,
-    min_clearance: Option<f64>,
-    min_separation: Option<f64>,
-    min_wall: Option<f64>,
-    collisions: CollisionSummary,
-    mode_switches: Vec<ModeSwitch>,
-    leader_changes: Vec<LeaderChange>,
-    faults: Vec<FaultTrack>,
-    plans_without_path: u64,
-    next_plot_us: i64,
-    next_snapshot_us: i64,
-    snapshot_period_us: i64,
-    plot: PlotData,
+    pub(super) travelled: BTreeMap<i32, f64>,
+    pub(super) min_goal_distance: BTreeMap<i32, f64>,
+    pub(super) trails: BTreeMap<i32, Trail>,
+    pub(super) settled: BTreeMap<i32, bool>,
+    pub(super) executed_m: f64,
+    pub(super) last_lead_point: Option<[f64; 2]>,
+    pub(super) tracking: Accum,
+    pub(super) v_error: Accum,
+    pub(super) line_error: Accum,
+    pub(super) min_clearance: Option<f64>,
+    pub(super) min_separation: Option<f64>,
+    pub(super) min_wall: Option<f64>,
+    pub(super) collisions: CollisionSummary,
+    pub(super) mode_switches: Vec<ModeSwitch>,
+    pub(super) leader_changes: Vec<LeaderChange>,
+    pub(super) faults: Vec<FaultTrack>,
+    pub(super) plans_without_path: u64,
+    pub(super) next_plot_us: i64,
+    pub(super) next_snapshot_us: i64,
+    pub(super) snapshot_period_us: i64,
+    pub(super) plot: PlotData,
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+pub(super) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-fn polyline_length(p: &[[f64; 2]]) -> f64 {
+pub(super) fn polyline_length(p: &[[f64; 2]]) -> f64 {
     p.windows(2).map(|w| dist(w[0], w[1])).sum()
 }
 
@@ -143,11 +139,14 @@ fn min_opt(a: Option<f64>, b: f64) -> Option<f64> {
 impl Recorder {
     /// A recorder for a run of `scenario`.
     pub fn new(scenario: &Scenario) -> Self {
-        let slots = scenario.formation.as_ref().and_then(|f| f.shape.slots().ok());
-        let (line_spacing_m, target_tolerance_m) = scenario
+        let slots = scenario
             .formation
             .as_ref()
-            .map_or((1.0, 0.3), |f| (f.line_spacing_m, f.faults.target_tolerance_m));
+            .and_then(|f| f.shape.slots().ok());
+        let (line_spacing_m, target_tolerance_m) =
+            scenario.formation.as_ref().map_or((1.0, 0.3), |f| {
+                (f.line_spacing_m, f.faults.target_tolerance_m)
+            });
         let snapshot_period_s = (scenario.run.duration_s / 12.0).clamp(2.0, 20.0);
         let faults = scenario
             .faults
@@ -230,10 +229,8 @@ impl Recorder {
                     self.on_collision(&m);
                 }
             }
-            "SHOAL_GOAL" => {
-                if Goal::decode(data).is_ok() && self.goal_first_us.is_none() {
-                    self.goal_first_us = Some(utime);
-                }
+            "SHOAL_GOAL" if Goal::decode(data).is_ok() && self.goal_first_us.is_none() => {
+                self.goal_first_us = Some(utime);
             }
             "SHOAL_OBSTACLES" => {
                 if let Ok(m) = ObstacleList::decode(data) {
@@ -251,7 +248,11 @@ impl Recorder {
 
     fn detect(&mut self, utime: i64, robot: i32, signal: &'static str, kinds: &[FaultKindSpec]) {
         for f in &mut self.faults {
-            if f.robot == robot && f.detected_us.is_none() && utime >= f.injected_us && kinds.contains(&f.kind) {
+            if f.robot == robot
+                && f.detected_us.is_none()
+                && utime >= f.injected_us
+                && kinds.contains(&f.kind)
+            {
                 f.detected_us = Some(utime);
                 f.by = Some(signal);
                 if let Some(p) = self.positions.get(&robot) {
@@ -268,13 +269,23 @@ impl Recorder {
     fn on_status(&mut self, utime: i64, m: &RobotStatus) {
         use FaultKindSpec as K;
         if m.fault_flags & RobotStatus::FAULT_THRUSTER != 0 {
-            self.detect(utime, m.robot_id, "driver: thruster", &[K::ThrusterFailure, K::PropulsionStop]);
+            self.detect(
+                utime,
+                m.robot_id,
+                "driver: thruster",
+                &[K::ThrusterFailure, K::PropulsionStop],
+            );
         }
         if m.fault_flags & RobotStatus::FAULT_IMU != 0 {
             self.detect(utime, m.robot_id, "driver: imu", &[K::ImuDropout]);
         }
         if m.fault_flags & RobotStatus::FAULT_OBSTACLE_FEED != 0 {
-            self.detect(utime, m.robot_id, "driver: obstacle feed", &[K::ObstacleFeedSilent]);
+            self.detect(
+                utime,
+                m.robot_id,
+                "driver: obstacle feed",
+                &[K::ObstacleFeedSilent],
+            );
         }
     }
 
@@ -284,14 +295,24 @@ impl Recorder {
         for (k, &id) in m.ranks.iter().enumerate() {
             let flags = m.fault_flags.get(k).copied().unwrap_or(0);
             if flags & FormationState::FAULT_MOTION != 0 {
-                self.detect(m.utime, id, "formation: motion", &[K::PropulsionStop, K::ThrusterFailure, K::ImuDropout]);
+                self.detect(
+                    m.utime,
+                    id,
+                    "formation: motion",
+                    &[K::PropulsionStop, K::ThrusterFailure, K::ImuDropout],
+                );
             }
             if flags & FormationState::FAULT_HEARTBEAT != 0 {
                 self.detect(m.utime, id, "formation: heartbeat", &[K::ImuDropout]);
             }
         }
-        let prev = self.formation.as_ref().map(|p| (p.mode, p.leader_id, p.ranks.clone()));
-        let (prev_mode, prev_leader) = prev.as_ref().map_or((FormationState::MODE_FORMING, -1), |p| (p.0, p.1));
+        let prev = self
+            .formation
+            .as_ref()
+            .map(|p| (p.mode, p.leader_id, p.ranks.clone()));
+        let (prev_mode, prev_leader) = prev
+            .as_ref()
+            .map_or((FormationState::MODE_FORMING, -1), |p| (p.0, p.1));
         if prev.is_none() || prev_mode != m.mode {
             if prev.is_some() {
                 self.mode_switches.push(ModeSwitch {
@@ -317,7 +338,11 @@ impl Recorder {
             self.settled.clear();
         }
         if prev_leader >= 0 && m.leader_id >= 0 && prev_leader != m.leader_id {
-            self.leader_changes.push(LeaderChange { t_s, from: prev_leader, to: m.leader_id });
+            self.leader_changes.push(LeaderChange {
+                t_s,
+                from: prev_leader,
+                to: m.leader_id,
+            });
             self.settled.clear();
             if let Some(p) = self.positions.get(&m.leader_id) {
                 self.plot.fault_marks.push(EventMark {
@@ -342,12 +367,13 @@ impl Recorder {
         }
         // Before the formation has started, the planner plans from a placeholder virtual
         // leader: those plans are not part of the mission.
-        if self.scenario.formation.is_some() && self.formation.as_ref().is_none_or(|f| f.ranks.is_empty()) {
+        if self.scenario.formation.is_some()
+            && self.formation.as_ref().is_none_or(|f| f.ranks.is_empty())
+        {
             return;
         }
         self.last_plan_seq = Some(m.plan_seq);
         let rec = PlanRecord {
-            t_s: m.utime as f64 * 1e-6,
             robot_id: m.robot_id,
             status: m.status,
             cost_m: m.cost_m,
@@ -356,7 +382,10 @@ impl Recorder {
         if m.status != Path::OK && m.status != Path::AT_GOAL {
             self.plans_without_path += 1;
         }
-        if m.status == Path::AT_GOAL && self.scenario.formation.is_none() && self.complete_us.is_none() {
+        if m.status == Path::AT_GOAL
+            && self.scenario.formation.is_none()
+            && self.complete_us.is_none()
+        {
             self.complete_us = Some(m.utime);
         }
         self.plot.plans.push(rec.clone());
@@ -365,7 +394,8 @@ impl Recorder {
 
     fn on_collision(&mut self, m: &Collision) {
         let failed = |id: i32| self.failed.get(&id).copied().unwrap_or(false);
-        let unpowered = failed(m.robot_id) && (m.kind != Collision::WITH_ROBOT || failed(m.other_id));
+        let unpowered =
+            failed(m.robot_id) && (m.kind != Collision::WITH_ROBOT || failed(m.other_id));
         let c = &mut self.collisions;
         c.total += 1;
         let kind = match m.kind {
@@ -386,7 +416,8 @@ impl Recorder {
             c.unpowered += 1;
         }
         if c.first_events.len() < 20 {
-            c.first_events.push((m.utime as f64 * 1e-6, m.robot_id, kind.into(), m.other_id));
+            c.first_events
+                .push((m.utime as f64 * 1e-6, m.robot_id, kind.into(), m.other_id));
         }
         self.plot.collision_marks.push(EventMark {
             t_s: m.utime as f64 * 1e-6,
@@ -397,11 +428,21 @@ impl Recorder {
 
     fn snapshot(&mut self, utime: i64, mode: i8, ranks: &[i32]) {
         let robots = if ranks.is_empty() {
-            self.positions.iter().map(|(&id, p)| (id, p[0], p[1])).collect()
+            self.positions
+                .iter()
+                .map(|(&id, p)| (id, p[0], p[1]))
+                .collect()
         } else {
-            ranks.iter().filter_map(|id| self.positions.get(id).map(|p| (*id, p[0], p[1]))).collect()
+            ranks
+                .iter()
+                .filter_map(|id| self.positions.get(id).map(|p| (*id, p[0], p[1])))
+                .collect()
         };
-        self.plot.snapshots.push(Snapshot { t_s: utime as f64 * 1e-6, mode, robots });
+        self.plot.snapshots.push(Snapshot {
+            t_s: utime as f64 * 1e-6,
+            mode,
+            robots,
+        });
     }
 
     fn on_truth(&mut self, m: &SimTruth) {
@@ -416,7 +457,10 @@ impl Recorder {
             }
             self.positions.insert(r.robot_id, p);
             self.failed.insert(r.robot_id, r.propulsion_failed);
-            let g = self.min_goal_distance.entry(r.robot_id).or_insert(f64::INFINITY);
+            let g = self
+                .min_goal_distance
+                .entry(r.robot_id)
+                .or_insert(f64::INFINITY);
             *g = g.min(dist(p, goal));
             self.trails
                 .entry(r.robot_id)
@@ -428,7 +472,11 @@ impl Recorder {
             }
             if self.scenario.world.kind == WorldKind::Tank {
                 let w = &self.scenario.world;
-                let gap = (p[0] - w.min_m[0]).min(w.max_m[0] - p[0]).min(p[1] - w.min_m[1]).min(w.max_m[1] - p[1]) - radius;
+                let gap = (p[0] - w.min_m[0])
+                    .min(w.max_m[0] - p[0])
+                    .min(p[1] - w.min_m[1])
+                    .min(w.max_m[1] - p[1])
+                    - radius;
                 self.min_wall = min_opt(self.min_wall, gap);
             }
         }
@@ -455,7 +503,11 @@ impl Recorder {
         }
         if utime >= self.next_plot_us {
             for (id, p) in &self.positions {
-                self.plot.trajectories.entry(*id).or_default().push((utime as f64 * 1e-6, p[0], p[1]));
+                self.plot.trajectories.entry(*id).or_default().push((
+                    utime as f64 * 1e-6,
+                    p[0],
+                    p[1],
+                ));
             }
             self.next_plot_us = utime + (PLOT_SAMPLE_S * 1e6) as i64;
         }
@@ -477,7 +529,9 @@ impl Recorder {
         match &self.formation {
             None if self.scenario.formation.is_none() => Some(Some(plan.robot_id)),
             None => None,
-            Some(f) if f.mode == FormationState::MODE_LINE && f.leader_id == plan.robot_id => Some(Some(plan.robot_id)),
+            Some(f) if f.mode == FormationState::MODE_LINE && f.leader_id == plan.robot_id => {
+                Some(Some(plan.robot_id))
+            }
             Some(f) if f.mode == FormationState::MODE_V && plan.robot_id < 0 => Some(None),
             Some(_) => None,
         }
@@ -509,9 +563,14 @@ impl Recorder {
             }
             None => self.last_lead_point = None,
         }
-        let Some(f) = self.formation.clone() else { return };
+        let Some(f) = self.formation.clone() else {
+            return;
+        };
         if f.mode == FormationState::MODE_V {
-            let vl = Vector2::new(f.virtual_leader_in_world_m[0], f.virtual_leader_in_world_m[1]);
+            let vl = Vector2::new(
+                f.virtual_leader_in_world_m[0],
+                f.virtual_leader_in_world_m[1],
+            );
             for (k, id) in f.ranks.iter().enumerate() {
                 if f.fault_flags.get(k).copied().unwrap_or(0) != 0 {
                     continue;
@@ -524,7 +583,8 @@ impl Recorder {
                     },
                 };
                 if let Some(p) = self.positions.get(id) {
-                    self.v_error.push((Vector2::new(p[0], p[1]) - target).norm());
+                    self.v_error
+                        .push((Vector2::new(p[0], p[1]) - target).norm());
                 }
             }
         } else if f.mode == FormationState::MODE_LINE {
@@ -534,9 +594,11 @@ impl Recorder {
                     continue;
                 }
                 if let Some(pid) = pred {
-                    if let (Some(p), Some(pp), Some(trail)) =
-                        (self.positions.get(&id), self.positions.get(&pid), self.trails.get(&pid))
-                    {
+                    if let (Some(p), Some(pp), Some(trail)) = (
+                        self.positions.get(&id),
+                        self.positions.get(&pid),
+                        self.trails.get(&pid),
+                    ) {
                         let head = Vector2::new(pp[0], pp[1]);
                         if let Some(pr) = trail.project(&head, &Vector2::new(p[0], p[1])) {
                             let e = pr.arc_behind_head_m - self.line_spacing_m;
@@ -553,163 +615,5 @@ impl Recorder {
                 pred = Some(id);
             }
         }
-    }
-
-    /// A* on the final known map from the first plan's start to the goal, m.
-    fn optimal_m(&self) -> Option<f64> {
-        let start = self.plot.plans.iter().find(|p| p.status == Path::OK)?.waypoints_m.first().copied()?;
-        let cfg = super::setup::planner_config(&self.scenario).grid;
-        let mut grid = planner::grid::Grid::new(&cfg).ok()?;
-        for (id, x, y, r) in self.known_obstacles() {
-            let c = planner::inflation::Circle { x_m: x, y_m: y, radius_m: r };
-            let _ = grid.upsert_circle(u64::from(id as u32), c);
-        }
-        let goal = self.scenario.goal.position_m;
-        let (s, g) = (grid.cell_at(start[0], start[1])?, grid.cell_at(goal[0], goal[1])?);
-        let path = planner::astar::AStar::new().search(&grid, s, g)?;
-        let mut pts: Vec<[f64; 2]> = path.nodes.iter().map(|&c| grid.center_m(c).into()).collect();
-        if let Some(last) = pts.last_mut() {
-            *last = goal;
-        }
-        Some(polyline_length(&pts))
-    }
-
-    fn known_obstacles(&self) -> Vec<(i32, f64, f64, f64)> {
-        self.known
-            .as_ref()
-            .map(|k| k.obstacles.iter().map(|o| (o.obstacle_id, o.position_in_world_m[0], o.position_in_world_m[1], o.radius_m)).collect())
-            .unwrap_or_default()
-    }
-
-    /// Stitched length of the plans as followed, m.
-    fn planned_m(&self) -> Option<f64> {
-        let ok: Vec<&PlanRecord> = self.plot.plans.iter().filter(|p| p.status == Path::OK && p.waypoints_m.len() >= 2).collect();
-        let last = ok.last()?;
-        let mut total = 0.0;
-        for w in ok.windows(2) {
-            let next_start = w[1].waypoints_m[0];
-            match planner::polyline::closest(&w[0].waypoints_m, next_start) {
-                Some((d, s)) if d < 2.0 => total += s,
-                _ => {}
-            }
-        }
-        Some(total + polyline_length(&last.waypoints_m))
-    }
-
-    fn role_of(&self, id: i32) -> String {
-        let Some(f) = &self.formation else { return "leader".into() };
-        let Some(k) = f.ranks.iter().position(|r| *r == id) else { return "idle".into() };
-        if f.fault_flags.get(k).copied().unwrap_or(0) & FormationState::FAULT_MOTION != 0 {
-            "faulty".into()
-        } else if f.leader_id == id || (f.leader_id < 0 && k == 0 && f.mode == FormationState::MODE_LINE) {
-            "leader".into()
-        } else {
-            format!("follower {k}")
-        }
-    }
-
-    /// The summary of everything observed so far.
-    pub fn summary(&self, seed: u64, end_reason: &str) -> Summary {
-        let s = &self.scenario;
-        let goal = s.goal.position_m;
-        let tol = s.goal.tolerance_m;
-        let mut robots = Vec::new();
-        for spec in s.robots_by_id() {
-            let id = spec.id;
-            let pos = self.positions.get(&id).copied().unwrap_or(spec.start_m);
-            let role = self.role_of(id);
-            let expected = role != "faulty" && !self.failed.get(&id).copied().unwrap_or(false);
-            let final_d = dist(pos, goal);
-            let reached = match (&self.formation, role.as_str()) {
-                (None, _) | (Some(_), "leader") => final_d <= tol,
-                (Some(f), _) => f.ranks.iter().position(|r| *r == id).and_then(|k| f.targets_in_world_m.get(k)).is_some_and(|t| {
-                    dist(pos, *t) <= tol.max(self.target_tolerance_m)
-                }),
-            } && self.complete_us.is_some();
-            robots.push(RobotSummary {
-                id,
-                goal_reached: reached,
-                expected,
-                final_role: role,
-                final_position_m: pos,
-                final_distance_to_goal_m: final_d,
-                min_distance_to_goal_m: self.min_goal_distance.get(&id).copied().unwrap_or(final_d),
-                distance_travelled_m: self.travelled.get(&id).copied().unwrap_or(0.0),
-            });
-        }
-        let optimal = self.optimal_m();
-        let planned = self.planned_m();
-        let path = PathSummary {
-            optimal_m: optimal,
-            planned_m: planned,
-            first_plan_m: self.plot.plans.iter().find(|p| p.status == Path::OK).map(|p| p.cost_m),
-            executed_m: self.executed_m,
-            planned_over_optimal: match (planned, optimal) {
-                (Some(p), Some(o)) if o > 0.0 => Some(p / o),
-                _ => None,
-            },
-            plans: self.plot.plans.len() as u64,
-            plans_without_path: self.plans_without_path,
-        };
-        let formation = self.formation.as_ref().map(|f| FormationSummary {
-            v_error: self.v_error.stats(),
-            line_spacing_error: self.line_error.stats(),
-            mode_switches: self.mode_switches.clone(),
-            leader_changes: self.leader_changes.clone(),
-            final_mode: mode_name(f.mode).into(),
-            final_leader: f.leader_id,
-        });
-        let faults = self
-            .faults
-            .iter()
-            .map(|f| FaultSummary {
-                robot: f.robot,
-                kind: f.kind.name().into(),
-                injected_s: f.injected_us as f64 * 1e-6,
-                detected_s: f.detected_us.map(|d| d as f64 * 1e-6),
-                latency_s: f.detected_us.map(|d| (d - f.injected_us) as f64 * 1e-6),
-                detected_by: f.by.map(str::to_string),
-            })
-            .collect();
-        let complete = self.complete_us.is_some();
-        let success = complete
-            && self.collisions.total == self.collisions.unpowered
-            && robots.iter().filter(|r| r.expected).all(|r| r.goal_reached)
-            && robots.iter().any(|r| r.expected);
-        Summary {
-            scenario: s.name.clone(),
-            seed,
-            success,
-            complete,
-            end_reason: end_reason.to_string(),
-            sim_time_s: self.last_utime as f64 * 1e-6,
-            mission_time_s: match (self.goal_first_us, self.complete_us) {
-                (Some(g), Some(c)) => Some((c - g) as f64 * 1e-6),
-                _ => None,
-            },
-            robots,
-            path,
-            tracking_error: self.tracking.stats(),
-            min_obstacle_clearance_m: self.min_clearance,
-            min_robot_separation_m: self.min_separation,
-            min_wall_clearance_m: self.min_wall,
-            collisions: self.collisions.clone(),
-            formation,
-            faults,
-            messages: self.counts.clone(),
-            timing: None,
-        }
-    }
-
-    /// What the plot draws.
-    pub fn plot_data(&self) -> PlotData {
-        let mut p = self.plot.clone();
-        p.known_obstacles = self.known_obstacles();
-        p
-    }
-
-    /// The scenario this recorder was made for.
-    pub fn scenario(&self) -> &Scenario {
-        &self.scenario
     }
 }

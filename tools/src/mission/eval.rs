@@ -113,14 +113,25 @@ fn failure_reason(s: &Summary) -> String {
         r.push(format!("{powered} collisions"));
     }
     for x in s.robots.iter().filter(|x| x.expected && !x.goal_reached) {
-        r.push(format!("robot {} not at its place ({:.2} m from the goal)", x.id, x.final_distance_to_goal_m));
+        r.push(format!(
+            "robot {} not at its place ({:.2} m from the goal)",
+            x.id, x.final_distance_to_goal_m
+        ));
     }
     r.join("; ")
 }
 
 /// Aggregates summaries (in seed order).
-pub fn aggregate(scenario: &str, opts: &EvalOptions, runs: &[(u64, Summary)], errors: Vec<Failure>, total_wall_s: f64) -> EvalReport {
-    let col = |f: &dyn Fn(&Summary) -> Option<f64>| -> Vec<f64> { runs.iter().filter_map(|(_, s)| f(s)).collect() };
+pub fn aggregate(
+    scenario: &str,
+    opts: &EvalOptions,
+    runs: &[(u64, Summary)],
+    errors: Vec<Failure>,
+    total_wall_s: f64,
+) -> EvalReport {
+    let col = |f: &dyn Fn(&Summary) -> Option<f64>| -> Vec<f64> {
+        runs.iter().filter_map(|(_, s)| f(s)).collect()
+    };
     let successes = runs.iter().filter(|(_, s)| s.success).count();
     let faults: Vec<_> = runs.iter().flat_map(|(_, s)| s.faults.iter()).collect();
     let detected = faults.iter().filter(|f| f.detected_s.is_some()).count();
@@ -130,7 +141,9 @@ pub fn aggregate(scenario: &str, opts: &EvalOptions, runs: &[(u64, Summary)], er
         .filter(|(_, s)| s.success && s.faults.iter().all(|f| f.detected_s.is_some()))
         .count();
     let rate = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-    let form = |f: &dyn Fn(&super::summary::FormationSummary) -> Option<f64>| col(&|s| s.formation.as_ref().and_then(f));
+    let form = |f: &dyn Fn(&super::summary::FormationSummary) -> Option<f64>| {
+        col(&|s| s.formation.as_ref().and_then(f))
+    };
     EvalReport {
         scenario: scenario.to_string(),
         first_seed: opts.first_seed,
@@ -142,16 +155,31 @@ pub fn aggregate(scenario: &str, opts: &EvalOptions, runs: &[(u64, Summary)], er
         collisions_total: runs.iter().map(|(_, s)| s.collisions.total).sum(),
         collisions_unpowered: runs.iter().map(|(_, s)| s.collisions.unpowered).sum(),
         planned_over_optimal: Stats::of(&col(&|s| s.path.planned_over_optimal)),
-        tracking_rms_m: Stats::of(&col(&|s| (s.tracking_error.samples > 0).then_some(s.tracking_error.rms_m))),
+        tracking_rms_m: Stats::of(&col(&|s| {
+            (s.tracking_error.samples > 0).then_some(s.tracking_error.rms_m)
+        })),
         min_obstacle_clearance_m: Stats::of(&col(&|s| s.min_obstacle_clearance_m)),
-        formation_v_rms_m: Stats::of(&form(&|f| (f.v_error.samples > 0).then_some(f.v_error.rms_m))),
-        formation_v_max_m: Stats::of(&form(&|f| (f.v_error.samples > 0).then_some(f.v_error.max_m))),
-        line_spacing_rms_m: Stats::of(&form(&|f| (f.line_spacing_error.samples > 0).then_some(f.line_spacing_error.rms_m))),
-        line_spacing_max_m: Stats::of(&form(&|f| (f.line_spacing_error.samples > 0).then_some(f.line_spacing_error.max_m))),
+        formation_v_rms_m: Stats::of(&form(&|f| {
+            (f.v_error.samples > 0).then_some(f.v_error.rms_m)
+        })),
+        formation_v_max_m: Stats::of(&form(&|f| {
+            (f.v_error.samples > 0).then_some(f.v_error.max_m)
+        })),
+        line_spacing_rms_m: Stats::of(&form(&|f| {
+            (f.line_spacing_error.samples > 0).then_some(f.line_spacing_error.rms_m)
+        })),
+        line_spacing_max_m: Stats::of(&form(&|f| {
+            (f.line_spacing_error.samples > 0).then_some(f.line_spacing_error.max_m)
+        })),
         faults_injected: faults.len(),
         faults_detected: detected,
         fault_detection_rate: rate(detected, faults.len()),
-        detection_latency_s: Stats::of(&faults.iter().filter_map(|f| f.latency_s).collect::<Vec<_>>()),
+        detection_latency_s: Stats::of(
+            &faults
+                .iter()
+                .filter_map(|f| f.latency_s)
+                .collect::<Vec<_>>(),
+        ),
         recovery_rate: rate(recovered, with_fault.len()),
         leader_changes: Stats::of(&form(&|f| Some(f.leader_changes.len() as f64))),
         mission_time_s: Stats::of(&col(&|s| s.mission_time_s)),
@@ -161,7 +189,10 @@ pub fn aggregate(scenario: &str, opts: &EvalOptions, runs: &[(u64, Summary)], er
         failures: runs
             .iter()
             .filter(|(_, s)| !s.success)
-            .map(|(seed, s)| Failure { seed: *seed, reason: failure_reason(s) })
+            .map(|(seed, s)| Failure {
+                seed: *seed,
+                reason: failure_reason(s),
+            })
             .collect(),
         errors,
     }
@@ -181,17 +212,50 @@ impl EvalReport {
     /// The human-readable table.
     pub fn table(&self) -> String {
         let mut t = String::new();
-        t += &format!("  {:<30} {} seeds {}..{} ({} jobs)\n", "scenario", self.scenario, self.first_seed, self.first_seed + self.runs as u64 + self.errors.len() as u64 - 1, self.jobs);
-        t += &format!("  {:<30} {}/{} = {:.1}%\n", "success", self.successes, self.runs, 100.0 * self.success_rate);
-        t += &format!("  {:<30} {} in {} runs (unpowered {})\n", "collisions", self.collisions_total, self.runs_with_collisions, self.collisions_unpowered);
+        t += &format!(
+            "  {:<30} {} seeds {}..{} ({} jobs)\n",
+            "scenario",
+            self.scenario,
+            self.first_seed,
+            self.first_seed + self.runs as u64 + self.errors.len() as u64 - 1,
+            self.jobs
+        );
+        t += &format!(
+            "  {:<30} {}/{} = {:.1}%\n",
+            "success",
+            self.successes,
+            self.runs,
+            100.0 * self.success_rate
+        );
+        t += &format!(
+            "  {:<30} {} in {} runs (unpowered {})\n",
+            "collisions",
+            self.collisions_total,
+            self.runs_with_collisions,
+            self.collisions_unpowered
+        );
         t += &stats_row("planned / optimal path", &self.planned_over_optimal, "");
         t += &stats_row("tracking error RMS", &self.tracking_rms_m, " m");
-        t += &stats_row("min obstacle clearance", &self.min_obstacle_clearance_m, " m");
+        t += &stats_row(
+            "min obstacle clearance",
+            &self.min_obstacle_clearance_m,
+            " m",
+        );
         t += &stats_row("formation V error RMS", &self.formation_v_rms_m, " m");
         t += &stats_row("line spacing error RMS", &self.line_spacing_rms_m, " m");
-        t += &format!("  {:<30} {}/{} = {:.1}%\n", "faults detected", self.faults_detected, self.faults_injected, 100.0 * self.fault_detection_rate);
+        t += &format!(
+            "  {:<30} {}/{} = {:.1}%\n",
+            "faults detected",
+            self.faults_detected,
+            self.faults_injected,
+            100.0 * self.fault_detection_rate
+        );
         t += &stats_row("detection latency", &self.detection_latency_s, " s");
-        t += &format!("  {:<30} {:.1}%\n", "recovery (fault runs)", 100.0 * self.recovery_rate);
+        t += &format!(
+            "  {:<30} {:.1}%\n",
+            "recovery (fault runs)",
+            100.0 * self.recovery_rate
+        );
         t += &stats_row("leader changes", &self.leader_changes, "");
         t += &stats_row("mission time", &self.mission_time_s, " s");
         t += &stats_row("wall time per run", &self.wall_s_per_run, " s");
@@ -221,7 +285,13 @@ fn run_one(scenario: &Scenario, opts: &EvalOptions, seed: u64) -> anyhow::Result
     ro.plot = opts.keep_runs;
     ro.stop = opts.stop.clone();
     let out = runner::run(scenario, &ro)?;
-    runner::write_json(&opts.out_dir.join("summaries").join(format!("seed-{seed}.json")), &out.summary)?;
+    runner::write_json(
+        &opts
+            .out_dir
+            .join("summaries")
+            .join(format!("seed-{seed}.json")),
+        &out.summary,
+    )?;
     Ok(out.summary)
 }
 
@@ -230,7 +300,8 @@ pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalR
     std::fs::create_dir_all(opts.out_dir.join("summaries"))
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
     let n = usize::try_from(opts.seeds).context("too many seeds")?;
-    let results: Mutex<Vec<Option<anyhow::Result<Summary>>>> = Mutex::new((0..n).map(|_| None).collect());
+    let results: Mutex<Vec<Option<anyhow::Result<Summary>>>> =
+        Mutex::new((0..n).map(|_| None).collect());
     let next = AtomicUsize::new(0);
     let bar = progress(opts.progress, opts.seeds);
     let started = Instant::now();
@@ -261,16 +332,27 @@ pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalR
         b.finish_and_clear();
     }
     let total_wall_s = started.elapsed().as_secs_f64();
-    let results = results.into_inner().map_err(|_| anyhow::anyhow!("a run thread panicked"))?;
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a run thread panicked"))?;
     let mut runs = Vec::new();
     let mut errors = Vec::new();
     for (i, r) in results.into_iter().enumerate() {
         let seed = opts.first_seed + i as u64;
         match r {
             Some(Ok(s)) if s.end_reason != "interrupted" => runs.push((seed, s)),
-            Some(Ok(_)) => errors.push(Failure { seed, reason: "interrupted".into() }),
-            Some(Err(e)) => errors.push(Failure { seed, reason: format!("{e:#}") }),
-            None => errors.push(Failure { seed, reason: "not run (interrupted)".into() }),
+            Some(Ok(_)) => errors.push(Failure {
+                seed,
+                reason: "interrupted".into(),
+            }),
+            Some(Err(e)) => errors.push(Failure {
+                seed,
+                reason: format!("{e:#}"),
+            }),
+            None => errors.push(Failure {
+                seed,
+                reason: "not run (interrupted)".into(),
+            }),
         }
     }
     let report = aggregate(&scenario.name, opts, &runs, errors, total_wall_s);
@@ -283,8 +365,11 @@ fn progress(enabled: bool, n: u64) -> Option<indicatif::ProgressBar> {
     if !enabled || !std::io::stderr().is_terminal() {
         return None;
     }
-    let bar = indicatif::ProgressBar::with_draw_target(Some(n), indicatif::ProgressDrawTarget::stderr());
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} runs {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}") {
+    let bar =
+        indicatif::ProgressBar::with_draw_target(Some(n), indicatif::ProgressDrawTarget::stderr());
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{spinner} runs {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     Some(bar)

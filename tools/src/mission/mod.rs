@@ -1,6 +1,6 @@
 //! The mission runner: `shoal run SCENARIO.toml` and `shoal eval`.
 //!
-//! - [`scenario`]: the TOML schema and its validation;
+//! - [`scenario`]: the TOML schema; [`validate`]: its checks;
 //! - [`setup`]: sim, driver, planner and formation configurations from a scenario;
 //! - [`transport`]: the bus (`memq://` in manual dispatch, or `udpm://` with `ttl=0`);
 //! - [`runner`]: the deterministic lockstep loop, the run directory;
@@ -10,8 +10,10 @@
 pub mod analysis;
 pub mod eval;
 pub mod plot;
+pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod setup;
 pub mod summary;
 pub mod transport;
+pub mod validate;

@@ -144,7 +144,9 @@ impl Mission {
     }
 
     fn publish<T: Message>(&mut self, channel: &str, msg: &T) -> anyhow::Result<()> {
-        let bytes = msg.encode().with_context(|| format!("encoding {channel}"))?;
+        let bytes = msg
+            .encode()
+            .with_context(|| format!("encoding {channel}"))?;
         self.transport.publish(channel, &bytes)
     }
 
@@ -226,7 +228,8 @@ fn open_backends(s: &Scenario, world: &SharedWorld) -> anyhow::Result<Vec<DynBac
             if r.backend.starts_with("sim:") {
                 Ok(boxed(SimRobot::new(world.clone(), index)?))
             } else {
-                crate::backend::open(&r.backend).with_context(|| format!("robot {} backend {}", r.id, r.backend))
+                crate::backend::open(&r.backend)
+                    .with_context(|| format!("robot {} backend {}", r.id, r.backend))
             }
         })
         .collect()
@@ -239,7 +242,9 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
     let log_path = opts.out_dir.join("run.lcmlog");
-    let world = sim_backend::shared(World::new(setup::sim_config(scenario, seed)).context("building the world")?);
+    let world = sim_backend::shared(
+        World::new(setup::sim_config(scenario, seed)).context("building the world")?,
+    );
     let backends = open_backends(scenario, &world)?;
     let mut drivers = Vec::new();
     for (b, r) in backends.into_iter().zip(scenario.robots_by_id()) {
@@ -247,9 +252,12 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             .with_context(|| format!("robot {} driver", r.id))?;
         drivers.push(Routed::new(DriverNode::new(driver, TimeSource::External))?);
     }
-    let planner = Routed::new(PlannerNode::new(setup::planner_config(scenario)).context("planner node")?)?;
+    let planner =
+        Routed::new(PlannerNode::new(setup::planner_config(scenario)).context("planner node")?)?;
     let formation = match setup::formation_config(scenario) {
-        Some(f) => Some(Routed::new(FormationNode::new(f).context("formation node")?)?),
+        Some(f) => Some(Routed::new(
+            FormationNode::new(f).context("formation node")?,
+        )?),
         None => None,
     };
     let dt_us = setup::dt_us(scenario);
@@ -267,7 +275,11 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         inbox: Vec::new(),
         goal: Goal {
             utime: 0,
-            position_in_world_m: [scenario.goal.position_m[0], scenario.goal.position_m[1], setup::mission_z_m(scenario)],
+            position_in_world_m: [
+                scenario.goal.position_m[0],
+                scenario.goal.position_m[1],
+                setup::mission_z_m(scenario),
+            ],
             tolerance_m: scenario.goal.tolerance_m,
         },
         goal_first_us,
@@ -278,7 +290,11 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let duration_us = (scenario.run.duration_s * 1e6).round() as i64;
     let linger_us = (scenario.run.end_after_goal_s * 1e6).round() as i64;
     let bar = progress_bar(opts.progress, duration_us);
-    let mut pacer = if opts.realtime { Some(sim_backend::Pacer::new(1.0)?) } else { None };
+    let mut pacer = if opts.realtime {
+        Some(sim_backend::Pacer::new(1.0)?)
+    } else {
+        None
+    };
     let started = Instant::now();
     let mut utime = 0;
     let mut result = m.step(utime);
@@ -290,7 +306,10 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         if opts.stop.load(Ordering::Relaxed) {
             break "interrupted";
         }
-        if m.recorder.complete_utime().is_some_and(|c| utime >= c + linger_us) {
+        if m.recorder
+            .complete_utime()
+            .is_some_and(|c| utime >= c + linger_us)
+        {
             break "mission complete";
         }
         if utime >= duration_us {
@@ -320,7 +339,11 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let mut summary = m.recorder.summary(seed, end_reason);
     summary.timing = Some(Timing {
         wall_s,
-        sim_over_wall: if wall_s > 0.0 { utime as f64 * 1e-6 / wall_s } else { f64::INFINITY },
+        sim_over_wall: if wall_s > 0.0 {
+            utime as f64 * 1e-6 / wall_s
+        } else {
+            f64::INFINITY
+        },
     });
     let summary_path = opts.out_dir.join("summary.json");
     write_json(&summary_path, &summary)?;
@@ -328,7 +351,8 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     if opts.plot {
         let svg = super::plot::render_svg(scenario, &m.recorder.plot_data(), &summary);
         let svg_path = opts.out_dir.join("plot.svg");
-        std::fs::write(&svg_path, &svg).with_context(|| format!("writing {}", svg_path.display()))?;
+        std::fs::write(&svg_path, &svg)
+            .with_context(|| format!("writing {}", svg_path.display()))?;
         plot_svg = Some(svg_path);
         let png_path = opts.out_dir.join("plot.png");
         match super::plot::rasterize(&svg, &png_path) {
@@ -368,7 +392,13 @@ fn progress_bar(enabled: bool, duration_us: i64) -> Option<indicatif::ProgressBa
 }
 
 /// Re-analyses a run's log with the recorder (same numbers as the run's summary, no timing).
-pub fn analyze_log(scenario: &Scenario, log: &Path, seed: u64, end_reason: &str) -> anyhow::Result<(Summary, super::analysis::PlotData)> {
+#[cfg(test)]
+pub fn analyze_log(
+    scenario: &Scenario,
+    log: &Path,
+    seed: u64,
+    end_reason: &str,
+) -> anyhow::Result<(Summary, super::analysis::PlotData)> {
     let mut rec = Recorder::new(scenario);
     let reader = bus::eventlog::LogReader::open(log)?;
     for ev in reader {
@@ -381,4 +411,43 @@ pub fn analyze_log(scenario: &Scenario, log: &Path, seed: u64, end_reason: &str)
 /// Fails if `url` would break the lockstep (kept separate for the CLI's early check).
 pub fn check_lcm_url(url: &str) -> anyhow::Result<()> {
     Transport::open(url).map(|_| ())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHORT_TANK: &str = include_str!("../../../scenarios/tank.toml");
+
+    #[test]
+    fn summary_is_reproduced_from_the_log() {
+        let text = SHORT_TANK.replace("duration_s = 120.0", "duration_s = 8.0");
+        let scenario = Scenario::from_toml_str("tank.toml", &text).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let mut opts = RunOptions::new(dir.path());
+        opts.plot = false;
+        let out = run(&scenario, &opts).unwrap();
+        assert_eq!(out.summary.end_reason, "duration reached");
+        assert!(out.summary.timing.is_some());
+        let (again, plot) =
+            analyze_log(&scenario, &out.log_path, scenario.seed, "duration reached").unwrap();
+        let mut expected = out.summary.clone();
+        expected.timing = None;
+        assert_eq!(again, expected);
+        assert!(plot.trajectories.get(&0).is_some_and(|t| t.len() > 50));
+        assert!(!plot.plans.is_empty());
+    }
+
+    #[test]
+    fn stop_flag_ends_the_run_with_a_summary() {
+        let scenario = Scenario::from_toml_str("tank.toml", SHORT_TANK).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let mut opts = RunOptions::new(dir.path());
+        opts.plot = false;
+        opts.stop.store(true, Ordering::Relaxed);
+        let out = run(&scenario, &opts).unwrap();
+        assert_eq!(out.summary.end_reason, "interrupted");
+        assert_eq!(out.summary.sim_time_s, 0.0);
+        assert!(out.summary_path.exists() && out.log_path.exists());
+    }
 }

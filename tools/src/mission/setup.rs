@@ -40,8 +40,10 @@ pub fn sur_params(s: &Scenario) -> SurParams {
 pub fn sim_config(s: &Scenario, seed: u64) -> SimConfig {
     let params = sur_params(s);
     let z = mission_z_m(s);
-    let mut geometry = sim_backend::geometry::GeometryConfig::default();
-    geometry.mount_radius_m = s.robot.radius_m;
+    let geometry = sim_backend::geometry::GeometryConfig {
+        mount_radius_m: s.robot.radius_m,
+        ..Default::default()
+    };
     SimConfig {
         seed,
         dt_us: dt_us(s),
@@ -157,8 +159,12 @@ pub fn formation_config(s: &Scenario) -> Option<FormationConfig> {
 
 /// Checks the assembled configurations (the crates' own validation).
 pub fn check(s: &Scenario) -> anyhow::Result<()> {
-    sim_config(s, s.seed).validate().context("simulator configuration")?;
-    planner_config(s).validate().context("planner configuration")?;
+    sim_config(s, s.seed)
+        .validate()
+        .context("simulator configuration")?;
+    planner_config(s)
+        .validate()
+        .context("planner configuration")?;
     for r in &s.robots {
         driver_config(s, r.id)
             .validate()

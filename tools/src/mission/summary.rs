@@ -36,7 +36,11 @@ impl Accum {
     }
     pub fn stats(&self) -> ErrorStats {
         ErrorStats {
-            rms_m: if self.n == 0 { 0.0 } else { (self.sum_sq / self.n as f64).sqrt() },
+            rms_m: if self.n == 0 {
+                0.0
+            } else {
+                (self.sum_sq / self.n as f64).sqrt()
+            },
             max_m: self.max,
             samples: self.n,
         }
@@ -184,8 +188,18 @@ impl Summary {
         let mut row = |k: &str, v: String| {
             let _ = writeln!(t, "  {k:<34} {v}");
         };
-        row("scenario / seed", format!("{} / {}", self.scenario, self.seed));
-        row("result", format!("{} ({})", if self.success { "SUCCESS" } else { "FAILED" }, self.end_reason));
+        row(
+            "scenario / seed",
+            format!("{} / {}", self.scenario, self.seed),
+        );
+        row(
+            "result",
+            format!(
+                "{} ({})",
+                if self.success { "SUCCESS" } else { "FAILED" },
+                self.end_reason
+            ),
+        );
         row("sim time", format!("{:.2} s", self.sim_time_s));
         row("mission time", opt(self.mission_time_s, " s"));
         for r in &self.robots {
@@ -194,31 +208,94 @@ impl Summary {
                 format!(
                     "goal reached: {}{}, final distance {:.3} m, travelled {:.2} m",
                     if r.goal_reached { "yes" } else { "no" },
-                    if r.expected { "" } else { " (faulty, not expected)" },
+                    if r.expected {
+                        ""
+                    } else {
+                        " (faulty, not expected)"
+                    },
                     r.final_distance_to_goal_m,
                     r.distance_travelled_m
                 ),
             );
         }
         let p = &self.path;
-        row("path planned / optimal", format!("{} / {} (ratio {})", opt(p.planned_m, " m"), opt(p.optimal_m, " m"), opt(p.planned_over_optimal, "")));
-        row("first plan / executed", format!("{} / {:.3} m", opt(p.first_plan_m, " m"), p.executed_m));
-        row("plans (without path)", format!("{} ({})", p.plans, p.plans_without_path));
-        row("tracking error RMS / max", format!("{:.3} / {:.3} m ({} samples)", self.tracking_error.rms_m, self.tracking_error.max_m, self.tracking_error.samples));
-        row("min clearance obstacle", opt(self.min_obstacle_clearance_m, " m"));
-        row("min clearance wall / robots", format!("{} / {}", opt(self.min_wall_clearance_m, " m"), opt(self.min_robot_separation_m, " m")));
+        row(
+            "path planned / optimal",
+            format!(
+                "{} / {} (ratio {})",
+                opt(p.planned_m, " m"),
+                opt(p.optimal_m, " m"),
+                opt(p.planned_over_optimal, "")
+            ),
+        );
+        row(
+            "first plan / executed",
+            format!("{} / {:.3} m", opt(p.first_plan_m, " m"), p.executed_m),
+        );
+        row(
+            "plans (without path)",
+            format!("{} ({})", p.plans, p.plans_without_path),
+        );
+        row(
+            "tracking error RMS / max",
+            format!(
+                "{:.3} / {:.3} m ({} samples)",
+                self.tracking_error.rms_m, self.tracking_error.max_m, self.tracking_error.samples
+            ),
+        );
+        row(
+            "min clearance obstacle",
+            opt(self.min_obstacle_clearance_m, " m"),
+        );
+        row(
+            "min clearance wall / robots",
+            format!(
+                "{} / {}",
+                opt(self.min_wall_clearance_m, " m"),
+                opt(self.min_robot_separation_m, " m")
+            ),
+        );
         let c = &self.collisions;
-        row("collisions", format!("{} (obstacle {}, robot {}, wall {}; unpowered {})", c.total, c.with_obstacle, c.with_robot, c.with_wall, c.unpowered));
+        row(
+            "collisions",
+            format!(
+                "{} (obstacle {}, robot {}, wall {}; unpowered {})",
+                c.total, c.with_obstacle, c.with_robot, c.with_wall, c.unpowered
+            ),
+        );
         if let Some(f) = &self.formation {
-            row("formation error V RMS / max", format!("{:.3} / {:.3} m ({} samples)", f.v_error.rms_m, f.v_error.max_m, f.v_error.samples));
-            row("line spacing error RMS / max", format!("{:.3} / {:.3} m ({} samples)", f.line_spacing_error.rms_m, f.line_spacing_error.max_m, f.line_spacing_error.samples));
+            row(
+                "formation error V RMS / max",
+                format!(
+                    "{:.3} / {:.3} m ({} samples)",
+                    f.v_error.rms_m, f.v_error.max_m, f.v_error.samples
+                ),
+            );
+            row(
+                "line spacing error RMS / max",
+                format!(
+                    "{:.3} / {:.3} m ({} samples)",
+                    f.line_spacing_error.rms_m,
+                    f.line_spacing_error.max_m,
+                    f.line_spacing_error.samples
+                ),
+            );
             for m in &f.mode_switches {
-                row("mode switch", format!("{:.2} s {} -> {} ({})", m.t_s, m.from, m.to, m.reason));
+                row(
+                    "mode switch",
+                    format!("{:.2} s {} -> {} ({})", m.t_s, m.from, m.to, m.reason),
+                );
             }
             for l in &f.leader_changes {
-                row("leader change", format!("{:.2} s robot {} -> robot {}", l.t_s, l.from, l.to));
+                row(
+                    "leader change",
+                    format!("{:.2} s robot {} -> robot {}", l.t_s, l.from, l.to),
+                );
             }
-            row("final mode / leader", format!("{} / {}", f.final_mode, f.final_leader));
+            row(
+                "final mode / leader",
+                format!("{} / {}", f.final_mode, f.final_leader),
+            );
         }
         for f in &self.faults {
             row(
@@ -228,13 +305,19 @@ impl Summary {
                     f.injected_s,
                     opt(f.detected_s, " s"),
                     opt(f.latency_s, " s"),
-                    f.detected_by.as_ref().map(|b| format!(" by {b}")).unwrap_or_default()
+                    f.detected_by
+                        .as_ref()
+                        .map(|b| format!(" by {b}"))
+                        .unwrap_or_default()
                 ),
             );
         }
         row("messages logged", self.total_messages().to_string());
         if let Some(tm) = &self.timing {
-            row("wall time / sim:wall", format!("{:.2} s / {:.1}x", tm.wall_s, tm.sim_over_wall));
+            row(
+                "wall time / sim:wall",
+                format!("{:.2} s / {:.1}x", tm.wall_s, tm.sim_over_wall),
+            );
         }
         t
     }

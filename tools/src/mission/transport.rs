@@ -15,8 +15,14 @@ const QUEUE_CAPACITY: usize = 1 << 20;
 
 /// See the module docs.
 pub enum Transport {
-    Memq { lcm: Lcm, sub: Subscription<Vec<u8>> },
-    Udpm { lcm: Lcm, local: Vec<(String, Vec<u8>)> },
+    Memq {
+        lcm: Lcm,
+        sub: Subscription<Vec<u8>>,
+    },
+    Udpm {
+        lcm: Lcm,
+        local: Vec<(String, Vec<u8>)>,
+    },
 }
 
 impl Transport {
@@ -31,7 +37,9 @@ impl Transport {
             }
             LcmUrl::Udpm { ttl, .. } => {
                 if ttl != 0 {
-                    bail!("--lcm-url {url}: only ttl=0 is allowed (traffic must stay on this host)");
+                    bail!(
+                        "--lcm-url {url}: only ttl=0 is allowed (traffic must stay on this host)"
+                    );
                 }
                 let lcm = Lcm::new_manual(&parsed.to_string())
                     .with_context(|| format!("opening LCM bus {parsed}"))?;
@@ -40,15 +48,9 @@ impl Transport {
                     local: Vec::new(),
                 })
             }
-            LcmUrl::File { .. } => bail!("--lcm-url {url}: use memq:// or udpm://...?ttl=0 (the run writes its own log)"),
-        }
-    }
-
-    /// A short name for the summary.
-    pub fn provider(&self) -> &'static str {
-        match self {
-            Transport::Memq { .. } => "memq",
-            Transport::Udpm { .. } => "udpm",
+            LcmUrl::File { .. } => bail!(
+                "--lcm-url {url}: use memq:// or udpm://...?ttl=0 (the run writes its own log)"
+            ),
         }
     }
 
@@ -90,7 +92,8 @@ mod tests {
     fn memq_delivers_in_publish_order() {
         let mut t = Transport::open("memq://").unwrap();
         for i in 0..100u8 {
-            t.publish(if i % 2 == 0 { "A" } else { "B_1" }, &[i]).unwrap();
+            t.publish(if i % 2 == 0 { "A" } else { "B_1" }, &[i])
+                .unwrap();
         }
         let mut out = Vec::new();
         t.collect(&mut out).unwrap();
@@ -103,7 +106,9 @@ mod tests {
 
     #[test]
     fn udpm_needs_ttl_zero_and_file_is_refused() {
-        let e = Transport::open("udpm://239.255.76.67:7667?ttl=1").err().unwrap();
+        let e = Transport::open("udpm://239.255.76.67:7667?ttl=1")
+            .err()
+            .unwrap();
         assert!(e.to_string().contains("ttl=0"), "{e}");
         assert!(Transport::open("file:///tmp/x.lcmlog?mode=w").is_err());
     }
