@@ -5,7 +5,7 @@
 //!   [`thrusters::ThrusterFeedback`] and [`imu::DepthSensor`]. Every trait has its own
 //!   `Error` type implementing [`DeviceError`], classified by [`ErrorKind`].
 //! - [`backend::Backend`]: the four devices of one robot; [`backend::DynBackend`] boxes any.
-//! - [`backend_url`]: `sim://`, `serial://` (fails at open: issue 8, [`serial`]), `replay://`
+//! - [`backend_url`]: `sim://`, `serial://` ([`serial`]: framing, protocol, link, emulator), `replay://`
 //!   ([`replay`]).
 //! - [`allocation`]: body wrench -> thrusts and servo angles (direction-keeping saturation,
 //!   servo rate limits). [`setpoint`]: validation. [`control`]: the setpoint controller.
