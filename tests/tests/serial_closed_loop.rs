@@ -280,3 +280,56 @@ fn wrong_baud_and_missing_robot_fail_clearly() {
         String::from_utf8_lossy(&out.stderr).contains("--robot-id 7 but the world has 3 robot(s)")
     );
 }
+
+fn running_as_root() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("Uid:"))
+                .map(|l| l.split_whitespace().nth(1) == Some("0"))
+        })
+        .unwrap_or(false)
+}
+
+#[test]
+fn no_permission_on_the_port_is_explained() {
+    use std::os::unix::fs::PermissionsExt;
+    let pty = hal::serial::port::PtyDevice::open(115_200).unwrap();
+    let root = running_as_root();
+    // Root ignores file modes: then the port is root's alone and shoal runs as `nobody`.
+    let mode = if root { 0o600 } else { 0o000 };
+    std::fs::set_permissions(pty.path(), std::fs::Permissions::from_mode(mode)).unwrap();
+    let mut cmd = if root {
+        let mut c = Command::new("setpriv");
+        c.args(["--reuid", "65534", "--regid", "65534", "--clear-groups"])
+            .arg(shoal_bin());
+        c
+    } else {
+        Command::new(shoal_bin())
+    };
+    let url = format!("serial://{}?baud=115200", pty.path().display());
+    let out = cmd
+        .args([
+            "robot",
+            "--id",
+            "0",
+            "--backend",
+            &url,
+            "--lcm-url",
+            "memq://",
+            "--duration-s",
+            "0",
+        ])
+        .output()
+        .expect("run shoal robot");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains(&format!(
+            "permission denied opening {}",
+            pty.path().display()
+        )) && err.contains("dialout"),
+        "{err}"
+    );
+}
