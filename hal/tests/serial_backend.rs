@@ -219,6 +219,30 @@ fn clear_errors_at_open() {
     let e = open_err(SerialConfig::new(emu.path(0).unwrap(), 115_200));
     assert!(e.to_string().contains("expected a controller link"), "{e}");
 
+    // A loopback: whatever the host sends comes straight back.
+    let mut echo = PtyDevice::open(115_200).unwrap();
+    let path = echo.path().to_path_buf();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let echoer = std::thread::spawn(move || {
+        let mut buf = Vec::new();
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            if echo
+                .wait_readable(Duration::from_millis(20))
+                .unwrap_or(false)
+            {
+                buf.clear();
+                let _ = echo.read_available(&mut buf);
+                let _ = echo.write_some(&buf);
+            }
+        }
+    });
+    let e = open_err(SerialConfig::new(&path, 115_200));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    echoer.join().unwrap();
+    assert!(matches!(e, SerialError::Echo { .. }), "{e}");
+    assert!(e.to_string().contains("loopback plug"), "{e}");
+
     let e = open_err(SerialConfig::new(Path::new("/dev/null"), 123_456));
     assert!(
         matches!(e, SerialError::UnsupportedBaud { baud: 123_456 }),

@@ -59,6 +59,11 @@ pub enum SerialError {
         device_minor: u8,
         host_major: u8,
     },
+    #[error(
+        "{path}: the line echoes what the host sends and nothing else answers \
+         (a loopback plug, TX wired to RX, or a terminal with echo on)"
+    )]
+    Echo { path: PathBuf },
     #[error("{path}: expected a {expected} link, the device says it is a {got} link")]
     WrongLinkRole {
         path: PathBuf,
@@ -105,6 +110,7 @@ impl DeviceError for SerialError {
             | SerialError::Io { .. }
             | SerialError::VersionMismatch { .. }
             | SerialError::WrongLinkRole { .. }
+            | SerialError::Echo { .. }
             | SerialError::Pty(_) => ErrorKind::Other,
         }
     }

@@ -202,6 +202,7 @@ pub struct Link {
     down_reason: String,
     handshake_bytes: u64,
     handshake_frames: u64,
+    handshake_echoes: u64,
     handshake_error: Option<SerialError>,
     rx_buf: Vec<u8>,
     frames: Vec<Vec<u8>>,
@@ -271,6 +272,7 @@ impl Link {
             down_reason: "not connected yet".into(),
             handshake_bytes: 0,
             handshake_frames: 0,
+            handshake_echoes: 0,
             handshake_error: None,
             rx_buf: Vec::with_capacity(4096),
             frames: Vec::new(),
@@ -381,6 +383,7 @@ impl Link {
         self.decoder.reset();
         self.handshake_bytes = 0;
         self.handshake_frames = 0;
+        self.handshake_echoes = 0;
         self.handshake_error = None;
         self.tx_queue.clear();
         self.tx_head_done = 0;
@@ -423,6 +426,11 @@ impl Link {
             return clone_error(e);
         }
         let waited_ms = u64::try_from(waited_us / 1000).unwrap_or(0);
+        if self.handshake_frames == 0 && self.handshake_echoes > 0 {
+            return SerialError::Echo {
+                path: self.path.clone(),
+            };
+        }
         if self.handshake_frames == 0 && self.handshake_bytes > 0 {
             SerialError::NoValidFrame {
                 path: self.path.clone(),
@@ -482,6 +490,9 @@ impl Link {
         if packet.msg.type_code() < 0x80 {
             // A host message coming back: an echoing line, or a loopback plug.
             self.stats.malformed += 1;
+            if let State::Handshaking { .. } = self.state {
+                self.handshake_echoes += 1;
+            }
             return Ok(());
         }
         self.last_rx_utime = now;
