@@ -6,6 +6,7 @@
 //!
 //! - [`frame`]: CRC, COBS, the resynchronising stream decoder.
 //! - [`protocol`]: message types and payload layouts.
+//! - [`seq`]: sequence numbers; [`clock_map`]: robot clock → host clock.
 //! - [`port`]: termios ports and pseudo-terminals (the OS edge).
 //! - [`link`]: one host link: handshake, liveness, reconnect with backoff, counters.
 //! - [`backend`]: [`SerialBackend`], every hal trait over the links.
@@ -30,6 +31,7 @@ pub mod frame;
 pub mod link;
 pub mod port;
 pub mod protocol;
+pub mod seq;
 pub mod wire;
 
 pub use backend::{SerialBackend, SerialConfig};

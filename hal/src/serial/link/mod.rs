@@ -20,139 +20,18 @@ use super::error::{SerialError, SerialResult};
 use super::frame::{encode_frame, FrameDecoder};
 use super::port::SerialPort;
 use super::protocol::{
-    link_role, nack_reason, DeviceHeartbeat, HelloAck, Message, Packet, SeqCheck, SeqTracker,
-    VERSION_MAJOR, VERSION_MINOR,
+    nack_reason, DeviceHeartbeat, HelloAck, Message, Packet, SeqCheck, SeqTracker, VERSION_MAJOR,
+    VERSION_MINOR,
 };
+mod config;
+mod stats;
+
+pub use config::{LinkConfig, Role};
+pub use stats::LinkStats;
+
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-
-/// Timing of a link, µs of the caller's clock.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LinkConfig {
-    /// Give up a handshake after this long. Default 1 s.
-    pub handshake_timeout_us: i64,
-    /// `HELLO` repeat period while handshaking. Default 100 ms.
-    pub hello_period_us: i64,
-    /// Link lost when no valid frame arrived for this long. Default 500 ms (5 robot heartbeats).
-    pub link_timeout_us: i64,
-    /// Host heartbeat period. Default 100 ms.
-    pub heartbeat_period_us: i64,
-    /// A command not acknowledged within this long counts as an ack timeout. Default 200 ms.
-    pub ack_timeout_us: i64,
-    /// First reconnect delay; doubled after each failure up to `backoff_max_us`. Default 100 ms.
-    pub backoff_initial_us: i64,
-    /// Default 2 s.
-    pub backoff_max_us: i64,
-    /// Watchdog the host asks the robot to use, ms. Default 300.
-    pub watchdog_ms: u16,
-    /// Unsent bytes kept before the oldest queued frames are dropped. Default 2048.
-    pub max_tx_backlog_bytes: usize,
-}
-
-impl Default for LinkConfig {
-    fn default() -> Self {
-        Self {
-            handshake_timeout_us: 1_000_000,
-            hello_period_us: 100_000,
-            link_timeout_us: 500_000,
-            heartbeat_period_us: 100_000,
-            ack_timeout_us: 200_000,
-            backoff_initial_us: 100_000,
-            backoff_max_us: 2_000_000,
-            watchdog_ms: 300,
-            max_tx_backlog_bytes: 2048,
-        }
-    }
-}
-
-/// Which device a link expects at the other end.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Role {
-    /// The onboard controller (`link_role::CONTROLLER`).
-    Controller,
-    /// The obstacle-only link (`link_role::OBSTACLES`).
-    Obstacles,
-}
-
-impl Role {
-    fn code(self) -> u8 {
-        match self {
-            Role::Controller => link_role::CONTROLLER,
-            Role::Obstacles => link_role::OBSTACLES,
-        }
-    }
-    fn name(code: u8) -> &'static str {
-        match code {
-            link_role::CONTROLLER => "controller",
-            link_role::OBSTACLES => "obstacle",
-            _ => "unknown",
-        }
-    }
-}
-
-/// Counters of one link (published in `robot_status_t`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct LinkStats {
-    pub bytes_rx: u64,
-    pub bytes_tx: u64,
-    pub frames_ok: u64,
-    pub crc_errors: u64,
-    pub framing_errors: u64,
-    pub resyncs: u64,
-    /// CRC-valid frames that were still unusable (unknown type, wrong length, bad values,
-    /// wrong direction).
-    pub malformed: u64,
-    /// Robot frames missing according to sequence numbers.
-    pub seq_lost: u64,
-    pub duplicates: u64,
-    pub frames_tx: u64,
-    /// Queued frames dropped because the port did not take them.
-    pub tx_dropped: u64,
-    /// Link timeouts: no valid frame for `link_timeout_us`.
-    pub timeouts: u64,
-    pub handshake_failures: u64,
-    pub ack_timeouts: u64,
-    pub nacks: u64,
-    /// Port closed after an I/O error or end of file.
-    pub disconnects: u64,
-    /// Returns to Up after a loss.
-    pub reconnects: u64,
-    pub error_reports: u64,
-    /// From the robot's heartbeat: its watchdog trips and the CRC errors it saw.
-    pub device_watchdog_trips: u64,
-    pub device_rx_crc_errors: u64,
-}
-
-impl LinkStats {
-    /// (name, value) pairs, each name prefixed with `prefix`.
-    pub fn named(&self, prefix: &str) -> Vec<(String, u64)> {
-        [
-            ("frames_ok", self.frames_ok),
-            ("crc_errors", self.crc_errors),
-            ("framing_errors", self.framing_errors),
-            ("resyncs", self.resyncs),
-            ("malformed", self.malformed),
-            ("seq_lost", self.seq_lost),
-            ("duplicates", self.duplicates),
-            ("timeouts", self.timeouts),
-            ("handshake_failures", self.handshake_failures),
-            ("ack_timeouts", self.ack_timeouts),
-            ("nacks", self.nacks),
-            ("disconnects", self.disconnects),
-            ("reconnects", self.reconnects),
-            ("tx_dropped", self.tx_dropped),
-            ("error_reports", self.error_reports),
-            ("device_watchdog_trips", self.device_watchdog_trips),
-            ("device_rx_crc_errors", self.device_rx_crc_errors),
-            ("bytes_rx", self.bytes_rx),
-            ("bytes_tx", self.bytes_tx),
-        ]
-        .into_iter()
-        .map(|(n, v)| (format!("{prefix}{n}"), v))
-        .collect()
-    }
-}
 
 /// A data message from the robot, stamped in host time.
 #[derive(Debug, Clone, Copy, PartialEq)]
