@@ -80,7 +80,10 @@ mod tests {
             .err()
             .map(|e| e.to_string())
             .unwrap_or_default();
-        assert!(err.contains("/dev/shoal-no-such-tty does not exist"), "{err}");
+        assert!(
+            err.contains("/dev/shoal-no-such-tty does not exist"),
+            "{err}"
+        );
     }
 
     #[test]
