@@ -1,0 +1,157 @@
+//! `shoal run --lcm-url udpm://...?ttl=0`: the lockstep run is visible on the multicast bus —
+//! Debian's `lcm-logger` records exactly the messages of the run's own `run.lcmlog`, in the
+//! same order. Runs in a private network namespace (`shoal_tests::netns`).
+
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use bus::eventlog::LogReader;
+use bus::Lcm;
+use shoal_tests::netns::{self, TEST_UDPM_URL};
+use shoal_tests::shoal_bin::shoal_bin;
+
+const WAIT: Duration = Duration::from_secs(60);
+
+fn short_tank(dir: &Path, seconds: f64) -> std::path::PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/tank.toml");
+    let text = std::fs::read_to_string(src).unwrap();
+    let text = text.replacen(
+        "duration_s = 120.0",
+        &format!("duration_s = {seconds:?}"),
+        1,
+    );
+    let p = dir.join("tank-short.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn real_events(log: &Path) -> Vec<(String, Vec<u8>)> {
+    LogReader::open(log)
+        .map(|r| {
+            r.filter_map(|e| e.ok())
+                .filter(|e| e.channel != "WARMUP")
+                .map(|e| (e.channel, e.data))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn stop(child: Child) {
+    let status = Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let start = Instant::now();
+    let mut child = child;
+    while child.try_wait().unwrap().is_none() && start.elapsed() < WAIT {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+#[test]
+fn lcm_logger_sees_the_whole_run() {
+    netns::run_isolated("lcm_logger_sees_the_whole_run", || {
+        let dir = tempfile::tempdir().unwrap();
+        let scenario = short_tank(dir.path(), 4.0);
+        let logger_log = dir.path().join("logger.lcmlog");
+        let logger = Command::new("lcm-logger")
+            .arg(format!("--lcm-url={TEST_UDPM_URL}"))
+            .arg("-q")
+            .arg("-f")
+            .arg(&logger_log)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("lcm-logger (package liblcm-bin) runs");
+        let lcm = Lcm::new(TEST_UDPM_URL).unwrap();
+        let start = Instant::now();
+        while std::fs::metadata(&logger_log).map_or(0, |m| m.len()) == 0 {
+            assert!(start.elapsed() < WAIT, "lcm-logger never wrote anything");
+            lcm.publish_raw("WARMUP", b"warm").unwrap();
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let out_dir = dir.path().join("run");
+        // Paced to the wall clock so the receiver keeps up (about 400 messages per second).
+        let out = Command::new(shoal_bin())
+            .arg("run")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&out_dir)
+            .arg("--lcm-url")
+            .arg(TEST_UDPM_URL)
+            .arg("--realtime")
+            .arg("--no-plot")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let ours = real_events(&out_dir.join("run.lcmlog"));
+        assert!(ours.len() > 1000, "{} events", ours.len());
+        // lcm-logger writes an event when the next one arrives: keep nudging it.
+        let start = Instant::now();
+        while real_events(&logger_log).len() < ours.len() && start.elapsed() < WAIT {
+            lcm.publish_raw("WARMUP", b"warm").unwrap();
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        stop(logger);
+        let theirs = real_events(&logger_log);
+        if theirs.len() != ours.len() {
+            let first_diff = theirs.iter().zip(&ours).position(|(a, b)| a != b);
+            let count = |v: &[(String, Vec<u8>)], c: &str| v.iter().filter(|e| e.0 == c).count();
+            let report: Vec<String> = [
+                "SHOAL_CLOCK",
+                "SHOAL_TRUTH",
+                "SHOAL_IMU_0",
+                "SHOAL_STATUS_0",
+            ]
+            .iter()
+            .map(|c| format!("{c}: {} of {}", count(&theirs, c), count(&ours, c)))
+            .collect();
+            panic!(
+                "lcm-logger saw {} of {} messages (first difference at {first_diff:?}); {report:?}",
+                theirs.len(),
+                ours.len()
+            );
+        }
+        assert!(theirs == ours, "same channels, bytes and order");
+        let channels: std::collections::BTreeSet<&str> =
+            ours.iter().map(|e| e.0.as_str()).collect();
+        for c in [
+            "SHOAL_CLOCK",
+            "SHOAL_TRUTH",
+            "SHOAL_POSE_0",
+            "SHOAL_PATH",
+            "SHOAL_SETPOINT_0",
+            "SHOAL_GOAL",
+        ] {
+            assert!(channels.contains(c), "{c} missing from {channels:?}");
+        }
+    });
+}
+
+#[test]
+fn a_udpm_url_that_could_leave_the_host_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = short_tank(dir.path(), 2.0);
+    let out = Command::new(shoal_bin())
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .arg("--lcm-url")
+        .arg("udpm://239.255.76.67:7667?ttl=1")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("ttl=0"), "{err}");
+    assert!(!dir.path().join("run").join("run.lcmlog").exists());
+}
