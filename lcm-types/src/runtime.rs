@@ -193,28 +193,37 @@ macro_rules! put_nums {
 }
 
 impl Writer {
+    // `#[inline]`: `Message::encode` is instantiated in the caller's crate, and an out-of-line
+    // `with_capacity` there made `Pose::encode` 1.3-1.5x slower than lcm-gen's C (BENCHMARKS.md).
+    #[inline]
     pub fn new() -> Self {
         Self::default()
     }
+    #[inline]
     pub fn with_capacity(n: usize) -> Self {
         Self {
             buf: Vec::with_capacity(n),
         }
     }
     /// A writer appending to `buf` (its contents are kept).
+    #[inline]
     pub fn from_vec(buf: Vec<u8>) -> Self {
         Self { buf }
     }
     /// Reserves room for `n` more bytes.
+    #[inline]
     pub fn reserve(&mut self, n: usize) {
         self.buf.reserve(n);
     }
+    #[inline]
     pub fn into_bytes(self) -> Vec<u8> {
         self.buf
     }
+    #[inline]
     pub fn len(&self) -> usize {
         self.buf.len()
     }
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.buf.is_empty()
     }
