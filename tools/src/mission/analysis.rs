@@ -71,6 +71,8 @@ pub struct PlotData {
     pub collision_marks: Vec<EventMark>,
     /// Obstacles as the planner knew them at the end: (id, x, y, r).
     pub known_obstacles: Vec<(i32, f64, f64, f64)>,
+    /// Obstacles appearing during the run: (t, where the leading robot was, obstacle centre, id).
+    pub appearances: Vec<(f64, [f64; 2], [f64; 2], i32)>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -122,6 +124,7 @@ pub struct Recorder {
     pub(super) next_snapshot_us: i64,
     pub(super) snapshot_period_us: i64,
     pub(super) plot: PlotData,
+    pub(super) seen_obstacles: std::collections::BTreeSet<i32>,
 }
 
 pub(super) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -196,6 +199,7 @@ impl Recorder {
             next_snapshot_us: 0,
             snapshot_period_us: (snapshot_period_s * 1e6) as i64,
             plot: PlotData::default(),
+            seen_obstacles: std::collections::BTreeSet::new(),
         }
     }
 
@@ -478,6 +482,28 @@ impl Recorder {
                     .min(w.max_m[1] - p[1])
                     - radius;
                 self.min_wall = min_opt(self.min_wall, gap);
+            }
+        }
+        let lead = self
+            .formation
+            .as_ref()
+            .map_or(self.scenario.first_leader(), |f| {
+                if f.leader_id >= 0 {
+                    f.leader_id
+                } else {
+                    f.ranks.first().copied().unwrap_or(0)
+                }
+            });
+        for o in &m.obstacles {
+            if self.seen_obstacles.insert(o.obstacle_id) && utime > 0 {
+                if let Some(p) = self.positions.get(&lead) {
+                    self.plot.appearances.push((
+                        utime as f64 * 1e-6,
+                        *p,
+                        o.position_in_world_m,
+                        o.obstacle_id,
+                    ));
+                }
             }
         }
         for (i, a) in m.robots.iter().enumerate() {

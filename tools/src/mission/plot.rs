@@ -294,6 +294,16 @@ pub fn render_svg(s: &Scenario, d: &PlotData, summary: &Summary) -> String {
             );
         }
     }
+    // Where the leading robot was when each obstacle appeared (and was announced).
+    for (t, rp, op, _) in &d.appearances {
+        let (rx, ry, ox, oy) = (v.x(rp[0]), v.y(rp[1]), v.x(op[0]), v.y(op[1]));
+        let _ = writeln!(
+            o,
+            r##"<line x1="{rx:.1}" y1="{ry:.1}" x2="{ox:.1}" y2="{oy:.1}" stroke="#8a4b2a" stroke-width="1" stroke-dasharray="1 3"/><circle cx="{rx:.1}" cy="{ry:.1}" r="3.5" fill="#8a4b2a"/><text x="{:.1}" y="{:.1}" font-size="10" fill="#8a4b2a" {HALO}>t={t:.0}s</text>"##,
+            rx + 5.0,
+            ry + 12.0
+        );
+    }
     // Goal.
     let (gx, gy) = (v.x(s.goal.position_m[0]), v.y(s.goal.position_m[1]));
     let _ = writeln!(
@@ -513,6 +523,10 @@ fn legend(o: &mut String, s: &Scenario, d: &PlotData, summary: &Summary, x: f64)
             "inflated obstacle",
         ),
         (r##"stroke="#444" stroke-width="1""##, "formation snapshot"),
+        (
+            r##"stroke="#8a4b2a" stroke-width="1.5" stroke-dasharray="1 3""##,
+            "robot when an obstacle appeared",
+        ),
     ];
     for (style, label) in items {
         let _ = writeln!(
