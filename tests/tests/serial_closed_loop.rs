@@ -107,12 +107,12 @@ fn fly(
         for m in driver.step(t) {
             match m {
                 hal::driver::Outgoing::Status(s) => f.last_status = Some(s),
-                hal::driver::Outgoing::Thrust(_) => {
-                    if driver.backend().link().is_some_and(|l| !l.link_up()) {
-                        f.link_down_ticks += 1;
-                        if driver.last_thrust_n() != [0.0; 4] {
-                            f.pushed_while_down += 1;
-                        }
+                hal::driver::Outgoing::Thrust(_)
+                    if driver.backend().link().is_some_and(|l| !l.link_up()) =>
+                {
+                    f.link_down_ticks += 1;
+                    if driver.last_thrust_n() != [0.0; 4] {
+                        f.pushed_while_down += 1;
                     }
                 }
                 _ => {}
