@@ -89,7 +89,9 @@ mod tests {
     #[test]
     fn bad_urls_and_missing_logs_are_errors() {
         assert!(open("tcp://x").is_err());
-        let err = open("replay:///nonexistent/x.lcmlog?robot=0").err().map(|e| e.to_string());
+        let err = open("replay:///nonexistent/x.lcmlog?robot=0")
+            .err()
+            .map(|e| e.to_string());
         assert!(err.unwrap_or_default().contains("/nonexistent/x.lcmlog"));
     }
 

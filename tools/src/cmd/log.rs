@@ -74,10 +74,12 @@ fn info(file: PathBuf, as_json: bool, types: TypesArgs) -> Result<()> {
         total += 1;
         first = first.min(ev.utime);
         last = last.max(ev.utime);
-        let c = channels.entry(ev.channel.clone()).or_insert_with(|| ChannelInfo {
-            first_utime: ev.utime,
-            ..Default::default()
-        });
+        let c = channels
+            .entry(ev.channel.clone())
+            .or_insert_with(|| ChannelInfo {
+                first_utime: ev.utime,
+                ..Default::default()
+            });
         c.count += 1;
         c.bytes += ev.data.len() as u64;
         c.last_utime = ev.utime;
@@ -121,10 +123,7 @@ fn info(file: PathBuf, as_json: bool, types: TypesArgs) -> Result<()> {
     writeln!(out, "file:     {}", file.display())?;
     writeln!(out, "events:   {total}")?;
     if total > 0 {
-        writeln!(
-            out,
-            "span:     {span_s:.3} s (utime {first} .. {last})"
-        )?;
+        writeln!(out, "span:     {span_s:.3} s (utime {first} .. {last})")?;
     }
     if !stats.is_clean() {
         writeln!(

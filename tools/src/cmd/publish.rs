@@ -40,7 +40,9 @@ pub fn run(a: Args) -> Result<()> {
         Some(hz) => bail!("--rate must be a positive number of Hz, got {hz}"),
         None => None,
     };
-    let count = a.count.unwrap_or(if period.is_some() { u64::MAX } else { 1 });
+    let count = a
+        .count
+        .unwrap_or(if period.is_some() { u64::MAX } else { 1 });
     let lcm = Lcm::new(&a.url.lcm_url)?;
     let start = Instant::now();
     for i in 0..count {

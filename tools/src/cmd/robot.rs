@@ -156,6 +156,12 @@ fn run_wall_clock<B: hal::Backend>(
         }
     }
     let c = node.driver().counters();
-    tracing::info!(control_ticks = c.control_ticks, setpoints = c.setpoints_accepted, failsafe_entries = c.failsafe_entries, publish_errors, "robot driver stopped");
+    tracing::info!(
+        control_ticks = c.control_ticks,
+        setpoints = c.setpoints_accepted,
+        failsafe_entries = c.failsafe_entries,
+        publish_errors,
+        "robot driver stopped"
+    );
     Ok(())
 }

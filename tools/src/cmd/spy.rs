@@ -100,7 +100,11 @@ pub fn run(a: Args) -> Result<()> {
         }
         let now = Instant::now();
         for c in chans.values_mut() {
-            while c.recent.front().is_some_and(|(t, _)| now.duration_since(*t) > WINDOW) {
+            while c
+                .recent
+                .front()
+                .is_some_and(|(t, _)| now.duration_since(*t) > WINDOW)
+            {
                 c.recent.pop_front();
             }
         }
