@@ -101,6 +101,27 @@ impl Recorder {
         }
     }
 
+    /// How far from the goal robot `id`'s place is when the team is done: its slot distance
+    /// (DONE reached in V) or its rank among the healthy robots times the line spacing.
+    fn place_offset_m(&self, f: &FormationState, id: i32) -> f64 {
+        let healthy: Vec<i32> = f
+            .ranks
+            .iter()
+            .zip(&f.fault_flags)
+            .filter(|(_, &fl)| fl & FormationState::FAULT_MOTION == 0)
+            .map(|(&r, _)| r)
+            .collect();
+        let k = healthy
+            .iter()
+            .position(|r| *r == id)
+            .unwrap_or(healthy.len());
+        let via_line = self.mode_switches.iter().any(|m| m.to == "LINE");
+        match self.slots.as_ref().and_then(|s| s.get(k)) {
+            Some(slot) if !via_line => slot.distance_m,
+            _ => k as f64 * self.line_spacing_m,
+        }
+    }
+
     /// The summary of everything observed so far.
     pub fn summary(&self, seed: u64, end_reason: &str) -> Summary {
         let s = &self.scenario;
@@ -115,12 +136,16 @@ impl Recorder {
             let final_d = dist(pos, goal);
             let reached = match (&self.formation, role.as_str()) {
                 (None, _) | (Some(_), "leader") => final_d <= tol,
-                (Some(f), _) => f
-                    .ranks
-                    .iter()
-                    .position(|r| *r == id)
-                    .and_then(|k| f.targets_in_world_m.get(k))
-                    .is_some_and(|t| dist(pos, *t) <= tol.max(self.target_tolerance_m)),
+                (Some(f), _) => {
+                    let at_target = f
+                        .ranks
+                        .iter()
+                        .position(|r| *r == id)
+                        .and_then(|k| f.targets_in_world_m.get(k))
+                        .is_some_and(|t| dist(pos, *t) <= tol.max(self.target_tolerance_m));
+                    at_target
+                        || final_d <= tol + self.target_tolerance_m + self.place_offset_m(f, id)
+                }
             } && self.complete_us.is_some();
             robots.push(RobotSummary {
                 id,
