@@ -44,7 +44,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-eval", scenario.name)));
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).context("installing the Ctrl-C handler")?;
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
     let opts = EvalOptions {
         first_seed: args.first_seed.unwrap_or(scenario.seed),
         seeds: args.seeds,
