@@ -13,6 +13,7 @@ APT_PACKAGES=(
   python3-venv                        # the interop venv
   iproute2 util-linux                 # ip, unshare: private network namespaces for udpm tests
   pkg-config gcc
+  fonts-dejavu-core                   # text in the mission plot's PNG
 )
 
 sudo_cmd=()
