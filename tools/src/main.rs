@@ -10,7 +10,11 @@ mod spyjar;
 mod types;
 
 #[derive(Parser)]
-#[command(name = "shoal", version, about = "Runtime and tools for teams of small spherical underwater robots")]
+#[command(
+    name = "shoal",
+    version,
+    about = "Runtime and tools for teams of small spherical underwater robots"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -30,7 +34,7 @@ enum Command {
     Log(cmd::log::Args),
     /// Run a mission scenario (TOML) and write its log, summary and plot.
     Run(cmd::run::Args),
-    /// Run a scenario over many seeds and aggregate the results.
+    /// Run a scenario over many seeds and aggregate the results (eval.json).
     Eval(cmd::eval::Args),
     /// Run one robot's driver node on a live bus.
     Robot(cmd::robot::Args),
