@@ -1,0 +1,106 @@
+//! `scenario_toml`: the TOML loaders reachable from a library.
+//!
+//! The mission scenario loader (`tools/src/mission/scenario.rs`) lives in the `shoal` binary
+//! crate and cannot be linked from here; this target fuzzes what its sections are made of:
+//! `sim_backend::SimConfig`, `planner::config::PlannerConfig`,
+//! `formation::config::FormationConfig` and `planner::world::World`.
+//!
+//! Input: a selector byte (which loader), then TOML text. Oracles: loading returns `Ok` or
+//! an error, never panics; an accepted config serialises back to TOML that loads to an equal
+//! config; and what the loader feeds is built without panicking — the simulator world
+//! (stepped a few times), the planner node, the formation node, the world's inflated grid and
+//! a plan on it (grid and plan only for small grids, so one input stays fast).
+
+use formation::config::FormationConfig;
+use planner::config::PlannerConfig;
+use planner::world::World;
+use sim_backend::SimConfig;
+
+/// Grids up to this many cells are built; plans run up to `PLAN_CELLS`.
+const GRID_CELLS: u64 = 1 << 16;
+const PLAN_CELLS: u64 = 1 << 12;
+
+pub fn run(data: &[u8]) {
+    let Some((&sel, text)) = data.split_first() else {
+        return;
+    };
+    let text = String::from_utf8_lossy(text);
+    match sel % 4 {
+        0 => sim(&text),
+        1 => planner_config(&text),
+        2 => formation_config(&text),
+        _ => world(&text),
+    }
+}
+
+fn sim(text: &str) {
+    let Ok(cfg) = SimConfig::from_toml_str(text) else {
+        return;
+    };
+    let again = cfg
+        .to_toml_string()
+        .unwrap_or_else(|e| panic!("an accepted SimConfig does not serialise: {e}"));
+    let back = SimConfig::from_toml_str(&again)
+        .unwrap_or_else(|e| panic!("a serialised SimConfig does not load: {e}\n{again}"));
+    assert_eq!(back, cfg, "SimConfig changed through TOML:\n{again}");
+    if cfg.robots.len() > 64 || cfg.obstacles.len() > 256 {
+        return;
+    }
+    let mut world = sim_backend::World::new(cfg).expect("a validated SimConfig builds a world");
+    for _ in 0..5 {
+        world.step();
+    }
+}
+
+fn planner_config(text: &str) {
+    let Ok(cfg) = PlannerConfig::from_toml_str("fuzz.toml", text) else {
+        return;
+    };
+    let again = toml::to_string(&cfg)
+        .unwrap_or_else(|e| panic!("an accepted PlannerConfig does not serialise: {e}"));
+    let back = PlannerConfig::from_toml_str("again.toml", &again)
+        .unwrap_or_else(|e| panic!("a serialised PlannerConfig does not load: {e}\n{again}"));
+    assert_eq!(back, cfg, "PlannerConfig changed through TOML:\n{again}");
+    if cells(&cfg.grid) <= GRID_CELLS {
+        planner::node::PlannerNode::new(cfg).expect("a validated PlannerConfig builds a node");
+    }
+}
+
+fn formation_config(text: &str) {
+    let Ok(cfg) = FormationConfig::from_toml_str(text) else {
+        return;
+    };
+    let again = toml::to_string(&cfg)
+        .unwrap_or_else(|e| panic!("an accepted FormationConfig does not serialise: {e}"));
+    let back = FormationConfig::from_toml_str(&again)
+        .unwrap_or_else(|e| panic!("a serialised FormationConfig does not load: {e}\n{again}"));
+    assert_eq!(back, cfg, "FormationConfig changed through TOML:\n{again}");
+    formation::node::FormationNode::new(cfg).expect("a validated FormationConfig builds a node");
+}
+
+fn world(text: &str) {
+    let Ok(w) = World::from_toml_str("fuzz.toml", text) else {
+        return;
+    };
+    let again =
+        toml::to_string(&w).unwrap_or_else(|e| panic!("an accepted World does not serialise: {e}"));
+    let back = World::from_toml_str("again.toml", &again)
+        .unwrap_or_else(|e| panic!("a serialised World does not load: {e}\n{again}"));
+    assert_eq!(back, w, "World changed through TOML:\n{again}");
+    let n = cells(&w.grid);
+    if n > GRID_CELLS || w.obstacles.len() > 64 {
+        return;
+    }
+    let grid = w.grid().expect("a validated World builds its grid");
+    assert_eq!(u64::from(grid.width()) * u64::from(grid.height()), n);
+    if n <= PLAN_CELLS {
+        let (_planner, plan) = w.plan().expect("a validated World plans");
+        let _ = plan.status.name();
+    }
+}
+
+/// Cells of a validated grid config.
+fn cells(g: &planner::grid::GridConfig) -> u64 {
+    g.validate()
+        .map_or(u64::MAX, |(w, h)| u64::from(w) * u64::from(h))
+}
