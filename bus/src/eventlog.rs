@@ -272,9 +272,10 @@ impl<R: Read> LogReader<R> {
                 self.buf.drain(..self.start);
                 self.start = 0;
             }
+            // Grow by one chunk per read, never by what a length field claims: with the
+            // length unknown, a header may claim far more than the source holds.
             let have = self.buf.len();
-            let want = (n - have).max(READ_CHUNK);
-            self.buf.resize(have + want, 0);
+            self.buf.resize(have + READ_CHUNK, 0);
             let got = loop {
                 match self.src.read(&mut self.buf[have..]) {
                     Ok(k) => break k,
@@ -530,6 +531,31 @@ mod tests {
         assert_eq!(chans, ["B", "C"]);
         assert_eq!(st.skipped_bytes, (EVENT_HEADER_LEN + 1 + 3) as u64);
         assert_eq!(st.resyncs, 1);
+    }
+
+    /// Fuzz finding `lcmlog_reader` #1: with the length unknown, a header claiming 256 MiB
+    /// of data made `fill` reserve all of it for a 40-byte input.
+    #[test]
+    fn unknown_length_claimed_data_is_not_allocated() {
+        let mut b = encode(&[(1, "A", b"xy")]);
+        b[24..28].copy_from_slice(&(MAX_EVENT_DATA as u32).to_be_bytes());
+        let mut r = LogReader::from_reader(b.as_slice(), None);
+        assert!(r.by_ref().next().is_none());
+        assert!(
+            r.buf.capacity() <= 2 * READ_CHUNK,
+            "buffer grew to {} bytes for a {}-byte input",
+            r.buf.capacity(),
+            b.len()
+        );
+        assert_eq!(r.stats().truncated_tail_bytes, b.len() as u64);
+        // A real event larger than one chunk still reads whole from an unsized source.
+        let big = vec![7u8; 3 * READ_CHUNK + 5];
+        let b = encode(&[(1, "A", &big), (2, "B", b"z")]);
+        let events: Vec<_> = LogReader::from_reader(b.as_slice(), None)
+            .map(|e| e.unwrap())
+            .collect();
+        assert_eq!(events.len(), 2);
+        assert_eq!(events[0].data, big);
     }
 
     #[test]
