@@ -1,11 +1,14 @@
 //! Bytes -> JSON, walking a precompiled layout. Performs the same checks in the same order as
-//! generated decoders, so both fail with the same [`DecodeError`] on the same input.
+//! generated decoders, so both fail with the same [`DecodeError`] on the same input. One
+//! addition: fixed-size arrays of zero-size rows may create at most `ZERO_SIZE_ELEMENTS`
+//! values per decode (JSON allocates each; generated code holds them in Rust arrays).
 
 use super::layout::{DimL, ElemL, Layout, MemberL};
 use crate::codegen::Primitive;
-use crate::runtime::Reader;
+use crate::runtime::{Reader, ZERO_SIZE_ELEMENTS};
 use crate::DecodeError;
 use serde_json::{Map, Number, Value};
+use std::cell::Cell;
 
 /// A JSON number for a float, or `"NaN"`, `"Infinity"`, `"-Infinity"`.
 #[inline]
@@ -20,6 +23,17 @@ pub(crate) fn float_json(v: f64) -> Value {
 
 pub(crate) struct Decoder<'l> {
     pub layouts: &'l [Layout],
+    /// Zero-size rows of fixed-size arrays this decode may still create (see `level`).
+    fixed_zero_budget: Cell<usize>,
+}
+
+impl<'l> Decoder<'l> {
+    pub fn new(layouts: &'l [Layout]) -> Self {
+        Self {
+            layouts,
+            fixed_zero_budget: Cell::new(ZERO_SIZE_ELEMENTS),
+        }
+    }
 }
 
 impl Decoder<'_> {
@@ -63,6 +77,24 @@ impl Decoder<'_> {
             return self.scalar(m, r);
         };
         let count = match *dim {
+            // Rows of size zero take no input, so only the schema bounds a fixed count of
+            // them (`empty_t x[2147483647]`): each decode may create at most
+            // `ZERO_SIZE_ELEMENTS` of them, from a budget of its own so that the variable
+            // arrays' budget is spent exactly as in generated code (which holds fixed rows in
+            // Rust arrays: memory the schema, not the input, bounds).
+            DimL::Fixed(n) if m.row_bytes(j, ints) == 0 => {
+                let left = self.fixed_zero_budget.get();
+                if n > left {
+                    return Err(DecodeError::ImpossibleLength {
+                        field: m.err,
+                        length: i64::try_from(n).unwrap_or(i64::MAX),
+                        offset: r.offset(),
+                        available: r.remaining(),
+                    });
+                }
+                self.fixed_zero_budget.set(left - n);
+                n
+            }
             DimL::Fixed(n) => n,
             DimL::Var(i) => {
                 let len = ints.get(i).copied().unwrap_or(0);

@@ -183,10 +183,7 @@ impl TypeRegistry {
             }
             .into());
         }
-        let v = decode::Decoder {
-            layouts: &self.layouts,
-        }
-        .decode_struct(i, &mut r)?;
+        let v = decode::Decoder::new(&self.layouts).decode_struct(i, &mut r)?;
         if r.remaining() != 0 {
             return Err(DecodeError::TrailingBytes {
                 type_name: l.type_name,

@@ -317,3 +317,50 @@ fn deep_recursion_is_refused_not_overflowed() {
     }
     assert!(encode_err(&reg, "n.node_t", &v).contains("nested too deep"));
 }
+
+/// Fuzz finding `lcm_parser` #1: a fixed-size array of zero-size rows (empty structs, or rows
+/// whose variable dimension is 0) took no input, so `empty_t x[2147483647]` made the decoder
+/// build 2^31 JSON values (a 2.4 GB allocation) from an 8-byte message.
+#[test]
+fn fixed_arrays_of_zero_size_rows_are_bounded() {
+    let mut reg = TypeRegistry::new();
+    reg.add_source(
+        "z.lcm",
+        "package z; struct e_t { }
+         struct big_t { e_t x[2147483647]; }
+         struct rows_t { int8_t n; int8_t x[1000000][n]; }
+         struct small_t { e_t three[3]; int8_t n; double d[4][n]; }
+         struct many_t { int32_t n; e_t v[n]; e_t three[3]; }",
+    )
+    .unwrap();
+    let fp = |name: &str| {
+        reg.types()
+            .fingerprint(name)
+            .unwrap()
+            .to_be_bytes()
+            .to_vec()
+    };
+    assert!(matches!(
+        reg.decode(&fp("z.big_t")),
+        Err(Error::Decode(DecodeError::ImpossibleLength { .. }))
+    ));
+    let mut rows = fp("z.rows_t");
+    rows.push(0);
+    assert!(matches!(
+        reg.decode(&rows),
+        Err(Error::Decode(DecodeError::ImpossibleLength { .. }))
+    ));
+    let mut small = fp("z.small_t");
+    small.push(0);
+    let (_, v) = reg.decode(&small).unwrap();
+    assert_eq!(
+        v,
+        json!({"three": [{}, {}, {}], "n": 0, "d": [[], [], [], []]})
+    );
+    assert_eq!(reg.encode("z.small_t", &v).unwrap(), small);
+    // Fixed rows have a budget of their own: a full variable budget still decodes.
+    let mut many = fp("z.many_t");
+    many.extend_from_slice(&(crate::runtime::ZERO_SIZE_ELEMENTS as i32).to_be_bytes());
+    let (_, v) = reg.decode(&many).unwrap();
+    assert_eq!(v["three"], json!([{}, {}, {}]));
+}
