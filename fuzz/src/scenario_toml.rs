@@ -8,7 +8,8 @@
 //! Input: a selector byte (which loader), then TOML text. Oracles: loading returns `Ok` or
 //! an error, never panics; an accepted config serialises back to TOML that loads to an equal
 //! config; and what the loader feeds is built without panicking — the simulator world
-//! (stepped a few times), the planner node, the formation node, the world's inflated grid and
+//! (stepped 5 times under a nominal, a far-beyond-limit or a NaN thrust command, its state
+//! finite after), the planner node, the formation node, the world's inflated grid and
 //! a plan on it (grid and plan only for small grids, so one input stays fast).
 
 use formation::config::FormationConfig;
@@ -46,9 +47,34 @@ fn sim(text: &str) {
     if cfg.robots.len() > 64 || cfg.obstacles.len() > 256 {
         return;
     }
+    // A command chosen by the seed: nominal, far beyond the limit (saturates), or NaN
+    // (rejected); the state must stay finite either way.
+    let thrust_n = [0.5, 1e12, -1e12, f64::NAN][(cfg.seed % 4) as usize];
+    let n = cfg.robots.len();
     let mut world = sim_backend::World::new(cfg).expect("a validated SimConfig builds a world");
+    for i in 0..n {
+        let accepted = world.set_thrust_command(i, [thrust_n; 4]).is_ok();
+        assert_eq!(
+            accepted,
+            thrust_n.is_finite(),
+            "thrust {thrust_n} accepted: {accepted}"
+        );
+        let _ = world.set_servo_command(i, [thrust_n; 8]);
+    }
     for _ in 0..5 {
         world.step();
+    }
+    for r in world.truth().robots {
+        let s = &r.state;
+        let finite = s.position_in_world_m.iter().all(|v| v.is_finite())
+            && s.velocity_in_world_m_s.iter().all(|v| v.is_finite())
+            && s.heading_rad.is_finite()
+            && s.yaw_rate_rad_s.is_finite();
+        assert!(
+            finite,
+            "robot {} state is not finite after 5 steps: {s:?}",
+            r.id
+        );
     }
 }
 
