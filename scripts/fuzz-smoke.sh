@@ -57,9 +57,9 @@ for t in "${targets[@]}"; do
     cargo fuzz run --sanitizer "$sanitizer" "$t" "${dirs[@]}" -- \
         -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
         -artifact_prefix="$work/$t/artifacts/" "${extra[@]}" >"$work/$t.log" 2>&1 || rc=$?
-    runs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$t.log" | tail -1)"
-    eps="$(sed -n 's/^stat::average_exec_per_sec: *//p' "$work/$t.log" | tail -1)"
-    cov="$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$work/$t.log" | tail -1)"
+    runs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$t.log" | tail -1 || true)"
+    eps="$(sed -n 's/^stat::average_exec_per_sec: *//p' "$work/$t.log" | tail -1 || true)"
+    cov="$(grep -oE 'cov: [0-9]+ ft: [0-9]+' "$work/$t.log" | tail -1 || true)"
     line="$(printf '%-17s %-5s %8s runs %6s exec/s  %s  (%ss)' "$t" \
         "$([ "$rc" = 0 ] && echo ok || echo FAIL)" "${runs:-?}" "${eps:-?}" "${cov:-cov: ?}" \
         "$((SECONDS - t0))")"
