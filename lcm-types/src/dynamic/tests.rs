@@ -27,7 +27,7 @@ fn encode_err(reg: &TypeRegistry, ty: &str, v: &Value) -> String {
 #[test]
 fn shoal_registry_knows_every_type() {
     let reg = TypeRegistry::shoal();
-    assert_eq!(reg.type_names().len(), 15);
+    assert_eq!(reg.type_names().len(), 16);
     assert!(reg.type_names().contains(&"shoal.pose_t"));
     assert_eq!(reg.by_name("shoal.pose_t").unwrap().name, "pose_t");
     assert_eq!(
@@ -263,7 +263,7 @@ fn sources_reference_each_other_and_errors_leave_the_registry_unchanged() {
         "package mine; struct wrap_t { shoal.pose_t pose; int8_t n; tag_t tags[n]; } struct tag_t { string s; }",
     )
     .unwrap();
-    assert_eq!(reg.type_names().len(), 17);
+    assert_eq!(reg.type_names().len(), 18);
     let e = reg
         .add_source("bad.lcm", "package mine;\nstruct oops_t { missing_t m; }")
         .unwrap_err();
@@ -271,7 +271,7 @@ fn sources_reference_each_other_and_errors_leave_the_registry_unchanged() {
         e.to_string(),
         "bad.lcm:2:17: error: unknown type `mine.missing_t` (member `m` of mine.oops_t)"
     );
-    assert_eq!(reg.type_names().len(), 17);
+    assert_eq!(reg.type_names().len(), 18);
     let v = json!({"pose": reg.decode(&Pose::default().encode().unwrap()).unwrap().1, "n": 1, "tags": [{"s": "a"}]});
     let bytes = reg.encode("mine.wrap_t", &v).unwrap();
     assert_eq!(reg.decode(&bytes).unwrap(), ("mine.wrap_t".to_string(), v));

@@ -43,6 +43,7 @@ pub fn entries() -> Vec<Entry> {
         entry::<shoal::Pose>(),
         entry::<shoal::RobotStatus>(),
         entry::<shoal::RobotTruth>(),
+        entry::<shoal::RunInfo>(),
         entry::<shoal::ServoCommand>(),
         entry::<shoal::Setpoint>(),
         entry::<shoal::SimClock>(),

@@ -540,6 +540,7 @@ pub fn generated_shoal() -> Vec<Generated> {
         Generated::of::<Pose>(),
         Generated::of::<RobotStatus>(),
         Generated::of::<RobotTruth>(),
+        Generated::of::<RunInfo>(),
         Generated::of::<ServoCommand>(),
         Generated::of::<Setpoint>(),
         Generated::of::<SimClock>(),
