@@ -32,6 +32,12 @@ pub enum Error {
     /// A message could not be encoded.
     #[error("cannot encode {0}")]
     Encode(String),
+    /// `sim://link`: no IMU sample from the sim for longer than the stale timeout.
+    #[error("sim link of robot {robot}: no IMU sample for {age_us} µs")]
+    LinkStale { robot: i32, age_us: i64 },
+    /// `sim://link`: the bus is gone (publish failed, subscription closed).
+    #[error("sim link down: {0}")]
+    LinkDown(String),
 }
 
 /// Result with the crate's [`Error`].
@@ -41,7 +47,8 @@ impl DeviceError for Error {
     fn kind(&self) -> ErrorKind {
         match self {
             Error::InvalidCommand(_) => ErrorKind::OutOfRange,
-            Error::ImuDropout(_) => ErrorKind::Timeout,
+            Error::ImuDropout(_) | Error::LinkStale { .. } => ErrorKind::Timeout,
+            Error::LinkDown(_) => ErrorKind::Disconnected,
             Error::Poisoned | Error::NoSuchRobot(_) => ErrorKind::Disconnected,
             Error::Config(_)
             | Error::ConfigParse(_)

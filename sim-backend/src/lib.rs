@@ -10,6 +10,8 @@
 //! - [`world`]: tank or open water, obstacles appearing on schedule, N robots, collisions
 //!   ([`collision`]), faults ([`faults`]), deterministic lockstep [`World::step`].
 //! - [`hal_impl`]: per-robot device handles ([`SimRobot`]) implementing every hal trait.
+//! - [`link`], [`link_host`]: `sim://link`, a robot's devices in a sim running in another
+//!   process, over the bus (`shoal sim`).
 //! - [`pacer`]: real-time pacing at the edge; [`url`]: `sim://` URLs; [`config`]:
 //!   [`SimConfig`] (TOML).
 //!
@@ -31,6 +33,8 @@ pub mod faults;
 pub mod geometry;
 pub mod hal_impl;
 pub mod imu_model;
+pub mod link;
+pub mod link_host;
 pub mod messages;
 pub mod obstacle;
 pub mod pacer;

@@ -11,6 +11,11 @@
 //! - `advance`: `self` makes the backend step the world itself (a single driver, no
 //!   runner); `external` (default) leaves stepping to a lockstep runner.
 //!
+//! `sim://link?robot=N[&stale_ms=MS]` is robot `N` (its id) of a simulator running in another
+//! process (`shoal sim`), reached over the caller's LCM bus ([`SimUrl::open_link`],
+//! [`crate::link`]); `stale_ms` is the IMU stale timeout (default 100). A config file named
+//! `link` is `sim://./link`.
+//!
 //! ```
 //! use sim_backend::SimUrl;
 //! let u = SimUrl::parse("sim://?robot=2&seed=9&advance=self").unwrap();
@@ -33,6 +38,10 @@ pub struct SimUrl {
     pub seed: Option<u64>,
     pub num_robots: Option<usize>,
     pub self_advancing: bool,
+    /// `sim://link`: the world is in another process.
+    pub link: bool,
+    /// `stale_ms` of a link, ms.
+    pub stale_ms: Option<u64>,
 }
 
 fn percent_decode(s: &str) -> Result<String> {
@@ -73,7 +82,9 @@ impl SimUrl {
             .ok_or_else(|| Error::Url(format!("{url:?} is not a sim:// URL")))?;
         let (path, query) = rest.split_once('?').unwrap_or((rest, ""));
         let mut out = SimUrl::default();
-        if !path.is_empty() {
+        if path == "link" {
+            out.link = true;
+        } else if !path.is_empty() {
             out.config = Some(PathBuf::from(percent_decode(path)?));
         }
         for pair in query.split('&').filter(|p| !p.is_empty()) {
@@ -106,8 +117,30 @@ impl SimUrl {
                         _ => return Err(bad("expected self or external")),
                     }
                 }
+                "stale_ms" => {
+                    let ms: u64 = v.parse().map_err(|_| bad("not a number of ms"))?;
+                    if ms == 0 || ms > 3_600_000 {
+                        return Err(bad("must be 1..=3600000"));
+                    }
+                    out.stale_ms = Some(ms);
+                }
                 _ => return Err(Error::Url(format!("unknown key {k:?} in {url:?}"))),
             }
+        }
+        if out.link
+            && (out.config.is_some()
+                || out.seed.is_some()
+                || out.num_robots.is_some()
+                || out.self_advancing)
+        {
+            return Err(Error::Url(format!(
+                "{url:?}: sim://link takes only robot and stale_ms (the world is in the sim process)"
+            )));
+        }
+        if !out.link && out.stale_ms.is_some() {
+            return Err(Error::Url(format!(
+                "{url:?}: stale_ms is only for sim://link"
+            )));
         }
         Ok(out)
     }
@@ -134,8 +167,29 @@ impl SimUrl {
     /// Builds a fresh world from the URL and returns the robot's backend. For several
     /// drivers sharing one world, build the world once and use [`SimRobot::new`] instead.
     pub fn open(&self) -> Result<SimRobot> {
+        if self.link {
+            return Err(Error::Url(
+                "sim://link needs the caller's bus: use SimUrl::open_link".into(),
+            ));
+        }
         let world = shared(World::new(self.load_config()?)?);
         Ok(SimRobot::new(world, self.robot)?.self_advancing(self.self_advancing))
+    }
+}
+
+impl SimUrl {
+    /// Opens a `sim://link` URL on `lcm` (the robot process's bus).
+    pub fn open_link(&self, lcm: std::sync::Arc<bus::Lcm>) -> Result<crate::link::SimLink> {
+        if !self.link {
+            return Err(Error::Url("not a sim://link URL".into()));
+        }
+        let robot_id = i32::try_from(self.robot)
+            .map_err(|_| Error::Url(format!("robot {} does not fit an int32", self.robot)))?;
+        let mut cfg = crate::link::LinkConfig::new(robot_id);
+        if let Some(ms) = self.stale_ms {
+            cfg.stale_timeout_us = i64::try_from(ms).unwrap_or(i64::MAX / 1000) * 1000;
+        }
+        crate::link::SimLink::open(lcm, cfg)
     }
 }
 
@@ -154,6 +208,10 @@ mod tests {
         assert!(!u.self_advancing);
         let t = SimUrl::parse("sim://scenarios/tank.toml?robot=1").unwrap();
         assert_eq!(t.config, Some(PathBuf::from("scenarios/tank.toml")));
+        let l = SimUrl::parse("sim://link?robot=2&stale_ms=250").unwrap();
+        assert!(l.link && l.config.is_none());
+        assert_eq!((l.robot, l.stale_ms), (2, Some(250)));
+        assert!(l.open().is_err());
         let a = SimUrl::parse("sim:///abs/tank.toml").unwrap();
         assert_eq!(a.config, Some(PathBuf::from("/abs/tank.toml")));
     }
@@ -169,6 +227,10 @@ mod tests {
             "sim://?advance=maybe",
             "sim://a.toml?config=b.toml",
             "udpm://239.255.76.67:7667",
+            "sim://link?robot=1&seed=3",
+            "sim://link?advance=self",
+            "sim://?stale_ms=100",
+            "sim://link?stale_ms=0",
         ] {
             assert!(SimUrl::parse(bad).is_err(), "{bad}");
         }
