@@ -151,13 +151,16 @@ impl Recorder {
                 (f.line_spacing_m, f.faults.target_tolerance_m)
             });
         let snapshot_period_s = (scenario.run.duration_s / 12.0).clamp(2.0, 20.0);
+        // The faults as drawn for the scenario's seed (the runner passes the scenario
+        // resolved for the run's seed).
         let faults = scenario
+            .for_seed(scenario.seed)
             .faults
             .iter()
             .map(|f| FaultTrack {
-                robot: f.robot,
+                robot: f.robot.id().unwrap_or(-1),
                 kind: f.kind,
-                injected_us: (f.at_s * 1e6).round() as i64,
+                injected_us: (f.at_s.min_s() * 1e6).round() as i64,
                 detected_us: None,
                 by: None,
                 marked: false,

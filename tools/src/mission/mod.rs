@@ -1,6 +1,6 @@
 //! The mission runner: `shoal run SCENARIO.toml` and `shoal eval`.
 //!
-//! - [`scenario`]: the TOML schema; [`validate`]: its checks;
+//! - [`scenario`]: the TOML schema; [`validate`]: its checks; [`draw`]: seeded fault draws;
 //! - [`setup`]: sim, driver, planner and formation configurations from a scenario;
 //! - [`transport`]: the bus (`memq://` in manual dispatch, or `udpm://` with `ttl=0`);
 //! - [`runner`]: the deterministic lockstep loop, the run directory;
@@ -8,6 +8,7 @@
 //! - [`plot`]: `plot.svg` / `plot.png`; [`eval`]: many seeds, aggregated.
 
 pub mod analysis;
+pub mod draw;
 pub mod eval;
 pub mod plot;
 pub mod report;

@@ -238,6 +238,9 @@ fn open_backends(s: &Scenario, world: &SharedWorld) -> anyhow::Result<Vec<DynBac
 /// Runs `scenario` and writes the log, summary and plot into `opts.out_dir`.
 pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> {
     let seed = opts.seed.unwrap_or(scenario.seed);
+    // Fault times and targets drawn for this seed; everything below sees the drawn values.
+    let resolved = scenario.for_seed(seed);
+    let scenario = &resolved;
     setup::check(scenario)?;
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;

@@ -12,6 +12,8 @@ use sim_backend::current::CurrentConfig;
 use sim_backend::imu_model::ImuConfig;
 use sim_backend::sensing::SensingConfig;
 
+pub use super::draw::{RobotTarget, TimeSpec};
+
 /// Largest planner grid accepted, cells.
 pub const MAX_GRID_CELLS: f64 = 16.0e6;
 
@@ -298,14 +300,17 @@ impl FaultKindSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
-    /// Robot id.
-    pub robot: i32,
+    /// Robot id, or `"random_follower"` / `"random_robot"` drawn per seed (see [`super::draw`]).
+    pub robot: RobotTarget,
     pub kind: FaultKindSpec,
-    /// Sim time it starts, s.
-    pub at_s: f64,
+    /// Sim time it starts, s, or `{ min, max }` drawn per seed.
+    pub at_s: TimeSpec,
     /// Sim time it ends, s (none: permanent).
     #[serde(default)]
     pub until_s: Option<f64>,
+    /// How long it lasts, s, or `{ min, max }` drawn per seed (instead of `until_s`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub for_s: Option<TimeSpec>,
     /// `thruster_failure` only: which thruster (0..3).
     #[serde(default)]
     pub thruster: Option<usize>,

@@ -79,12 +79,14 @@ pub fn sim_config(s: &Scenario, seed: u64) -> SimConfig {
         current: s.current.clone(),
         imu: s.imu.clone(),
         sensing: s.sensing.clone(),
+        // Fault times and targets drawn for this seed (a resolved scenario stays as it is).
         faults: s
+            .for_seed(seed)
             .faults
             .iter()
             .map(|f| sim_backend::FaultSpec {
-                robot: s.robot_index(f.robot).unwrap_or(0),
-                at_s: f.at_s,
+                robot: f.robot.id().and_then(|id| s.robot_index(id)).unwrap_or(0),
+                at_s: f.at_s.min_s(),
                 until_s: f.until_s,
                 fault: f.sim_kind(),
             })

@@ -286,13 +286,44 @@ impl Scenario {
     fn validate_faults(&self) -> anyhow::Result<()> {
         for (i, f) in self.faults.iter().enumerate() {
             let at = format!("faults[{i}]");
-            if self.robot_index(f.robot).is_none() {
-                bail!("{at}.robot: no robot with id {} in [[robots]]", f.robot);
+            match f.robot.id() {
+                Some(id) if self.robot_index(id).is_none() => {
+                    bail!("{at}.robot: no robot with id {id} in [[robots]]")
+                }
+                Some(_) => {}
+                None if self.target_candidates(f.robot).is_empty() => bail!(
+                    "{at}.robot: no follower to draw from (the team has no robot besides its leader)"
+                ),
+                None => {}
             }
-            non_negative(&format!("{at}.at_s"), f.at_s)?;
+            f.at_s.check(&format!("{at}.at_s"))?;
+            if matches!(f.at_s, super::draw::TimeSpec::Uniform { .. })
+                && f.at_s.max_s() >= self.run.duration_s
+            {
+                bail!(
+                    "{at}.at_s.max: {} s is not before run.duration_s ({} s)",
+                    f.at_s.max_s(),
+                    self.run.duration_s
+                );
+            }
             if let Some(u) = f.until_s {
-                if !(u.is_finite() && u > f.at_s) {
-                    bail!("{at}.until_s: must be after at_s ({}), got {u}", f.at_s);
+                if !(u.is_finite() && u > f.at_s.max_s()) {
+                    bail!(
+                        "{at}.until_s: must be after at_s ({}), got {u}",
+                        f.at_s.max_s()
+                    );
+                }
+            }
+            if let Some(len) = f.for_s {
+                if f.until_s.is_some() {
+                    bail!("{at}.for_s: not with until_s (give one of them)");
+                }
+                len.check(&format!("{at}.for_s"))?;
+                if len.min_s() <= 0.0 {
+                    bail!(
+                        "{at}.for_s: must be a positive duration, got {}",
+                        len.min_s()
+                    );
                 }
             }
             match (f.kind, f.thruster) {
