@@ -1,5 +1,7 @@
 //! Helpers shared by shoal's cross-crate integration and interop tests.
 
+pub mod child;
+pub mod logger;
 pub mod netns;
 pub mod peers;
 pub mod shoal_bin;

@@ -43,6 +43,12 @@ impl fmt::Debug for PeerError {
 
 impl std::error::Error for PeerError {}
 
+impl From<String> for PeerError {
+    fn from(msg: String) -> Self {
+        Self(msg)
+    }
+}
+
 pub type Result<T> = std::result::Result<T, PeerError>;
 
 const SETUP_HINT: &str = "run scripts/setup.sh (from the workspace root) to install it";

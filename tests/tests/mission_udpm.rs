@@ -3,11 +3,10 @@
 //! same order. Runs in a private network namespace (`shoal_tests::netns`).
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
-use bus::eventlog::LogReader;
-use bus::Lcm;
+use shoal_tests::logger::{self, LcmLogger};
 use shoal_tests::netns::{self, TEST_UDPM_URL};
 use shoal_tests::shoal_bin::shoal_bin;
 
@@ -27,30 +26,10 @@ fn short_tank(dir: &Path, seconds: f64) -> std::path::PathBuf {
 }
 
 fn real_events(log: &Path) -> Vec<(String, Vec<u8>)> {
-    LogReader::open(log)
-        .map(|r| {
-            r.filter_map(|e| e.ok())
-                .filter(|e| e.channel != "WARMUP")
-                .map(|e| (e.channel, e.data))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-fn stop(child: Child) {
-    let status = Command::new("kill")
-        .arg("-INT")
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let start = Instant::now();
-    let mut child = child;
-    while child.try_wait().unwrap().is_none() && start.elapsed() < WAIT {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
+    logger::real_events(log)
+        .into_iter()
+        .map(|e| (e.channel, e.data))
+        .collect()
 }
 
 #[test]
@@ -59,22 +38,7 @@ fn lcm_logger_sees_the_whole_run() {
         let dir = tempfile::tempdir().unwrap();
         let scenario = short_tank(dir.path(), 4.0);
         let logger_log = dir.path().join("logger.lcmlog");
-        let logger = Command::new("lcm-logger")
-            .arg(format!("--lcm-url={TEST_UDPM_URL}"))
-            .arg("-q")
-            .arg("-f")
-            .arg(&logger_log)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("lcm-logger (package liblcm-bin) runs");
-        let lcm = Lcm::new(TEST_UDPM_URL).unwrap();
-        let start = Instant::now();
-        while std::fs::metadata(&logger_log).map_or(0, |m| m.len()) == 0 {
-            assert!(start.elapsed() < WAIT, "lcm-logger never wrote anything");
-            lcm.publish_raw("WARMUP", b"warm").unwrap();
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        let logger = LcmLogger::start(TEST_UDPM_URL, &logger_log).unwrap();
         let out_dir = dir.path().join("run");
         // Paced to the wall clock so the receiver keeps up (about 400 messages per second).
         let out = Command::new(shoal_bin())
@@ -95,13 +59,9 @@ fn lcm_logger_sees_the_whole_run() {
         );
         let ours = real_events(&out_dir.join("run.lcmlog"));
         assert!(ours.len() > 1000, "{} events", ours.len());
-        // lcm-logger writes an event when the next one arrives: keep nudging it.
-        let start = Instant::now();
-        while real_events(&logger_log).len() < ours.len() && start.elapsed() < WAIT {
-            lcm.publish_raw("WARMUP", b"warm").unwrap();
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        stop(logger);
+        // lcm-logger writes an event when the next one arrives: `wait_for` keeps nudging it.
+        logger.wait_for(ours.len(), WAIT);
+        logger.stop().unwrap();
         let theirs = real_events(&logger_log);
         if theirs.len() != ours.len() {
             let first_diff = theirs.iter().zip(&ours).position(|(a, b)| a != b);

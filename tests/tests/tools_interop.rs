@@ -14,6 +14,7 @@ use bus::Lcm;
 use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Pose};
 use lcm_types::Message;
 use serde_json::{json, Value};
+use shoal_tests::logger::LcmLogger;
 use shoal_tests::netns::{self, TEST_UDPM_URL};
 use shoal_tests::peers::{self, TempDir};
 use shoal_tests::shoal_bin::shoal_bin;
@@ -260,42 +261,13 @@ fn shoal_pub_rejects_bad_json_clearly() {
     );
 }
 
-/// Publishes on WARMUP until `log` has data, so the logger is known to be subscribed.
-fn wait_for_logger(lcm: &Lcm, log: &Path) {
-    let start = Instant::now();
-    while std::fs::metadata(log).map(|m| m.len()).unwrap_or(0) == 0 {
-        assert!(start.elapsed() < WAIT, "lcm-logger never wrote anything");
-        lcm.publish_raw("WARMUP", b"warm").unwrap();
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-fn count_real_events(log: &Path) -> usize {
-    LogReader::open(log)
-        .map(|r| {
-            r.filter_map(|e| e.ok())
-                .filter(|e| e.channel != "WARMUP")
-                .count()
-        })
-        .unwrap_or(0)
-}
-
 #[test]
 fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
     netns::run_isolated("lcm_logger_records_rust_traffic_and_shoal_reads_it", || {
         let dir = peers::scratch_dir("logger").unwrap();
         let log = dir.path().join("run.lcmlog");
-        let logger = Command::new("lcm-logger")
-            .arg(format!("--lcm-url={TEST_UDPM_URL}"))
-            .arg("-q")
-            .arg("-f")
-            .arg(&log)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("lcm-logger (package liblcm-bin) runs");
+        let logger = LcmLogger::start(TEST_UDPM_URL, &log).unwrap();
         let lcm = Lcm::new(TEST_UDPM_URL).unwrap();
-        wait_for_logger(&lcm, &log);
         for i in 0..100i64 {
             let mut p = sample_pose();
             p.utime = i;
@@ -310,20 +282,10 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
             }
             std::thread::sleep(Duration::from_millis(2));
         }
-        let start = Instant::now();
-        // lcm-logger flushes when a later event arrives, so keep the warm-up going until all
-        // 150 are on disk; then stop it the way a user would (SIGINT) so it closes the file.
-        while count_real_events(&log) < 150 && start.elapsed() < WAIT {
-            lcm.publish_raw("WARMUP", b"warm").unwrap();
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let status = Command::new("kill")
-            .arg("-INT")
-            .arg(logger.id().to_string())
-            .status()
-            .unwrap();
-        assert!(status.success());
-        finish(logger, WAIT);
+        // lcm-logger flushes when a later event arrives, so `wait_for` keeps nudging until all
+        // 150 are on disk; `stop` ends it the way a user would (SIGINT) so it closes the file.
+        logger.wait_for(150, WAIT);
+        logger.stop().unwrap();
 
         let (events, stats) = LogReader::read_all(&log).unwrap();
         let real: Vec<_> = events.iter().filter(|e| e.channel != "WARMUP").collect();
