@@ -13,6 +13,32 @@
 //!
 //! Costs are exact integers, so key ties are decided soundly.
 //!
+//! # Keys
+//!
+//! The key of an inconsistent vertex `s` is `[k1, rank]` with
+//! `k1 = min(g(s), rhs(s)) + h(s_last, s) + km` and `rank = 0` if `s` is underconsistent
+//! (`g < rhs`), `1` if it is overconsistent, packed into one `u64` as `2 k1 + rank` (exact
+//! while `k1 < 2^63`; grid keys stay below `2^48`). `ComputeShortestPath` runs while the
+//! smallest key is below `[k1(s_start), 1]` or `rhs(s_start) > g(s_start)`.
+//!
+//! The paper's second component is `min(g, rhs)` instead of the rank. The rank is enough
+//! for the paper's guarantees (a popped overconsistent vertex gets its true distance; at
+//! termination `rhs(s_start)` and the `g` along the greedy descent are exact):
+//!
+//! - if a popped overconsistent `u` had `rhs(u) > g*(u)`, its optimal path would hold an
+//!   inconsistent vertex with a *strictly* smaller `k1` (consistency of `h`), so ties play
+//!   no part;
+//! - if it had `rhs(u) < g*(u)`, following the `rhs`-argmins from `u` (each with `g < g*`)
+//!   ends at an underconsistent vertex `x` with `k1(x) <= k1(u)`: popped first because
+//!   underconsistent vertices come first on equal `k1`. The same two arguments, with the
+//!   start in place of `u`, give the termination rule.
+//!
+//! The rank orders fewer ties than `min(g, rhs)` (which expands, at equal `k1`, every
+//! overconsistent vertex nearer the goal first, like A* breaking ties towards smaller `g`),
+//! and the queue never reads vertex state to compare keys. `h` is measured from `s_last`,
+//! the start when `km` was last updated: `h(s_last, .)` is consistent, and equal to
+//! `h(s_start, .)` once `km` is synced.
+//!
 //! ```
 //! use planner::dstar::DStarLite;
 //! use planner::grid::Grid;
@@ -52,7 +78,7 @@ pub struct SearchPath {
 }
 
 /// D* Lite planner state for one goal. Per vertex: `g` and `rhs` (`u64` each) and a heap
-/// position (`u32`); the queue adds 12 bytes per queued vertex.
+/// position (`u32`); the queue adds 12 bytes (packed key and vertex) per queued vertex.
 #[derive(Debug, Clone)]
 pub struct DStarLite {
     /// `[!g, !rhs]` per vertex, interleaved for locality. Values are stored complemented
@@ -65,7 +91,6 @@ pub struct DStarLite {
     km: Cost,
     expansions_total: u64,
     rekeys_total: u64,
-    scratch: Vec<(NodeId, Cost)>,
 }
 
 impl DStarLite {
@@ -82,7 +107,6 @@ impl DStarLite {
             km: 0,
             expansions_total: 0,
             rekeys_total: 0,
-            scratch: Vec::with_capacity(16),
         };
         s.init_goal(graph);
         s
@@ -91,9 +115,8 @@ impl DStarLite {
     fn init_goal<G: Graph>(&mut self, graph: &G) {
         if let Some(v) = self.gr.get_mut(self.goal as usize) {
             v[1] = !0;
-            let h = graph.heuristic(self.start, self.goal);
-            let gr = &self.gr;
-            self.heap.upsert(self.goal, h, &|x| min_gr(gr, x));
+            let h = graph.heuristic(self.last, self.goal);
+            self.heap.upsert(self.goal, pack(add(h, self.km), true));
         }
     }
 
@@ -184,10 +207,11 @@ impl DStarLite {
         self.gr.capacity() * std::mem::size_of::<[Cost; 2]>() + self.heap.allocated_bytes()
     }
 
+    /// The packed key of an inconsistent vertex with the given `g` and `rhs`.
     #[inline]
-    fn key1<G: Graph>(&self, graph: &G, s: NodeId) -> Cost {
-        let m = min_gr(&self.gr, s);
-        add(add(m, graph.heuristic(self.start, s)), self.km)
+    fn key<G: Graph>(&self, graph: &G, s: NodeId, g: Cost, rhs: Cost) -> u64 {
+        let k1 = add(add(g.min(rhs), graph.heuristic(self.last, s)), self.km);
+        pack(k1, g > rhs)
     }
 
     /// UpdateVertex(u) of Fig. 4. Must be called right after any change of `g(u)` or `rhs(u)`.
@@ -197,12 +221,11 @@ impl DStarLite {
             return;
         }
         let [g, rhs] = self.g_rhs(u);
-        let gr = &self.gr;
         if g != rhs {
-            let k1 = add(add(g.min(rhs), graph.heuristic(self.start, u)), self.km);
-            self.heap.upsert(u, k1, &|x| min_gr(gr, x));
-        } else if self.heap.contains(u) {
-            self.heap.remove(u, &|x| min_gr(gr, x));
+            let k = self.key(graph, u, g, rhs);
+            self.heap.upsert(u, k);
+        } else {
+            self.heap.remove(u);
         }
     }
 
@@ -249,59 +272,50 @@ impl DStarLite {
     /// may be called after any move (the paper calls it only after changes).
     pub fn compute_shortest_path<G: Graph>(&mut self, graph: &G) -> u64 {
         self.sync_start(graph);
+        let h_start = graph.heuristic(self.last, self.start);
         let mut expanded = 0u64;
-        let mut preds = std::mem::take(&mut self.scratch);
-        while let Some((u, k1_old)) = self.heap.top() {
-            let start_min = min_gr(&self.gr, self.start);
-            let k_start = (add(start_min, self.km), start_min);
-            let k_old = (k1_old, min_gr(&self.gr, u));
+        while let Some((u, key_old)) = self.heap.top() {
             let [g_start, rhs_start] = self.g_rhs(self.start);
-            if !(k_old < k_start || rhs_start > g_start) {
+            let k_start = pack(add(add(g_start.min(rhs_start), h_start), self.km), true);
+            if key_old >= k_start && rhs_start <= g_start {
                 break;
             }
-            let k1_new = self.key1(graph, u);
             let [g_u, rhs_u] = self.g_rhs(u);
-            if k1_old < k1_new {
+            let key_new = self.key(graph, u, g_u, rhs_u);
+            if key_old < key_new {
+                // Stale since km grew: re-insert with the current key.
                 self.rekeys_total += 1;
-                let gr = &self.gr;
-                self.heap.upsert(u, k1_new, &|x| min_gr(gr, x));
-            } else if g_u > rhs_u {
-                expanded += 1;
-                // Remove before changing g so every queued key stays valid.
-                let gr = &self.gr;
-                self.heap.remove(u, &|x| min_gr(gr, x));
+                self.heap.increase_top(key_new);
+                continue;
+            }
+            expanded += 1;
+            if g_u > rhs_u {
+                // Overconsistent: removed before `g` changes.
+                self.heap.remove(u);
                 self.set_g(u, rhs_u);
-                preds.clear();
-                graph.for_each_predecessor(u, |s, c| preds.push((s, c)));
-                for &(s, c) in &preds {
-                    if s == self.goal {
-                        continue;
-                    }
+                graph.for_each_predecessor(u, |s, c| {
                     let cand = add(c, rhs_u);
-                    if cand < self.rhs(s) {
+                    if s != self.goal && cand < self.rhs(s) {
                         self.set_rhs(s, cand);
                         self.update_vertex(graph, s);
                     }
-                }
+                });
             } else {
-                expanded += 1;
-                let g_old = g_u;
+                // Underconsistent.
                 self.set_g(u, INF);
                 self.update_vertex(graph, u);
-                preds.clear();
-                graph.for_each_predecessor(u, |s, c| preds.push((s, c)));
-                for &(s, c) in &preds {
-                    if s != self.goal && self.rhs(s) == add(c, g_old) {
+                graph.for_each_predecessor(u, |s, c| {
+                    let rhs_s = self.rhs(s);
+                    if s != self.goal && rhs_s == add(c, g_u) {
                         let v = self.best_successor_value(graph, s);
-                        if v != self.rhs(s) {
+                        if v != rhs_s {
                             self.set_rhs(s, v);
                             self.update_vertex(graph, s);
                         }
                     }
-                }
+                });
             }
         }
-        self.scratch = preds;
         self.expansions_total += expanded;
         expanded
     }
@@ -314,6 +328,7 @@ impl DStarLite {
             return;
         }
         self.sync_start(graph);
+        let mut unreachable = Vec::new();
         for ch in changes {
             let (u, v, c_old) = (ch.from, ch.to, ch.old_cost);
             let c_new = graph.cost(u, v);
@@ -332,7 +347,19 @@ impl DStarLite {
                 if best != rhs_u {
                     self.set_rhs(u, best);
                     self.update_vertex(graph, u);
+                    if best == INF {
+                        unreachable.push(u);
+                    }
                 }
+            }
+        }
+        // A vertex that no edge enters (a newly blocked cell) is read by no `rhs`, so it is
+        // made consistent at once instead of being expanded. Done after the loop: the
+        // checks above read the old `g` of each edge's head.
+        for u in unreachable {
+            if u != self.start && self.rhs(u) == INF && !has_predecessor(graph, u) {
+                self.set_g(u, INF);
+                self.heap.remove(u);
             }
         }
     }
@@ -386,8 +413,16 @@ impl DStarLite {
     }
 }
 
+/// Packs `[k1, rank]` (rank 1 = overconsistent) into one integer, `2 k1 + rank`;
+/// `k1 >= 2^63` saturates.
 #[inline]
-fn min_gr(gr: &[[Cost; 2]], s: NodeId) -> Cost {
-    // Stored complemented: min(g, rhs) = !max(!g, !rhs).
-    gr.get(s as usize).map_or(INF, |v| !v[0].max(v[1]))
+fn pack(k1: Cost, over: bool) -> u64 {
+    (k1.min(u64::MAX >> 1) << 1) | u64::from(over)
+}
+
+/// Whether some edge enters `u`.
+fn has_predecessor<G: Graph>(graph: &G, u: NodeId) -> bool {
+    let mut any = false;
+    graph.for_each_predecessor(u, |_, _| any = true);
+    any
 }

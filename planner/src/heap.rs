@@ -1,27 +1,28 @@
-//! An indexed binary min-heap for D* Lite's priority queue.
+//! An indexed 4-ary min-heap for D* Lite's priority queue.
 //!
-//! Each entry stores the first key component `k1` and the vertex; the second component
-//! `k2` is not stored but read through a callback. D* Lite keeps `k2 == min(g, rhs)` for
-//! every queued vertex (it re-keys a vertex right after changing its `g` or `rhs`), so the
-//! callback returns exactly the value that would have been stored. This keeps the queue at
-//! 12 bytes per entry plus a 4-byte position per vertex.
-//!
-//! Positions allow `O(log n)` decrease-key, increase-key and removal of any vertex.
+//! Each entry stores one `u64` key and the vertex: 12 bytes. D* Lite packs its whole key
+//! into that `u64` (see [`crate::dstar`], "Keys"), so comparisons never read vertex state.
+//! A position per vertex (`u32`) allows `O(log n)` decrease-key, increase-key and removal
+//! of any vertex. Four children per node halve the depth of a binary heap, and the four
+//! children of a node are adjacent in memory (48 bytes, usually one cache line).
 
 use crate::graph::NodeId;
 
 /// `pos` holds index + 1; 0 means "not queued", so a fresh array is zeroed memory.
 const ABSENT: u32 = 0;
 
+/// Children per node.
+const ARITY: usize = 4;
+
 /// One queue entry: 12 bytes (packed to 4-byte alignment).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, packed(4))]
 struct Entry {
-    k1: u64,
+    key: u64,
     node: NodeId,
 }
 
-/// Indexed binary heap keyed by `(k1, k2(node))`, smallest first.
+/// Indexed 4-ary heap of `(key, node)`, smallest key first; equal keys in no defined order.
 #[derive(Debug, Clone)]
 pub struct KeyHeap {
     entries: Vec<Entry>,
@@ -64,10 +65,10 @@ impl KeyHeap {
         self.pos.get(node as usize).is_some_and(|&p| p != ABSENT)
     }
 
-    /// The smallest entry as `(node, k1)`.
+    /// The smallest entry as `(node, key)`.
     #[inline]
     pub fn top(&self) -> Option<(NodeId, u64)> {
-        self.entries.first().map(|e| (e.node, e.k1))
+        self.entries.first().map(|e| (e.node, e.key))
     }
 
     /// Bytes allocated by the heap (positions plus entry capacity).
@@ -79,29 +80,39 @@ impl KeyHeap {
     /// Size of one queue entry in bytes.
     pub const ENTRY_BYTES: usize = std::mem::size_of::<Entry>();
 
-    /// Inserts `node` with first key `k1`, or changes its key if already queued.
-    /// `k2` must already return the vertex's new second key component.
-    pub fn upsert(&mut self, node: NodeId, k1: u64, k2: &impl Fn(NodeId) -> u64) {
+    /// Inserts `node` with `key`, or changes its key if it is already queued.
+    /// Ids outside `0..num_nodes` are ignored.
+    #[inline]
+    pub fn upsert(&mut self, node: NodeId, key: u64) {
         let Some(&p) = self.pos.get(node as usize) else {
             return;
         };
         if p == ABSENT {
             let i = self.entries.len();
-            self.entries.push(Entry { k1, node });
-            self.set_pos(node, i);
-            self.sift_up(i, k2);
+            self.entries.push(Entry { key, node });
+            self.sift_up(i, Entry { key, node });
         } else {
             let i = p as usize - 1;
-            if let Some(e) = self.entries.get_mut(i) {
-                e.k1 = k1;
+            let old = self.entries.get(i).map_or(key, |e| e.key);
+            let e = Entry { key, node };
+            if key < old {
+                self.sift_up(i, e);
+            } else {
+                self.sift_down(i, e);
             }
-            let i = self.sift_up(i, k2);
-            self.sift_down(i, k2);
         }
     }
 
-    /// Removes `node` if it is queued. `k2` must be valid for every other queued vertex.
-    pub fn remove(&mut self, node: NodeId, k2: &impl Fn(NodeId) -> u64) {
+    /// Changes the key of the smallest entry (`top`) to a key that is not smaller.
+    #[inline]
+    pub fn increase_top(&mut self, key: u64) {
+        if let Some(&e) = self.entries.first() {
+            self.sift_down(0, Entry { key, node: e.node });
+        }
+    }
+
+    /// Removes `node` if it is queued.
+    pub fn remove(&mut self, node: NodeId) {
         let Some(&p) = self.pos.get(node as usize) else {
             return;
         };
@@ -109,17 +120,19 @@ impl KeyHeap {
             return;
         }
         let i = p as usize - 1;
-        let last = self.entries.len() - 1;
-        self.entries.swap(i, last);
-        self.entries.pop();
         if let Some(p) = self.pos.get_mut(node as usize) {
             *p = ABSENT;
         }
+        let Some(last) = self.entries.pop() else {
+            return;
+        };
         if i < self.entries.len() {
-            let moved = self.entries[i].node;
-            self.set_pos(moved, i);
-            let j = self.sift_up(i, k2);
-            self.sift_down(j, k2);
+            let old = self.entries[i].key;
+            if last.key < old {
+                self.sift_up(i, last);
+            } else {
+                self.sift_down(i, last);
+            }
         }
     }
 
@@ -130,18 +143,13 @@ impl KeyHeap {
         }
     }
 
+    /// Places `e` at hole `i` or above.
     #[inline]
-    fn less(a: &Entry, b: &Entry, k2: &impl Fn(NodeId) -> u64) -> bool {
-        let (ak, bk) = (a.k1, b.k1);
-        ak < bk || (ak == bk && k2(a.node) < k2(b.node))
-    }
-
-    fn sift_up(&mut self, mut i: usize, k2: &impl Fn(NodeId) -> u64) -> usize {
-        let e = self.entries[i];
+    fn sift_up(&mut self, mut i: usize, e: Entry) {
         while i > 0 {
-            let parent = (i - 1) / 2;
+            let parent = (i - 1) / ARITY;
             let pe = self.entries[parent];
-            if Self::less(&e, &pe, k2) {
+            if e.key < pe.key {
                 self.entries[i] = pe;
                 self.set_pos(pe.node, i);
                 i = parent;
@@ -151,25 +159,29 @@ impl KeyHeap {
         }
         self.entries[i] = e;
         self.set_pos(e.node, i);
-        i
     }
 
-    fn sift_down(&mut self, mut i: usize, k2: &impl Fn(NodeId) -> u64) -> usize {
+    /// Places `e` at hole `i` or below.
+    #[inline]
+    fn sift_down(&mut self, mut i: usize, e: Entry) {
         let n = self.entries.len();
-        let e = self.entries[i];
         loop {
-            let l = 2 * i + 1;
-            if l >= n {
+            let first = ARITY * i + 1;
+            if first >= n {
                 break;
             }
-            let r = l + 1;
-            let c = if r < n && Self::less(&self.entries[r], &self.entries[l], k2) {
-                r
-            } else {
-                l
-            };
-            let ce = self.entries[c];
-            if Self::less(&ce, &e, k2) {
+            let end = (first + ARITY).min(n);
+            let mut c = first;
+            let mut ck = self.entries[first].key;
+            for j in first + 1..end {
+                let k = self.entries[j].key;
+                if k < ck {
+                    c = j;
+                    ck = k;
+                }
+            }
+            if ck < e.key {
+                let ce = self.entries[c];
                 self.entries[i] = ce;
                 self.set_pos(ce.node, i);
                 i = c;
@@ -179,7 +191,6 @@ impl KeyHeap {
         }
         self.entries[i] = e;
         self.set_pos(e.node, i);
-        i
     }
 }
 
@@ -195,33 +206,39 @@ mod tests {
         assert_eq!(KeyHeap::ENTRY_BYTES, 12);
     }
 
-    /// Random upserts/removes/pops against a BTreeMap model, with a fixed k2 per node.
+    /// Random upserts/removes/pops/top increases against a BTreeMap model.
     #[test]
     fn matches_model() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let n = 200u32;
-        let k2v: Vec<u64> = (0..n).map(|_| rng.gen_range(0..5)).collect();
-        let k2 = |x: NodeId| k2v[x as usize];
         let mut h = KeyHeap::new(n as usize);
         let mut model: BTreeMap<u32, u64> = BTreeMap::new();
-        for _ in 0..20_000 {
+        for _ in 0..40_000 {
             let node = rng.gen_range(0..n);
-            match rng.gen_range(0..4) {
+            match rng.gen_range(0..5) {
                 0 | 1 => {
-                    let k1 = rng.gen_range(0..20);
-                    h.upsert(node, k1, &k2);
-                    model.insert(node, k1);
+                    let k = rng.gen_range(0..40);
+                    h.upsert(node, k);
+                    model.insert(node, k);
                 }
                 2 => {
-                    h.remove(node, &k2);
+                    h.remove(node);
                     model.remove(&node);
                 }
+                3 => {
+                    if let Some((nd, k)) = h.top() {
+                        let k2 = k + rng.gen_range(0..10);
+                        h.increase_top(k2);
+                        model.insert(nd, k2);
+                    }
+                }
                 _ => {
-                    let best = model.iter().map(|(&nd, &k)| (k, k2(nd))).min();
-                    let got = h.top().map(|(nd, k)| (k, k2(nd)));
+                    let best = model.values().min().copied();
+                    let got = h.top().map(|(_, k)| k);
                     assert_eq!(best, got);
-                    if let Some((nd, _)) = h.top() {
-                        h.remove(nd, &k2);
+                    if let Some((nd, k)) = h.top() {
+                        assert_eq!(model.get(&nd), Some(&k));
+                        h.remove(nd);
                         model.remove(&nd);
                     }
                 }
@@ -229,6 +246,17 @@ mod tests {
             assert_eq!(h.len(), model.len());
             assert_eq!(h.contains(node), model.contains_key(&node));
         }
+        // Drain in order.
+        let mut last = 0;
+        while let Some((nd, k)) = h.top() {
+            assert!(k >= last);
+            assert_eq!(model.remove(&nd), Some(k));
+            last = k;
+            h.remove(nd);
+        }
+        assert!(model.is_empty());
+        h.upsert(3, 1);
+        h.upsert(500, 1); // out of range: ignored
         h.clear();
         assert!(h.is_empty());
         assert!((0..n).all(|x| !h.contains(x)));
