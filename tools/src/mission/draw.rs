@@ -235,7 +235,10 @@ impl Scenario {
             RobotTarget::Id(id) => vec![id],
             RobotTarget::RandomFollower => {
                 let leader = self.first_leader();
-                self.team_ids().into_iter().filter(|id| *id != leader).collect()
+                self.team_ids()
+                    .into_iter()
+                    .filter(|id| *id != leader)
+                    .collect()
             }
             RobotTarget::RandomRobot => self.robots_by_id().iter().map(|r| r.id).collect(),
         }
@@ -330,7 +333,10 @@ mod tests {
         }
         assert_eq!(robots.len(), 2, "both followers are drawn");
         let below = times.iter().filter(|t| **t < 80.0).count();
-        assert!((60..140).contains(&below), "{below} of 200 below the midpoint");
+        assert!(
+            (60..140).contains(&below),
+            "{below} of 200 below the midpoint"
+        );
     }
 
     #[test]
@@ -377,7 +383,10 @@ mod tests {
                 "at_s = { min = -1.0, max = 40.0 }",
                 "faults[0].at_s.min: must be a non-negative",
             ),
-            ("at_s = { min = 1.0 }", "faults[0].at_s: missing field `max`"),
+            (
+                "at_s = { min = 1.0 }",
+                "faults[0].at_s: missing field `max`",
+            ),
             (
                 "at_s = { min = 1.0, max = 2.0, mode = 3 }",
                 "faults[0].at_s: unknown field `mode`",
@@ -401,7 +410,9 @@ mod tests {
         );
         let e = err(&with_fault(&format!("{RANDOM}\nuntil_s = 100.0")));
         assert!(e.contains("faults[0].until_s: must be after at_s"), "{e}");
-        let e = err(&with_fault(&format!("{RANDOM}\nuntil_s = 200.0\nfor_s = 5.0")));
+        let e = err(&with_fault(&format!(
+            "{RANDOM}\nuntil_s = 200.0\nfor_s = 5.0"
+        )));
         assert!(e.contains("faults[0].for_s: not with until_s"), "{e}");
         let e = err(&with_fault(&format!("{RANDOM}\nfor_s = 0.0")));
         assert!(e.contains("faults[0].for_s: must be a positive"), "{e}");

@@ -10,6 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
+use super::recovery::{self, Role};
 use super::runner::{self, RunOptions};
 use super::scenario::Scenario;
 use super::summary::Summary;
@@ -35,6 +36,7 @@ pub struct Stats {
     pub mean: f64,
     pub min: f64,
     pub median: f64,
+    pub p90: f64,
     pub p95: f64,
     pub max: f64,
 }
@@ -53,6 +55,7 @@ impl Stats {
             mean: s.iter().sum::<f64>() / s.len() as f64,
             min: s[0],
             median: q(0.5),
+            p90: q(0.9),
             p95: q(0.95),
             max: s[s.len() - 1],
         }
@@ -76,6 +79,8 @@ pub struct EvalReport {
     pub successes: usize,
     pub success_rate: f64,
     pub runs_with_collisions: usize,
+    /// Runs where a robot with propulsion hit something (these runs fail).
+    pub runs_with_powered_collisions: usize,
     pub collisions_total: u64,
     pub collisions_unpowered: u64,
     pub planned_over_optimal: Stats,
@@ -89,9 +94,19 @@ pub struct EvalReport {
     pub faults_detected: usize,
     pub fault_detection_rate: f64,
     pub detection_latency_s: Stats,
-    /// Runs with a fault whose every fault was detected and that still succeeded, over runs
-    /// with a fault.
+    /// Runs with at least one injected fault.
+    pub fault_runs: usize,
+    /// Fault runs that recovered (see [`super::recovery`]: success, and each fault detected
+    /// and handled as promised for its kind and the role of its robot).
+    pub recovered_runs: usize,
+    /// recovered_runs / fault_runs.
     pub recovery_rate: f64,
+    /// Faults on the robot leading at injection, and how many of those leaders were replaced.
+    pub leader_faults: usize,
+    pub leaders_replaced: usize,
+    /// Faults on a follower, and how many of those followers the formation took out.
+    pub follower_faults: usize,
+    pub followers_taken_out: usize,
     pub leader_changes: Stats,
     pub mission_time_s: Stats,
     pub wall_s_per_run: Stats,
@@ -121,9 +136,10 @@ fn failure_reason(s: &Summary) -> String {
     r.join("; ")
 }
 
-/// Aggregates summaries (in seed order).
+/// Aggregates summaries (in seed order); `first_leader` is the scenario's first leader.
 pub fn aggregate(
     scenario: &str,
+    first_leader: i32,
     opts: &EvalOptions,
     runs: &[(u64, Summary)],
     errors: Vec<Failure>,
@@ -135,11 +151,20 @@ pub fn aggregate(
     let successes = runs.iter().filter(|(_, s)| s.success).count();
     let faults: Vec<_> = runs.iter().flat_map(|(_, s)| s.faults.iter()).collect();
     let detected = faults.iter().filter(|f| f.detected_s.is_some()).count();
-    let with_fault: Vec<_> = runs.iter().filter(|(_, s)| !s.faults.is_empty()).collect();
-    let recovered = with_fault
+    let recovery: Vec<bool> = runs
         .iter()
-        .filter(|(_, s)| s.success && s.faults.iter().all(|f| f.detected_s.is_some()))
-        .count();
+        .filter_map(|(_, s)| recovery::recovered(s, first_leader))
+        .collect();
+    let recovered = recovery.iter().filter(|r| **r).count();
+    let outcomes: Vec<_> = runs
+        .iter()
+        .flat_map(|(_, s)| {
+            s.faults
+                .iter()
+                .map(|f| recovery::outcome(s, first_leader, f))
+        })
+        .collect();
+    let of_role = |role: Role| outcomes.iter().filter(move |o| o.role == role);
     let rate = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
     let form = |f: &dyn Fn(&super::summary::FormationSummary) -> Option<f64>| {
         col(&|s| s.formation.as_ref().and_then(f))
@@ -152,6 +177,10 @@ pub fn aggregate(
         successes,
         success_rate: rate(successes, runs.len()),
         runs_with_collisions: runs.iter().filter(|(_, s)| s.collisions.total > 0).count(),
+        runs_with_powered_collisions: runs
+            .iter()
+            .filter(|(_, s)| s.collisions.total > s.collisions.unpowered)
+            .count(),
         collisions_total: runs.iter().map(|(_, s)| s.collisions.total).sum(),
         collisions_unpowered: runs.iter().map(|(_, s)| s.collisions.unpowered).sum(),
         planned_over_optimal: Stats::of(&col(&|s| s.path.planned_over_optimal)),
@@ -180,7 +209,13 @@ pub fn aggregate(
                 .filter_map(|f| f.latency_s)
                 .collect::<Vec<_>>(),
         ),
-        recovery_rate: rate(recovered, with_fault.len()),
+        fault_runs: recovery.len(),
+        recovered_runs: recovered,
+        recovery_rate: rate(recovered, recovery.len()),
+        leader_faults: of_role(Role::Leader).count(),
+        leaders_replaced: of_role(Role::Leader).filter(|o| o.leader_replaced).count(),
+        follower_faults: of_role(Role::Follower).count(),
+        followers_taken_out: of_role(Role::Follower).filter(|o| o.taken_out).count(),
         leader_changes: Stats::of(&form(&|f| Some(f.leader_changes.len() as f64))),
         mission_time_s: Stats::of(&col(&|s| s.mission_time_s)),
         wall_s_per_run: Stats::of(&col(&|s| s.timing.map(|t| t.wall_s))),
@@ -203,12 +238,62 @@ fn stats_row(name: &str, s: &Stats, unit: &str) -> String {
         return format!("  {name:<30} -\n");
     }
     format!(
-        "  {name:<30} mean {:.3}{unit}, median {:.3}{unit}, p95 {:.3}{unit}, min {:.3}{unit}, max {:.3}{unit} (n={})\n",
-        s.mean, s.median, s.p95, s.min, s.max, s.n
+        "  {name:<30} mean {:.3}{unit}, median {:.3}{unit}, p90 {:.3}{unit}, p95 {:.3}{unit}, min {:.3}{unit}, max {:.3}{unit} (n={})\n",
+        s.mean, s.median, s.p90, s.p95, s.min, s.max, s.n
     )
 }
 
+fn pct(a: usize, b: usize) -> String {
+    if b == 0 {
+        "-".into()
+    } else {
+        format!("{a}/{b} ({:.0}%)", 100.0 * a as f64 / b as f64)
+    }
+}
+
 impl EvalReport {
+    /// Header of the campaign table (`eval.md`, `scripts/campaign.sh`).
+    pub fn markdown_header() -> String {
+        "| scenario | N | success | runs with powered collisions (unpowered hits) | faults detected | \
+         detection latency s (min / median / p90 / max) | recovery | leaders replaced | \
+         followers taken out | mission time s (median) | wall s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|"
+            .into()
+    }
+
+    /// This evaluation as one row of [`Self::markdown_header`]'s table.
+    pub fn markdown_row(&self) -> String {
+        let l = &self.detection_latency_s;
+        let latency = if l.n == 0 {
+            "-".into()
+        } else {
+            format!(
+                "{:.1} / {:.1} / {:.1} / {:.1}",
+                l.min, l.median, l.p90, l.max
+            )
+        };
+        let mission = if self.mission_time_s.n == 0 {
+            "-".into()
+        } else {
+            format!("{:.1}", self.mission_time_s.median)
+        };
+        format!(
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {:.0} |",
+            self.scenario,
+            self.runs,
+            pct(self.successes, self.runs),
+            self.runs_with_powered_collisions,
+            self.collisions_unpowered,
+            pct(self.faults_detected, self.faults_injected),
+            latency,
+            pct(self.recovered_runs, self.fault_runs),
+            pct(self.leaders_replaced, self.leader_faults),
+            pct(self.followers_taken_out, self.follower_faults),
+            mission,
+            self.total_wall_s
+        )
+    }
+
     /// The human-readable table.
     pub fn table(&self) -> String {
         let mut t = String::new();
@@ -228,11 +313,12 @@ impl EvalReport {
             100.0 * self.success_rate
         );
         t += &format!(
-            "  {:<30} {} in {} runs (unpowered {})\n",
+            "  {:<30} {} in {} runs (unpowered {}; runs with a powered collision {})\n",
             "collisions",
             self.collisions_total,
             self.runs_with_collisions,
-            self.collisions_unpowered
+            self.collisions_unpowered,
+            self.runs_with_powered_collisions
         );
         t += &stats_row("planned / optimal path", &self.planned_over_optimal, "");
         t += &stats_row("tracking error RMS", &self.tracking_rms_m, " m");
@@ -252,9 +338,15 @@ impl EvalReport {
         );
         t += &stats_row("detection latency", &self.detection_latency_s, " s");
         t += &format!(
-            "  {:<30} {:.1}%\n",
+            "  {:<30} {}/{} = {:.1}% (leaders replaced {}/{}, followers taken out {}/{})\n",
             "recovery (fault runs)",
-            100.0 * self.recovery_rate
+            self.recovered_runs,
+            self.fault_runs,
+            100.0 * self.recovery_rate,
+            self.leaders_replaced,
+            self.leader_faults,
+            self.followers_taken_out,
+            self.follower_faults
         );
         t += &stats_row("leader changes", &self.leader_changes, "");
         t += &stats_row("mission time", &self.mission_time_s, " s");
@@ -355,8 +447,25 @@ pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalR
             }),
         }
     }
-    let report = aggregate(&scenario.name, opts, &runs, errors, total_wall_s);
+    let report = aggregate(
+        &scenario.name,
+        scenario.first_leader(),
+        opts,
+        &runs,
+        errors,
+        total_wall_s,
+    );
     runner::write_json(&opts.out_dir.join("eval.json"), &report)?;
+    let md = opts.out_dir.join("eval.md");
+    std::fs::write(
+        &md,
+        format!(
+            "{}\n{}\n",
+            EvalReport::markdown_header(),
+            report.markdown_row()
+        ),
+    )
+    .with_context(|| format!("writing {}", md.display()))?;
     Ok(report)
 }
 
@@ -385,5 +494,45 @@ mod tests {
         assert_eq!((s.n, s.min, s.max, s.median), (4, 1.0, 4.0, 3.0));
         assert!((s.mean - 2.5).abs() < 1e-12);
         assert_eq!(Stats::of(&[]).n, 0);
+        let s = Stats::of(&(1..=10).map(f64::from).collect::<Vec<_>>());
+        assert_eq!((s.median, s.p90, s.p95), (6.0, 9.0, 10.0));
+    }
+
+    #[test]
+    fn aggregate_counts_recovery_by_role_and_fills_the_row() {
+        let text = include_str!("../../tests/fixtures/summary-leader-fault.json");
+        let ok: Summary = serde_json::from_str(text).unwrap();
+        let mut lost = ok.clone();
+        lost.success = false;
+        if let Some(f) = lost.formation.as_mut() {
+            f.leader_changes.clear();
+        }
+        lost.faults[0].detected_s = None;
+        lost.faults[0].latency_s = None;
+        let opts = EvalOptions {
+            first_seed: 1,
+            seeds: 2,
+            jobs: 1,
+            out_dir: PathBuf::new(),
+            keep_runs: false,
+            progress: false,
+            stop: Arc::new(AtomicBool::new(false)),
+        };
+        let r = aggregate("x", 0, &opts, &[(1, ok), (2, lost)], Vec::new(), 1.0);
+        assert_eq!((r.fault_runs, r.recovered_runs), (2, 1));
+        assert_eq!((r.leader_faults, r.leaders_replaced), (2, 1));
+        assert_eq!((r.follower_faults, r.followers_taken_out), (0, 0));
+        assert_eq!((r.faults_injected, r.faults_detected), (2, 1));
+        assert_eq!(r.detection_latency_s.n, 1);
+        assert_eq!(r.failures.len(), 1);
+        assert_eq!(r.failures[0].seed, 2);
+        let row = r.markdown_row();
+        assert!(row.starts_with("| x | 2 | 1/2 (50%) |"), "{row}");
+        assert!(row.contains("| 1/2 (50%) | 1/2 (50%) | - |"), "{row}");
+        let cols = |t: &str| t.matches('|').count();
+        assert_eq!(
+            cols(&row),
+            cols(EvalReport::markdown_header().lines().next().unwrap())
+        );
     }
 }

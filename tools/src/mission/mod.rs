@@ -11,6 +11,7 @@ pub mod analysis;
 pub mod draw;
 pub mod eval;
 pub mod plot;
+pub mod recovery;
 pub mod report;
 pub mod runner;
 pub mod scenario;
