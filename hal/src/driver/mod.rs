@@ -20,6 +20,7 @@ mod config;
 mod counters;
 pub mod node;
 mod status;
+pub mod throttle;
 
 pub use config::DriverConfig;
 pub use counters::Counters;
@@ -113,6 +114,7 @@ pub struct RobotDriver<B: Backend> {
     setpoint_rx_pending: bool,
     last_imu_rx_utime: Option<i64>,
     faults: FaultTimes,
+    warnings: throttle::DriverWarnings,
     failsafe: bool,
     now_utime: Option<i64>,
     last_control_utime: Option<i64>,
@@ -146,6 +148,7 @@ impl<B: Backend> RobotDriver<B> {
             setpoint_rx_pending: false,
             last_imu_rx_utime: None,
             faults: FaultTimes::default(),
+            warnings: throttle::DriverWarnings::default(),
             failsafe: false,
             now_utime: None,
             last_control_utime: None,
@@ -270,7 +273,9 @@ impl<B: Backend> RobotDriver<B> {
         if let Err(e) = self.backend.advance_to(now_utime) {
             self.counters.backend_errors += 1;
             self.faults.backend_error = Some(now_utime);
-            tracing::warn!(robot = self.config.robot_id, error = %e, "backend advance failed");
+            if let Some(suppressed) = self.warnings.backend.allow(now_utime) {
+                tracing::warn!(robot = self.config.robot_id, error = %e, suppressed, "backend advance failed");
+            }
         }
         self.read_imu(now_utime);
         self.read_obstacles(now_utime);
@@ -329,7 +334,9 @@ impl<B: Backend> RobotDriver<B> {
             Err(e) => {
                 self.counters.imu_errors += 1;
                 self.faults.imu_error = Some(now);
-                tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "imu read failed");
+                if let Some(suppressed) = self.warnings.imu.allow(now) {
+                    tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), suppressed, "imu read failed");
+                }
             }
         }
     }
@@ -341,7 +348,9 @@ impl<B: Backend> RobotDriver<B> {
             Err(e) => {
                 self.counters.obstacle_errors += 1;
                 self.faults.obstacle_error = Some(now);
-                tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "obstacle poll failed");
+                if let Some(suppressed) = self.warnings.obstacles.allow(now) {
+                    tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), suppressed, "obstacle poll failed");
+                }
                 return;
             }
         };
@@ -422,13 +431,17 @@ impl<B: Backend> RobotDriver<B> {
                         }
                         Err(e) => {
                             self.counters.actuator_guard_trips += 1;
-                            tracing::warn!(robot = self.config.robot_id, error = %e, "allocation refused");
+                            if let Some(suppressed) = self.warnings.allocation.allow(now) {
+                                tracing::warn!(robot = self.config.robot_id, error = %e, suppressed, "allocation refused");
+                            }
                         }
                     }
                 }
                 Err(e) => {
                     self.counters.actuator_guard_trips += 1;
-                    tracing::warn!(robot = self.config.robot_id, error = %e, "controller refused");
+                    if let Some(suppressed) = self.warnings.controller.allow(now) {
+                        tracing::warn!(robot = self.config.robot_id, error = %e, suppressed, "controller refused");
+                    }
                 }
             },
             _ => self.controller.reset(),
@@ -468,12 +481,16 @@ impl<B: Backend> RobotDriver<B> {
         if let Err(e) = servo_result {
             self.counters.servo_errors += 1;
             self.faults.thruster_error = Some(now);
-            tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "servo command failed");
+            if let Some(suppressed) = self.warnings.servos.allow(now) {
+                tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), suppressed, "servo command failed");
+            }
         }
         if let Err(e) = thrust_result {
             self.counters.thruster_errors += 1;
             self.faults.thruster_error = Some(now);
-            tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), "thruster command failed");
+            if let Some(suppressed) = self.warnings.thrusters.allow(now) {
+                tracing::warn!(robot = self.config.robot_id, error = %e, kind = %e.kind(), suppressed, "thruster command failed");
+            }
         }
         self.last_thrust_n = thrust_n;
         self.last_angle_rad = angle_rad;
