@@ -6,13 +6,18 @@
 //! - [`runner`]: the deterministic lockstep loop, the run directory;
 //! - [`analysis`] and [`summary`]: metrics from the logged messages;
 //! - [`plot`]: `plot.svg` / `plot.png`; [`eval`]: many seeds, aggregated.
+//! - [`run_info`]: `SHOAL_RUN`; [`replay`], [`replay_report`], [`resim`]: `shoal replay`.
 
 pub mod analysis;
 pub mod draw;
 pub mod eval;
 pub mod plot;
 pub mod recovery;
+pub mod replay;
+pub mod replay_report;
 pub mod report;
+pub mod resim;
+pub mod run_info;
 pub mod runner;
 pub mod scenario;
 pub mod setup;

@@ -1,5 +1,6 @@
 //! The lockstep mission runner: one process, one bus, a fixed order per sim step.
 //!
+//! First, `SHOAL_RUN` ([`super::run_info`]) is published once: the first message of the log.
 //! Per step `k` (sim time `t`):
 //! 1. the world steps (`World::step`);
 //! 2. the runner publishes `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate)
@@ -32,6 +33,7 @@ use planner::node::PlannerNode;
 use sim_backend::{messages, SharedWorld, SimRobot, World};
 
 use super::analysis::Recorder;
+use super::run_info;
 use super::scenario::Scenario;
 use super::setup;
 use super::summary::{Summary, Timing};
@@ -300,6 +302,8 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     };
     let started = Instant::now();
     let mut utime = 0;
+    // SHOAL_RUN first: the log alone rebuilds this run (`shoal replay`).
+    m.publish(run_info::RUN_CHANNEL, &run_info::message(scenario, seed)?)?;
     let mut result = m.step(utime);
     let end_reason = loop {
         if let Err(e) = result {

@@ -1,0 +1,284 @@
+//! Replay regression tests: the recorded runs in `tests/fixtures/replay/` must be reproduced
+//! exactly by `shoal replay --module planner`, `--module formation` and `--resim`; a flipped
+//! byte in one module's output is found, named and blamed on the right module; damaged logs
+//! and logs without `SHOAL_RUN` get clear errors.
+//!
+//! The fixtures follow the modules' behaviour: when planner, formation, driver or sim behaviour
+//! changes on purpose, regenerate them with `scripts/regen-fixtures.sh` (and review the diff).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use bus::eventlog::{LogEvent, LogReader, LogWriter, EVENT_HEADER_LEN};
+use lcm_types::shoal::FormationState;
+use lcm_types::Message;
+use shoal_tests::shoal_bin::shoal_bin;
+
+const REGEN: &str = "the recorded fixture no longer matches: if planner, formation, driver or \
+sim behaviour changed on purpose, regenerate it with scripts/regen-fixtures.sh and review the \
+change (tests/README.md)";
+
+const FIXTURES: [&str; 2] = ["tank-short", "three-robots-segment"];
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/replay")
+        .join(format!("{name}.lcmlog"))
+}
+
+struct Outcome {
+    code: Option<i32>,
+    stdout: String,
+    stderr: String,
+}
+
+fn replay(log: &Path, args: &[&str]) -> Outcome {
+    let out = Command::new(shoal_bin())
+        .arg("replay")
+        .arg(log)
+        .args(args)
+        .env("RUST_LOG", "error")
+        .output()
+        .expect("running shoal replay");
+    Outcome {
+        code: out.status.code(),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// `(messages, channels)` of an "identical: N messages on K channels" line.
+fn identical(o: &Outcome, what: &str) -> (usize, usize) {
+    assert_eq!(
+        o.code,
+        Some(0),
+        "{what}: {REGEN}\nstdout:\n{}\nstderr:\n{}",
+        o.stdout,
+        o.stderr
+    );
+    let words: Vec<&str> = o.stdout.split_whitespace().collect();
+    assert_eq!(words.first(), Some(&"identical:"), "{what}: {}", o.stdout);
+    let n = words.get(1).and_then(|w| w.parse().ok()).expect("count");
+    let k = words.get(4).and_then(|w| w.parse().ok()).expect("channels");
+    (n, k)
+}
+
+fn events(path: &Path) -> Vec<LogEvent> {
+    let (events, stats) = LogReader::read_all(path).unwrap();
+    assert!(stats.is_clean(), "{} is damaged: {stats:?}", path.display());
+    events
+}
+
+/// File offset of the data of event `index` (the fixtures are clean: events back to back).
+fn data_offset(events: &[LogEvent], index: usize) -> usize {
+    let before: usize = events[..index].iter().map(LogEvent::encoded_len).sum();
+    before + EVENT_HEADER_LEN + events[index].channel.len()
+}
+
+/// A copy of `src` with one byte of event `index`'s data flipped.
+fn with_flipped_byte(src: &Path, index: usize, byte: usize, dir: &Path) -> PathBuf {
+    let evs = events(src);
+    let mut bytes = std::fs::read(src).unwrap();
+    assert!(byte < evs[index].data.len());
+    bytes[data_offset(&evs, index) + byte] ^= 0x01;
+    let out = dir.join("flipped.lcmlog");
+    std::fs::write(&out, bytes).unwrap();
+    // The flip changed that event's data and nothing else.
+    let after = events(&out);
+    assert_eq!(after.len(), evs.len());
+    let changed: Vec<usize> = (0..evs.len()).filter(|&i| after[i] != evs[i]).collect();
+    assert_eq!(changed, vec![index]);
+    out
+}
+
+#[test]
+fn every_fixture_replays_identically() {
+    for name in FIXTURES {
+        let log = fixture(name);
+        let (p, pk) = identical(&replay(&log, &["--module", "planner"]), name);
+        assert!(
+            p > 50 && pk >= 3,
+            "{name}: planner compared {p} messages on {pk} channels"
+        );
+        let (f, fk) = identical(&replay(&log, &["--module", "formation"]), name);
+        let (n, _) = identical(&replay(&log, &["--resim"]), name);
+        assert_eq!(n, events(&log).len(), "{name}: every event compared");
+        if name == "tank-short" {
+            assert_eq!((f, fk), (0, 0), "no formation node in the tank");
+        } else {
+            // SHOAL_FORMATION and the three robots' setpoints.
+            assert!(
+                f > 100 && fk == 4,
+                "{name}: formation {f} messages on {fk} channels"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_three_robot_fixture_holds_the_line_switch_and_the_leader_change() {
+    let evs = events(&fixture("three-robots-segment"));
+    assert_eq!(evs[0].channel, "SHOAL_RUN", "run info comes first");
+    let states: Vec<FormationState> = evs
+        .iter()
+        .filter(|e| e.channel == "SHOAL_FORMATION")
+        .map(|e| FormationState::decode(&e.data).unwrap())
+        .collect();
+    assert!(states.iter().any(|s| s.mode == FormationState::MODE_V));
+    let line_leaders: Vec<i32> = states
+        .iter()
+        .filter(|s| s.mode == FormationState::MODE_LINE)
+        .map(|s| s.leader_id)
+        .collect();
+    assert_eq!(line_leaders.first(), Some(&0), "robot 0 leads the line");
+    assert!(
+        line_leaders.iter().any(|&l| l > 0),
+        "the leader fault hands the line to another robot"
+    );
+    assert!(states.iter().any(|s| s.fault_flags.iter().any(|&f| f != 0)));
+}
+
+/// Index of the first event on `channel` after `after` matching `pred`.
+fn find(evs: &[LogEvent], after: usize, channel: &str, pred: impl Fn(&LogEvent) -> bool) -> usize {
+    (after..evs.len())
+        .find(|&i| evs[i].channel == channel && pred(&evs[i]))
+        .unwrap_or_else(|| panic!("no {channel} after event {after}"))
+}
+
+#[test]
+fn a_flipped_byte_in_a_planner_output_is_found_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = fixture("three-robots-segment");
+    let evs = events(&src);
+    // The 5th path; byte 26 is inside cost_m (fingerprint 8, utime 8, robot 4, status 1,
+    // plan_seq 4).
+    let paths: Vec<usize> = (0..evs.len())
+        .filter(|&i| evs[i].channel == "SHOAL_PATH")
+        .collect();
+    let index = paths[4];
+    let log = with_flipped_byte(&src, index, 26, dir.path());
+    let o = replay(&log, &["--module", "planner"]);
+    assert_eq!(o.code, Some(1), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stdout.starts_with("different: planner output "),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        o.stdout
+            .contains(&format!("is recorded event {index} (eventnum {index},")),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        o.stdout.contains("SHOAL_PATH): different content"),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        o.stdout.contains("field:    cost_m: recorded "),
+        "{}",
+        o.stdout
+    );
+    assert!(
+        o.stdout.contains("first difference at byte 26"),
+        "{}",
+        o.stdout
+    );
+    assert!(o.stdout.contains("regen-fixtures.sh"), "{}", o.stdout);
+    // The re-run sees it too, at the same event.
+    let o = replay(&log, &["--resim"]);
+    assert_eq!(o.code, Some(1), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stdout.starts_with(&format!("different: event {index} ")),
+        "{}",
+        o.stdout
+    );
+}
+
+#[test]
+fn setpoints_are_blamed_on_the_module_that_owns_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = fixture("three-robots-segment");
+    let evs = events(&src);
+    // The line's new leader after the fault: the planner commands it, the formation node the
+    // others.
+    let change = find(&evs, 0, "SHOAL_FORMATION", |e| {
+        let s = FormationState::decode(&e.data).unwrap();
+        s.mode == FormationState::MODE_LINE && s.leader_id > 0
+    });
+    let leader = FormationState::decode(&evs[change].data).unwrap().leader_id;
+    let cases = [
+        (format!("SHOAL_SETPOINT_{leader}"), "planner", "formation"),
+        ("SHOAL_SETPOINT_0".to_string(), "formation", "planner"),
+    ];
+    for (channel, owner, other) in cases {
+        // Two more formation states on, so the planner has seen the change.
+        let later = find(&evs, change + 1, "SHOAL_FORMATION", |_| true);
+        let later = find(&evs, later + 1, "SHOAL_FORMATION", |_| true);
+        let index = find(&evs, later, &channel, |_| true);
+        // Byte 22: inside position_in_world_m[0] (fingerprint 8, utime 8, robot 4, mode 1).
+        let log = with_flipped_byte(&src, index, 22, dir.path());
+        let o = replay(&log, &["--module", owner]);
+        assert_eq!(o.code, Some(1), "{channel}: {}\n{}", o.stdout, o.stderr);
+        assert!(
+            o.stdout.contains(&format!("is recorded event {index} ")),
+            "{channel}: {}",
+            o.stdout
+        );
+        assert!(
+            o.stdout.contains("field:    position_in_world_m[0]"),
+            "{}",
+            o.stdout
+        );
+        // The other module neither reads setpoints nor owns this one.
+        identical(&replay(&log, &["--module", other]), &channel);
+    }
+}
+
+#[test]
+fn damaged_logs_get_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = std::fs::read(fixture("tank-short")).unwrap();
+    let cut = dir.path().join("cut.lcmlog");
+    std::fs::write(&cut, &bytes[..bytes.len() - 10]).unwrap();
+    for args in [&["--module", "planner"][..], &["--resim"][..]] {
+        let o = replay(&cut, args);
+        assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
+        assert!(
+            o.stderr.contains("is damaged: the last event is cut off"),
+            "{}",
+            o.stderr
+        );
+        assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
+    }
+    let missing = replay(&dir.path().join("nope.lcmlog"), &["--resim"]);
+    assert_eq!(missing.code, Some(2), "{}", missing.stderr);
+    assert!(missing.stderr.contains("nope.lcmlog"), "{}", missing.stderr);
+}
+
+#[test]
+fn a_log_without_run_info_needs_the_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let evs = events(&fixture("tank-short"));
+    let old = dir.path().join("old.lcmlog");
+    let mut w = LogWriter::create(&old).unwrap();
+    for e in evs.iter().filter(|e| e.channel != "SHOAL_RUN") {
+        w.write_event(e.utime, &e.channel, &e.data).unwrap();
+    }
+    w.finish().unwrap();
+    let o = replay(&old, &["--module", "planner"]);
+    assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
+    assert!(o.stderr.contains("--scenario FILE.toml"), "{}", o.stderr);
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/replay/tank-short.toml");
+    let scenario = scenario.to_str().unwrap();
+    identical(
+        &replay(&old, &["--module", "planner", "--scenario", scenario]),
+        "old log, planner",
+    );
+    let (n, _) = identical(
+        &replay(&old, &["--resim", "--scenario", scenario]),
+        "old log",
+    );
+    assert_eq!(n, evs.len() - 1);
+}
