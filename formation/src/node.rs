@@ -15,7 +15,12 @@
 //!
 //! Bad input never panics: undecodable messages, non-finite numbers, channel/robot id
 //! mismatches and utimes that are negative or jump more than `max_clock_jump_s` ahead of the
-//! clock are counted ([`NodeCounters`]) and ignored.
+//! clock are counted ([`NodeCounters`]) and ignored; so is a message older than the latest
+//! accepted one from the same source (a robot's pose or status, a robot's report of one
+//! obstacle, the fused obstacle list, the path, the goal), so a delayed or replayed message
+//! never moves a robot back, revives an old plan or confuses the stall detector.
+
+use std::collections::BTreeMap;
 
 use bus::node::{Node, Outbox};
 use lcm_types::shoal::{
@@ -44,6 +49,8 @@ pub struct NodeCounters {
     pub id_mismatches: u64,
     /// Messages with a negative utime or one too far ahead of the clock.
     pub bad_utimes: u64,
+    /// Out of order: older than the latest accepted message from the same source.
+    pub stale_messages: u64,
     /// Messages on channels this node does not handle.
     pub unknown_channels: u64,
     /// Steps run.
@@ -61,6 +68,20 @@ pub struct FormationNode {
     last_plan_key: Option<(i32, i8, i32)>,
     counters: NodeCounters,
     last_output: Option<StepOutput>,
+    /// Latest accepted utime per message source.
+    latest: BTreeMap<Source, i64>,
+}
+
+/// Where a message came from, for ordering (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Source {
+    Pose(i32),
+    Status(i32),
+    /// (reporting robot, obstacle id).
+    Report(i32, i32),
+    ObstacleList,
+    Path,
+    Goal,
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -91,6 +112,7 @@ impl FormationNode {
             last_plan_key: None,
             counters: NodeCounters::default(),
             last_output: None,
+            latest: BTreeMap::new(),
         })
     }
 
@@ -127,6 +149,20 @@ impl FormationNode {
         ok
     }
 
+    /// [`Self::accept_utime`], then: not older than the latest message of `source`.
+    fn accept_from(&mut self, source: Source, utime: i64) -> bool {
+        if !self.accept_utime(utime) {
+            return false;
+        }
+        // An older utime never moves the clock, so checking the clock first is harmless.
+        if self.latest.get(&source).is_some_and(|&t| utime < t) {
+            self.counters.stale_messages += 1;
+            return false;
+        }
+        self.latest.insert(source, utime);
+        true
+    }
+
     /// Handle one message; returns true if it may change the mode (step right away).
     fn ingest(&mut self, channel: &str, data: &[u8]) -> bool {
         macro_rules! decode {
@@ -151,7 +187,7 @@ impl FormationNode {
                 self.counters.invalid_values += 1;
                 return false;
             }
-            if self.accept_utime(m.utime) {
+            if self.accept_from(Source::Pose(id), m.utime) {
                 let p = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
                 self.engine.observe_pose(id, m.utime, p, m.heading_rad);
             }
@@ -162,7 +198,7 @@ impl FormationNode {
                 self.counters.id_mismatches += 1;
                 return false;
             }
-            if self.accept_utime(m.utime) {
+            if self.accept_from(Source::Status(id), m.utime) {
                 self.engine.observe_status(id, m.utime);
             }
             false
@@ -172,9 +208,18 @@ impl FormationNode {
                 self.counters.id_mismatches += 1;
                 return false;
             }
-            self.ingest_obstacle(&m)
+            if !self.obstacle_ok(&m)
+                || !self.accept_from(Source::Report(id, m.obstacle_id), m.utime)
+            {
+                return false;
+            }
+            let c = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
+            self.engine.observe_obstacle(m.obstacle_id, c, m.radius_m)
         } else if channel == "SHOAL_OBSTACLES" {
             let m = decode!(ObstacleList);
+            if !self.accept_from(Source::ObstacleList, m.utime) {
+                return false;
+            }
             let mut any = false;
             for o in &m.obstacles {
                 any |= self.ingest_obstacle(o);
@@ -187,7 +232,7 @@ impl FormationNode {
                 self.counters.invalid_values += 1;
                 return false;
             }
-            if !self.accept_utime(m.utime) {
+            if !self.accept_from(Source::Path, m.utime) {
                 return false;
             }
             let status = if m.status == Path::OK {
@@ -213,11 +258,14 @@ impl FormationNode {
             changed
         } else if channel == "SHOAL_GOAL" {
             let m = decode!(Goal);
-            if !finite(&m.position_in_world_m) || m.tolerance_m.is_nan() {
+            // Same rule as the planner's: a finite, non-negative tolerance (0: the default).
+            if !finite(&m.position_in_world_m)
+                || !(m.tolerance_m.is_finite() && m.tolerance_m >= 0.0)
+            {
                 self.counters.invalid_values += 1;
                 return false;
             }
-            if !self.accept_utime(m.utime) {
+            if !self.accept_from(Source::Goal, m.utime) {
                 return false;
             }
             self.goal_z_m = m.position_in_world_m[2];
@@ -232,13 +280,19 @@ impl FormationNode {
         }
     }
 
-    fn ingest_obstacle(&mut self, m: &ObstacleReport) -> bool {
+    /// Finite position, radius in 0..=1000 m (else counted as invalid).
+    fn obstacle_ok(&mut self, m: &ObstacleReport) -> bool {
         let radius_ok = m.radius_m.is_finite() && (0.0..=1000.0).contains(&m.radius_m);
-        if !(finite(&m.position_in_world_m) && radius_ok) {
+        let ok = finite(&m.position_in_world_m) && radius_ok;
+        if !ok {
             self.counters.invalid_values += 1;
-            return false;
         }
-        if !self.accept_utime(m.utime) {
+        ok
+    }
+
+    /// One obstacle of the fused list (the list itself was checked for order already).
+    fn ingest_obstacle(&mut self, m: &ObstacleReport) -> bool {
+        if !self.obstacle_ok(m) || !self.accept_utime(m.utime) {
             return false;
         }
         let c = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
@@ -387,5 +441,62 @@ mod tests {
         );
         assert!(out.is_empty());
         assert_eq!(n.clock_utime(), None);
+    }
+
+    #[test]
+    fn older_messages_from_the_same_source_are_counted_and_ignored() {
+        let mut n = FormationNode::new(FormationConfig::default()).unwrap();
+        let mut out = Outbox::new();
+        let pose = |utime, x| Pose {
+            utime,
+            robot_id: 0,
+            position_in_world_m: [x, 0.0, -1.0],
+            ..Pose::default()
+        };
+        let path = |utime, seq| Path {
+            utime,
+            robot_id: 0,
+            status: Path::NO_PATH,
+            plan_seq: seq,
+            ..Path::default()
+        };
+        let report = |utime, robot_id| ObstacleReport {
+            utime,
+            robot_id,
+            obstacle_id: 3,
+            position_in_world_m: [5.0, 0.0],
+            radius_m: 0.5,
+        };
+        let list = |utime| ObstacleList {
+            utime,
+            ..ObstacleList::default()
+        };
+        let goal = |utime| Goal {
+            utime,
+            tolerance_m: 0.3,
+            ..Goal::default()
+        };
+        let status = |utime| RobotStatus {
+            utime,
+            robot_id: 0,
+            ..RobotStatus::default()
+        };
+        let mut feed = |channel: &str, bytes: Vec<u8>| n.on_message(channel, &bytes, &mut out);
+        for t in [2_000_000, 1_000_000] {
+            feed("SHOAL_POSE_0", pose(t, 1.0).encode().unwrap());
+            feed("SHOAL_STATUS_0", status(t).encode().unwrap());
+            feed("SHOAL_OBSTACLE_0", report(t, 0).encode().unwrap());
+            feed("SHOAL_OBSTACLES", list(t).encode().unwrap());
+            feed("SHOAL_PATH", path(t, 1).encode().unwrap());
+            feed("SHOAL_GOAL", goal(t).encode().unwrap());
+        }
+        // Another robot's older report of the same obstacle is a different source.
+        feed("SHOAL_OBSTACLE_1", report(1_000_000, 1).encode().unwrap());
+        // Equal utimes (duplicates) are taken.
+        feed("SHOAL_POSE_0", pose(2_000_000, 1.0).encode().unwrap());
+        let c = n.counters();
+        assert_eq!(c.stale_messages, 6);
+        assert_eq!((c.bad_utimes, c.invalid_values, c.decode_errors), (0, 0, 0));
+        assert_eq!(n.clock_utime(), Some(2_000_000));
     }
 }

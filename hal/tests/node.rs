@@ -113,3 +113,48 @@ fn external_time_node_ignores_clock_and_publishes_imu_and_pose() {
     assert!((pose[1].heading_rad - 0.3).abs() < 1e-12);
     assert_eq!(pose[1].position_in_world_m, [1.0, 2.0, -1.0]);
 }
+
+#[test]
+fn invalid_and_out_of_order_formation_states_keep_the_role() {
+    let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::External);
+    let mut out = Outbox::new();
+    let state = |utime, leader_id| FormationState {
+        utime,
+        leader_id,
+        num_robots: 2,
+        ranks: vec![3, 4],
+        targets_in_world_m: vec![[0.0; 2]; 2],
+        error_m: vec![0.0; 2],
+        fault_flags: vec![0, 0],
+        ..Default::default()
+    };
+    let role = |node: &DriverNode<_>| node.driver().status(0).role;
+    node.on_message(
+        "SHOAL_FORMATION",
+        &state(2_000, 3).encode().unwrap(),
+        &mut out,
+    );
+    assert_eq!(role(&node), RobotStatus::ROLE_LEADER);
+    // An older state (robot 4 leading) and one with a NaN virtual leader: neither changes
+    // the role.
+    node.on_message(
+        "SHOAL_FORMATION",
+        &state(1_000, 4).encode().unwrap(),
+        &mut out,
+    );
+    let mut nan = state(3_000, 4);
+    nan.virtual_leader_in_world_m = [f64::NAN, 0.0];
+    node.on_message("SHOAL_FORMATION", &nan.encode().unwrap(), &mut out);
+    assert_eq!(role(&node), RobotStatus::ROLE_LEADER);
+    let c = node.driver().counters();
+    assert_eq!((c.formation_stale, c.formation_invalid), (1, 1));
+    // A newer valid state is taken.
+    node.on_message(
+        "SHOAL_FORMATION",
+        &state(3_000, 4).encode().unwrap(),
+        &mut out,
+    );
+    assert_eq!(role(&node), RobotStatus::ROLE_FOLLOWER);
+    assert!(out.is_empty());
+}

@@ -18,7 +18,10 @@
 //!   heading along the path; HOLD without a path; nothing before the first goal).
 //! - Time is the largest accepted message `utime`; nothing reads the wall clock.
 //! - Garbage (undecodable bytes, NaN or infinite values, negative or huge radii, channel/id
-//!   mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored.
+//!   mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored; so is a message
+//!   older than the latest accepted one from the same source (a robot's pose, a robot's report
+//!   of one obstacle, the formation state, the goal): a delayed or replayed message never
+//!   moves the leader back or brings back an old leader, goal or obstacle position.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -50,6 +53,8 @@ pub struct NodeCounters {
     pub id_mismatches: u64,
     /// Negative utimes or utimes too far ahead of the clock.
     pub bad_utimes: u64,
+    /// Out of order: older than the latest accepted message from the same source.
+    pub stale_messages: u64,
     pub unknown_channels: u64,
     pub replans: u64,
     /// Sum of D* Lite expansions over all replans.
@@ -58,6 +63,7 @@ pub struct NodeCounters {
 
 #[derive(Debug, Clone, Copy)]
 struct RobotPose {
+    utime: i64,
     position_m: [f64; 3],
 }
 
@@ -77,6 +83,9 @@ pub struct PlannerNode {
     planner: GridPlanner,
     poses: BTreeMap<i32, RobotPose>,
     obstacles: BTreeMap<i32, ObstacleReport>,
+    /// Latest accepted report utime by (reporting robot, obstacle id).
+    report_utimes: BTreeMap<(i32, i32), i64>,
+    formation_utime: Option<i64>,
     faulty: BTreeSet<i32>,
     leader_id: i32,
     formation_seen: bool,
@@ -105,6 +114,8 @@ impl PlannerNode {
             planner: GridPlanner::new(grid),
             poses: BTreeMap::new(),
             obstacles: BTreeMap::new(),
+            report_utimes: BTreeMap::new(),
+            formation_utime: None,
             faulty: BTreeSet::new(),
             formation_seen: false,
             virtual_leader_m: None,
@@ -188,12 +199,18 @@ impl PlannerNode {
                 self.counters.invalid_values += 1;
                 return false;
             }
+            // (An older utime never moves the clock, so the clock check may come first.)
             if !self.accept_utime(m.utime) {
+                return false;
+            }
+            if self.poses.get(&id).is_some_and(|p| m.utime < p.utime) {
+                self.counters.stale_messages += 1;
                 return false;
             }
             self.poses.insert(
                 id,
                 RobotPose {
+                    utime: m.utime,
                     position_m: m.position_in_world_m,
                 },
             );
@@ -225,6 +242,10 @@ impl PlannerNode {
                 if !self.accept_utime(m.utime) {
                     return false;
                 }
+                if self.goal.as_ref().is_some_and(|g| m.utime < g.utime) {
+                    self.counters.stale_messages += 1;
+                    return false;
+                }
                 let changed = self.goal.as_ref().is_none_or(|g| {
                     g.position_in_world_m != m.position_in_world_m || g.tolerance_m != m.tolerance_m
                 });
@@ -245,6 +266,11 @@ impl PlannerNode {
                 if !self.accept_utime(m.utime) {
                     return false;
                 }
+                if self.formation_utime.is_some_and(|t| m.utime < t) {
+                    self.counters.stale_messages += 1;
+                    return false;
+                }
+                self.formation_utime = Some(m.utime);
                 self.ingest_formation(&m)
             }
             _ => {
@@ -267,6 +293,16 @@ impl PlannerNode {
         if !self.accept_utime(m.utime) {
             return false;
         }
+        let source = (m.robot_id, m.obstacle_id);
+        if self
+            .report_utimes
+            .get(&source)
+            .is_some_and(|&t| m.utime < t)
+        {
+            self.counters.stale_messages += 1;
+            return false;
+        }
+        self.report_utimes.insert(source, m.utime);
         let same = self.obstacles.get(&m.obstacle_id).is_some_and(|o| {
             o.position_in_world_m == m.position_in_world_m && o.radius_m == m.radius_m
         });

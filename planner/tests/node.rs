@@ -380,3 +380,36 @@ fn example_config_file_loads() {
         .to_string();
     assert!(e.contains("x.toml") && e.contains("grid"), "{e}");
 }
+
+#[test]
+fn older_messages_from_the_same_source_are_counted_and_ignored() {
+    let (mut n, _) = started();
+    send(&mut n, pose(0, 2_000_000, 3.0, 5.0));
+    send(&mut n, formation(2_000_000, 1, &[1, 0], &[0, 0]));
+    assert_eq!(n.leader_id(), 1);
+    send(&mut n, obstacle(1, 2_000_000, 7, 10.0, 5.0, 0.5));
+    let blocked = n.grid().num_blocked();
+    assert!(blocked > 0);
+    let before = n.counters();
+    // A delayed pose of robot 0, an old formation state naming robot 0 as leader, and an old
+    // report of obstacle 7 by robot 1 somewhere else.
+    let o = send(&mut n, pose(0, 1_500_000, 1.0, 5.0));
+    assert!(o.paths.is_empty(), "a stale pose replanned");
+    send(&mut n, formation(1_900_000, 0, &[0, 1], &[0, 0]));
+    let o = send(&mut n, obstacle(1, 1_900_000, 7, 14.0, 5.0, 0.5));
+    assert!(o.obstacles.is_empty(), "a stale report changed the map");
+    let c = n.counters();
+    assert_eq!(c.stale_messages - before.stale_messages, 3);
+    assert_eq!(c.bad_utimes, before.bad_utimes);
+    assert_eq!(c.replans, before.replans);
+    assert_eq!(
+        n.leader_id(),
+        1,
+        "an old formation state brought back the old leader"
+    );
+    assert_eq!(n.grid().num_blocked(), blocked);
+    // The same obstacle from another robot, and newer reports, are still taken.
+    let o = send(&mut n, obstacle(0, 1_900_000, 7, 10.0, 5.5, 0.5));
+    assert_eq!(o.obstacles.len(), 1);
+    assert_eq!(n.counters().stale_messages, c.stale_messages);
+}

@@ -22,6 +22,10 @@ pub struct Counters {
     pub clock_decode_errors: u64,
     pub clock_backwards: u64,
     pub formation_decode_errors: u64,
+    /// Formation states with a non-finite virtual leader (the planner's rule), ignored.
+    pub formation_invalid: u64,
+    /// Formation states older than the latest one taken, ignored.
+    pub formation_stale: u64,
 }
 
 impl Counters {
@@ -47,6 +51,8 @@ impl Counters {
             ("clock_decode_errors", self.clock_decode_errors),
             ("clock_backwards", self.clock_backwards),
             ("formation_decode_errors", self.formation_decode_errors),
+            ("formation_invalid", self.formation_invalid),
+            ("formation_stale", self.formation_stale),
         ]
     }
 }

@@ -31,6 +31,8 @@ pub struct DriverNode<B: Backend> {
     name: String,
     time: TimeSource,
     setpoint_channel: String,
+    /// utime of the latest formation state taken.
+    formation_utime: Option<i64>,
 }
 
 impl<B: Backend> DriverNode<B> {
@@ -41,6 +43,7 @@ impl<B: Backend> DriverNode<B> {
             setpoint_channel: format!("SHOAL_SETPOINT_{id}"),
             driver,
             time,
+            formation_utime: None,
         }
     }
 
@@ -58,6 +61,21 @@ impl<B: Backend> DriverNode<B> {
     pub fn step(&mut self, now_utime: i64, out: &mut Outbox) {
         let msgs = self.driver.step(now_utime);
         publish_all(self.driver.robot_id(), &msgs, out);
+    }
+}
+
+impl<B: Backend> DriverNode<B> {
+    /// Takes the robot's role from a formation state unless it is invalid or out of order.
+    fn handle_formation(&mut self, f: &FormationState) {
+        let finite = f.virtual_leader_in_world_m.iter().all(|v| v.is_finite());
+        if !finite || f.ranks.len() != f.fault_flags.len() {
+            self.driver.counters.formation_invalid += 1;
+        } else if self.formation_utime.is_some_and(|t| f.utime < t) {
+            self.driver.counters.formation_stale += 1;
+        } else {
+            self.formation_utime = Some(f.utime);
+            self.driver.handle_formation(f);
+        }
     }
 }
 
@@ -94,7 +112,7 @@ impl<B: Backend> Node for DriverNode<B> {
             self.driver.handle_setpoint_bytes(data);
         } else if channel == FORMATION_CHANNEL {
             match FormationState::decode(data) {
-                Ok(f) => self.driver.handle_formation(&f),
+                Ok(f) => self.handle_formation(&f),
                 Err(_) => self.driver.counters.formation_decode_errors += 1,
             }
         } else if channel == CLOCK_CHANNEL && self.time == TimeSource::BusClock {
