@@ -18,7 +18,7 @@ use planner::graph::{Graph, NodeId};
 use planner::grid::Grid;
 use planner::mapgen;
 use planner::movingai::MovingAiMap;
-use planner::nav::{self, AStarReplanner, DStarReplanner, NavStats, PlanTimer};
+use planner::nav::{self, AStarReplanner, DStarReplanner, NavStats, PlanTimer, Replanner};
 
 const SIZE: u32 = 512;
 const PROBLEMS: usize = 12;
@@ -191,6 +191,57 @@ fn run_nav(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32, timer: &mut Timer
     res.expect("navigation")
 }
 
+/// Records the expansions of every replan (for the distribution table).
+struct Recorder<R> {
+    inner: R,
+    exps: Vec<u64>,
+}
+
+impl<R: Replanner> Replanner for Recorder<R> {
+    fn replan(
+        &mut self,
+        known: &mut Grid,
+        start: NodeId,
+        goal: NodeId,
+    ) -> planner::Result<(bool, u64)> {
+        let r = self.inner.replan(known, start, goal)?;
+        self.exps.push(r.1);
+        Ok(r)
+    }
+
+    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
+        self.inner.next_cell(known, pos)
+    }
+}
+
+/// Expansions per replan: first, median, 90th percentile, largest, and the share of all
+/// expansions made by the largest 10 % of replans.
+#[derive(Default, Clone, Copy)]
+struct Dist {
+    first: u64,
+    p50: u64,
+    p90: u64,
+    max: u64,
+    top10_share: f64,
+}
+
+fn dist(mut v: Vec<u64>) -> Dist {
+    let Some(&first) = v.first() else {
+        return Dist::default();
+    };
+    let total: u64 = v.iter().sum();
+    v.sort_unstable();
+    let n = v.len();
+    let top: u64 = v[n - n.div_ceil(10)..].iter().sum();
+    Dist {
+        first,
+        p50: v[n / 2],
+        p90: v[n * 9 / 10],
+        max: v[n - 1],
+        top10_share: top as f64 / total.max(1) as f64,
+    }
+}
+
 struct InitialRow {
     map: &'static str,
     exp: [u64; 3],
@@ -204,6 +255,8 @@ struct NavRow {
     exp: [u64; 3],
     /// D* Lite queue entries popped with a stale key and re-inserted (not expansions).
     rekeys: u64,
+    /// Expansions per replan, D* Lite and A*.
+    dist: [Dist; 2],
 }
 
 fn main() {
@@ -268,9 +321,17 @@ fn main() {
                 ds.reached && asx.reached && asg.reached,
                 "{name} r={r}: goal not reached"
             );
-            let mut rp = DStarReplanner::default();
+            let mut rp = Recorder {
+                inner: DStarReplanner::default(),
+                exps: Vec::new(),
+            };
             nav::navigate(&g, s, t, r, &mut rp, &mut tm).expect("navigation");
-            let rekeys = rp.dstar().map_or(0, |d| d.rekeys_total());
+            let rekeys = rp.inner.dstar().map_or(0, |d| d.rekeys_total());
+            let mut ra = Recorder {
+                inner: AStarReplanner::default(),
+                exps: Vec::new(),
+            };
+            nav::navigate(&g, s, t, r, &mut ra, &mut tm).expect("navigation");
             nav_rows.push(NavRow {
                 map: name,
                 radius: r,
@@ -278,6 +339,7 @@ fn main() {
                 steps: ds.steps,
                 exp: [ds.expansions, asx.expansions, asg.expansions],
                 rekeys,
+                dist: [dist(rp.exps), dist(ra.exps)],
             });
             let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
             grp.sample_size(10)
@@ -335,7 +397,7 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
         );
     }
     println!("\n### navigation in unknown terrain (freespace assumption; replanning time and expansions per run)\n");
-    println!("A* = A* from scratch at every change, ties to larger g; A*sg = same with ties to smaller g (the order of D* Lite's keys).\n");
+    println!("A* = A* from scratch at every change, ties to larger g; A*sg = same with ties to smaller g (the order of the second key component in the paper's D* Lite).\n");
     println!("| map | r | steps | replans | D* Lite | D* re-keys | A* | A*sg | A*/D* time | A*/D* exp | A*sg/D* time | A*sg/D* exp | ns/exp D* | ns/exp A* |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut sums = [0.0f64; 3];
@@ -377,6 +439,27 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
         sums[2] / sums[0],
         exps[2] as f64 / exps[0] as f64
     );
+    println!("\n### expansions per replan (first replan, median, 90th percentile, largest; share of all expansions in the largest 10 % of replans)\n");
+    println!("| map | r | D* first | D* p50 | D* p90 | D* max | D* top-10% share | A* first | A* p50 | A* p90 | A* max | A* top-10% share |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in navs {
+        let [d, a] = r.dist;
+        println!(
+            "| {} | {} | {} | {} | {} | {} | {:.0}% | {} | {} | {} | {} | {:.0}% |",
+            r.map,
+            r.radius,
+            d.first,
+            d.p50,
+            d.p90,
+            d.max,
+            100.0 * d.top10_share,
+            a.first,
+            a.p50,
+            a.p90,
+            a.max,
+            100.0 * a.top10_share
+        );
+    }
     let cells = f64::from(SIZE) * f64::from(SIZE);
     let peak = PEAK_BYTES.lock().map(|p| *p).unwrap_or(0);
     println!(
@@ -385,7 +468,7 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
         peak as f64 / cells
     );
     println!(
-        "D* Lite state: {} bytes per cell (g, rhs: u64; heap position: u32) + {} bytes per queued cell = at most {} bytes per cell.",
+        "D* Lite state: {} bytes per cell (g, rhs: u64; heap position: u32) + {} bytes per queued cell (packed key, vertex) = at most {} bytes per cell.",
         DStarLite::STATE_BYTES_PER_NODE,
         planner::heap::KeyHeap::ENTRY_BYTES,
         DStarLite::MAX_BYTES_PER_NODE

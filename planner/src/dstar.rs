@@ -282,6 +282,7 @@ impl DStarLite {
             }
             let [g_u, rhs_u] = self.g_rhs(u);
             let key_new = self.key(graph, u, g_u, rhs_u);
+            debug_assert!(key_old <= key_new, "queued key above the true key");
             if key_old < key_new {
                 // Stale since km grew: re-insert with the current key.
                 self.rekeys_total += 1;
@@ -322,7 +323,9 @@ impl DStarLite {
 
     /// Applies a batch of changed directed edges (the graph already holds the new costs).
     /// Adds `h(s_last, s_start)` to `km` once, then updates `rhs` of each edge's source as
-    /// in Fig. 4. Both directions of an undirected edge must be listed.
+    /// in Fig. 4. Both directions of an undirected edge must be listed. A vertex left with
+    /// no edge in or out (a newly blocked cell) gets `g = rhs = INF` at once instead of
+    /// being queued and expanded: no `rhs` reads its `g` any more.
     pub fn update_edges<G: Graph>(&mut self, graph: &G, changes: &[EdgeChange]) {
         if changes.is_empty() {
             return;
