@@ -9,7 +9,7 @@ use crate::error::{AnyError, DeviceError};
 use crate::imu::{Imu, ImuReading};
 use crate::obstacles::{ObstacleFeed, ObstacleReading};
 use crate::servos::{Servos, NUM_SERVOS};
-use crate::thrusters::{Thrusters, NUM_THRUSTERS};
+use crate::thrusters::{ThrusterMeasurement, Thrusters, NUM_THRUSTERS};
 
 /// Mutable access to all four devices at once (a split borrow of the backend).
 pub struct DevicesMut<'a, T: ?Sized, S: ?Sized, I: ?Sized, O: ?Sized> {
@@ -46,6 +46,13 @@ pub trait Backend: Send {
     /// The link to the robot, for a backend that has one (serial); the driver zeroes thrust
     /// and flags `FAULT_LINK` while it is down and publishes its counters.
     fn link(&self) -> Option<&dyn LinkCounters> {
+        None
+    }
+
+    /// The thrusters' latest measurement, for a backend whose thrusters report one
+    /// ([`crate::ThrusterFeedback`]); the driver flags `FAULT_THRUSTER` when a commanded
+    /// thruster reads nothing ([`crate::driver::thruster_watch`]). `None`: no feedback.
+    fn thruster_feedback(&mut self) -> Option<Result<ThrusterMeasurement, AnyError>> {
         None
     }
 }
@@ -190,6 +197,10 @@ where
     fn link(&self) -> Option<&dyn LinkCounters> {
         self.0.link()
     }
+
+    fn thruster_feedback(&mut self) -> Option<Result<ThrusterMeasurement, AnyError>> {
+        self.0.thruster_feedback()
+    }
 }
 
 /// A transparent view of `D` whose device errors are erased; lets a `&mut D` be used as a
@@ -285,6 +296,10 @@ impl<B: Backend + ?Sized> Backend for Box<B> {
 
     fn link(&self) -> Option<&dyn LinkCounters> {
         (**self).link()
+    }
+
+    fn thruster_feedback(&mut self) -> Option<Result<ThrusterMeasurement, AnyError>> {
+        (**self).thruster_feedback()
     }
 }
 

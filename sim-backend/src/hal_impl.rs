@@ -196,6 +196,14 @@ impl Backend for SimRobot {
         }
     }
 
+    fn thruster_feedback(&mut self) -> Option<std::result::Result<ThrusterMeasurement, AnyError>> {
+        Some(
+            self.thrusters
+                .read_feedback()
+                .map_err(|e| AnyError::from_device(&e)),
+        )
+    }
+
     fn advance_to(&mut self, now_utime: i64) -> std::result::Result<(), AnyError> {
         if !self.self_advancing {
             return Ok(());

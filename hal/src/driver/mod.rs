@@ -15,12 +15,17 @@
 //! `setpoint_timeout_us`, the next control tick commands zero thrust, resets the controller
 //! and the status reports `failsafe = true` with `FAULT_SETPOINT_TIMEOUT`; the first fresh
 //! setpoint resumes control on the next tick. Thrust is also zero while the IMU is stale.
+//!
+//! **Dead thrusters**: with a backend that reports thruster feedback
+//! ([`Backend::thruster_feedback`]), a thruster commanded a real thrust that reads neither
+//! thrust nor current for half a second sets `FAULT_THRUSTER` ([`thruster_watch`]).
 
 mod config;
 mod counters;
 pub mod node;
 mod status;
 pub mod throttle;
+pub mod thruster_watch;
 
 pub use config::DriverConfig;
 pub use counters::Counters;
@@ -126,6 +131,7 @@ pub struct RobotDriver<B: Backend> {
     last_obstacle_pub: HashMap<i32, i64>,
     last_thrust_n: [f64; NUM_THRUSTERS],
     last_angle_rad: [f64; NUM_SERVOS],
+    thruster_watch: thruster_watch::ThrusterWatch,
     counters: Counters,
     outbox: Vec<Outgoing>,
 }
@@ -160,6 +166,7 @@ impl<B: Backend> RobotDriver<B> {
             last_obstacle_pub: HashMap::new(),
             last_thrust_n: [0.0; NUM_THRUSTERS],
             last_angle_rad: [0.0; NUM_SERVOS],
+            thruster_watch: thruster_watch::ThrusterWatch::default(),
             counters: Counters::default(),
             outbox: Vec::new(),
             config,
@@ -452,7 +459,35 @@ impl<B: Backend> RobotDriver<B> {
             thrust_n = [0.0; NUM_THRUSTERS];
             angle_rad = self.last_angle_rad;
         }
+        self.watch_thrusters(now);
         self.command(now, thrust_n, angle_rad);
+    }
+
+    /// Compares the thrust commanded last tick with the feedback (see [`thruster_watch`]).
+    fn watch_thrusters(&mut self, now: i64) {
+        match self.backend.thruster_feedback() {
+            Some(Ok(m)) => {
+                let max = self.config.geometry.max_thrust_n;
+                if let Some(k) = self.thruster_watch.update(
+                    now,
+                    &self.last_thrust_n,
+                    &m.thrust_n,
+                    &m.current_a,
+                    max,
+                ) {
+                    self.faults.thruster_error = Some(now);
+                    if let Some(suppressed) = self.warnings.thrusters.allow(now) {
+                        tracing::warn!(
+                            robot = self.config.robot_id,
+                            thruster = k,
+                            suppressed,
+                            "thruster commanded but its feedback reads no thrust"
+                        );
+                    }
+                }
+            }
+            Some(Err(_)) | None => self.thruster_watch.reset(),
+        }
     }
 
     fn within_limits(
