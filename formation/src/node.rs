@@ -259,8 +259,9 @@ impl FormationNode {
         } else if channel == "SHOAL_GOAL" {
             let m = decode!(Goal);
             // Same rule as the planner's: a finite, non-negative tolerance (0: the default).
-            if !finite(&m.position_in_world_m)
-                || !(m.tolerance_m.is_finite() && m.tolerance_m >= 0.0)
+            if !(finite(&m.position_in_world_m)
+                && m.tolerance_m.is_finite()
+                && m.tolerance_m >= 0.0)
             {
                 self.counters.invalid_values += 1;
                 return false;

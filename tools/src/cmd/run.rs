@@ -29,11 +29,36 @@ pub struct Args {
     /// Skip plot.svg / plot.png.
     #[arg(long)]
     pub no_plot: bool,
+    /// Extra traffic for testing: every event of this .lcmlog is published into the run's bus
+    /// at the first step at or after its utime (sim µs), before that step's own messages, and
+    /// logged like everything else. The file must hold whole events only.
+    #[arg(long, value_name = "FILE.lcmlog")]
+    pub inject: Option<PathBuf>,
+}
+
+/// The events of an `--inject` log; a log with garbage or a cut-off tail is refused.
+fn read_inject(path: &std::path::Path) -> anyhow::Result<Vec<bus::eventlog::LogEvent>> {
+    let (events, stats) = bus::eventlog::LogReader::read_all(path)
+        .with_context(|| format!("--inject {}", path.display()))?;
+    if !stats.is_clean() {
+        anyhow::bail!(
+            "--inject {}: not a clean log ({} garbage bytes skipped, {} bytes of a cut-off \
+             event at the end)",
+            path.display(),
+            stats.skipped_bytes,
+            stats.truncated_tail_bytes
+        );
+    }
+    Ok(events)
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
     runner::check_lcm_url(&args.lcm_url)?;
+    let inject = match &args.inject {
+        Some(p) => read_inject(p)?,
+        None => Vec::new(),
+    };
     let seed = args.seed.unwrap_or(scenario.seed);
     let out_dir = args
         .out
@@ -45,6 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     opts.realtime = args.realtime;
     opts.progress = true;
     opts.plot = !args.no_plot;
+    opts.inject = inject;
     let stop = opts.stop.clone();
     ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
@@ -53,6 +79,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("run:     {}", out.dir.display());
     println!("log:     {}", out.log_path.display());
     println!("summary: {}", out.summary_path.display());
+    println!("counters: {}", out.counters_path.display());
     if let Some(p) = &out.plot_svg {
         println!("plot:    {}", p.display());
     }

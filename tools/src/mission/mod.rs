@@ -4,11 +4,13 @@
 //! - [`setup`]: sim, driver, planner and formation configurations from a scenario;
 //! - [`transport`]: the bus (`memq://` in manual dispatch, or `udpm://` with `ttl=0`);
 //! - [`runner`]: the deterministic lockstep loop, the run directory;
-//! - [`analysis`] and [`summary`]: metrics from the logged messages;
+//! - [`analysis`] and [`summary`]: metrics from the logged messages; [`counters`]: what the
+//!   modules counted and rejected (`counters.json`);
 //! - [`plot`]: `plot.svg` / `plot.png`; [`eval`]: many seeds, aggregated.
 //! - [`run_info`]: `SHOAL_RUN`; [`replay`], [`replay_report`], [`resim`]: `shoal replay`.
 
 pub mod analysis;
+pub mod counters;
 pub mod draw;
 pub mod eval;
 pub mod plot;

@@ -11,6 +11,11 @@
 //!    whose regexes match it — then the planner, the formation node and the drivers (by id)
 //!    handle their queues in that order, each outbox published right after its node.
 //!
+//! With [`RunOptions::inject`], the events of an `.lcmlog` are published into the bus at the
+//! first step at or after their utime, before the runner's own step traffic, and delivered
+//! and logged like everything else (deterministic bad-input tests). `counters.json` records
+//! what every module counted and rejected ([`super::counters`]).
+//!
 //! Nothing here reads the wall clock except `--realtime` pacing (after a step) and the wall
 //! time reported in the summary, so the same scenario and seed give a byte-identical log.
 
@@ -20,7 +25,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use bus::eventlog::LogWriter;
+use bus::eventlog::{LogEvent, LogWriter};
 use bus::node::{Node, Outbox};
 use bus::ChannelMatcher;
 use formation::node::FormationNode;
@@ -33,6 +38,7 @@ use planner::node::PlannerNode;
 use sim_backend::{messages, SharedWorld, SimRobot, World};
 
 use super::analysis::Recorder;
+use super::counters::{self, RunCounters};
 use super::run_info;
 use super::scenario::Scenario;
 use super::setup;
@@ -59,6 +65,9 @@ pub struct RunOptions {
     pub plot: bool,
     /// Set to end the run early (Ctrl-C); the log and summary are still written.
     pub stop: Arc<AtomicBool>,
+    /// Extra bus traffic: each event is published at the first step at or after its utime
+    /// (events of equal utime in file order), before that step's own traffic.
+    pub inject: Vec<LogEvent>,
 }
 
 impl RunOptions {
@@ -72,6 +81,7 @@ impl RunOptions {
             progress: false,
             plot: true,
             stop: Arc::new(AtomicBool::new(false)),
+            inject: Vec::new(),
         }
     }
 }
@@ -83,6 +93,8 @@ pub struct RunOutput {
     pub dir: PathBuf,
     pub log_path: PathBuf,
     pub summary_path: PathBuf,
+    /// `counters.json` (see [`super::counters`]).
+    pub counters_path: PathBuf,
     pub plot_svg: Option<PathBuf>,
     pub plot_png: Option<PathBuf>,
 }
@@ -135,6 +147,9 @@ struct Mission {
     goal_first_us: i64,
     next_goal_us: i64,
     truth_every: u64,
+    /// Events still to inject, latest first (popped from the back).
+    inject: Vec<LogEvent>,
+    injected: u64,
 }
 
 impl Mission {
@@ -176,8 +191,21 @@ impl Mission {
         Ok(())
     }
 
+    /// Publishes every injected event due at `utime`.
+    fn inject_phase(&mut self, utime: i64) -> anyhow::Result<()> {
+        while self.inject.last().is_some_and(|e| e.utime <= utime) {
+            let Some(e) = self.inject.pop() else { break };
+            self.transport
+                .publish(&e.channel, &e.data)
+                .with_context(|| format!("injecting event {} on {}", e.eventnum, e.channel))?;
+            self.injected += 1;
+        }
+        Ok(())
+    }
+
     /// One whole step at `utime` (the world has already been stepped to it).
     fn step(&mut self, utime: i64) -> anyhow::Result<()> {
+        self.inject_phase(utime)?;
         self.sim_phase(utime)?;
         for d in &mut self.drivers {
             d.node.step(utime, &mut self.out);
@@ -268,6 +296,9 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let dt_us = setup::dt_us(scenario);
     let truth_every = ((1e6 / scenario.run.truth_rate_hz / dt_us as f64).round() as u64).max(1);
     let goal_first_us = (scenario.goal.at_s * 1e6).round() as i64;
+    let mut inject = opts.inject.clone();
+    inject.sort_by_key(|e| e.utime);
+    inject.reverse();
     let mut m = Mission {
         transport: Transport::open(&opts.lcm_url)?,
         log: LogWriter::create(&log_path)?,
@@ -290,6 +321,8 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         goal_first_us,
         next_goal_us: goal_first_us,
         truth_every,
+        inject,
+        injected: 0,
     };
 
     let duration_us = (scenario.run.duration_s * 1e6).round() as i64;
@@ -354,6 +387,22 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     });
     let summary_path = opts.out_dir.join("summary.json");
     write_json(&summary_path, &summary)?;
+    let run_counters = RunCounters {
+        injected: m.injected,
+        planner: counters::planner(&m.planner.node),
+        formation: m.formation.as_ref().map(|f| counters::formation(&f.node)),
+        robots: m
+            .drivers
+            .iter()
+            .map(|d| (d.node.driver().robot_id(), counters::driver(&d.node, utime)))
+            .collect(),
+        subscriptions: std::iter::once(counters::subscriptions(&m.planner.node))
+            .chain(m.formation.iter().map(|f| counters::subscriptions(&f.node)))
+            .chain(m.drivers.iter().map(|d| counters::subscriptions(&d.node)))
+            .collect(),
+    };
+    let counters_path = opts.out_dir.join("counters.json");
+    write_json(&counters_path, &run_counters)?;
     let (mut plot_svg, mut plot_png) = (None, None);
     if opts.plot {
         let svg = super::plot::render_svg(scenario, &m.recorder.plot_data(), &summary);
@@ -372,6 +421,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         dir: opts.out_dir.clone(),
         log_path,
         summary_path,
+        counters_path,
         plot_svg,
         plot_png,
     })

@@ -1,0 +1,84 @@
+//! `counters.json`: what every module of a run counted, rejected and skipped.
+//!
+//! The planner's and the formation node's [`NodeCounters`](planner::node::NodeCounters)
+//! (undecodable messages, invalid values, id mismatches, bad or stale utimes, unknown
+//! channels) and each driver's `robot_status_t` counters at the end of the run (setpoints
+//! accepted and rejected by reason, decode errors, actuator guard trips, ...), plus the
+//! number of messages injected with `--inject`. Written by the runner next to
+//! `summary.json`; the bad-input suite (`tests/tests/bad_input.rs`) compares it between a
+//! clean and an injected run.
+
+use std::collections::BTreeMap;
+
+use bus::node::Node;
+use formation::node::FormationNode;
+use hal::backend::DynBackend;
+use hal::driver::node::DriverNode;
+use planner::node::PlannerNode;
+use serde::{Deserialize, Serialize};
+
+/// Named counter values of one module.
+pub type Named = BTreeMap<String, u64>;
+
+/// The contents of `counters.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunCounters {
+    /// Messages published from the `--inject` log.
+    pub injected: u64,
+    pub planner: Named,
+    /// Absent without a formation.
+    pub formation: Option<Named>,
+    /// By robot id: the counters of its last `robot_status_t` (as of the end of the run).
+    pub robots: BTreeMap<i32, Named>,
+    /// Channel regexes each module subscribes to, by module name (`Node::subscriptions`).
+    pub subscriptions: BTreeMap<String, Vec<String>>,
+}
+
+/// A node's (name, subscriptions).
+pub fn subscriptions(n: &dyn Node) -> (String, Vec<String>) {
+    (n.name().to_string(), n.subscriptions())
+}
+
+fn named<'a>(pairs: impl IntoIterator<Item = (&'a str, u64)>) -> Named {
+    pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+}
+
+/// The planner node's counters by name.
+pub fn planner(p: &PlannerNode) -> Named {
+    let c = p.counters();
+    named([
+        ("handled", c.handled),
+        ("decode_errors", c.decode_errors),
+        ("invalid_values", c.invalid_values),
+        ("id_mismatches", c.id_mismatches),
+        ("bad_utimes", c.bad_utimes),
+        ("stale_messages", c.stale_messages),
+        ("unknown_channels", c.unknown_channels),
+        ("replans", c.replans),
+    ])
+}
+
+/// The formation node's counters by name.
+pub fn formation(f: &FormationNode) -> Named {
+    let c = f.counters();
+    named([
+        ("handled", c.handled),
+        ("decode_errors", c.decode_errors),
+        ("invalid_values", c.invalid_values),
+        ("id_mismatches", c.id_mismatches),
+        ("bad_utimes", c.bad_utimes),
+        ("stale_messages", c.stale_messages),
+        ("unknown_channels", c.unknown_channels),
+        ("steps", c.steps),
+    ])
+}
+
+/// A driver's status counters at `now`.
+pub fn driver(d: &DriverNode<DynBackend>, now: i64) -> Named {
+    let s = d.driver().status(now);
+    s.counter_names
+        .into_iter()
+        .zip(s.counter_values)
+        .map(|(k, v)| (k, u64::try_from(v).unwrap_or(0)))
+        .collect()
+}
