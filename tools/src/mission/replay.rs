@@ -461,6 +461,90 @@ mod tests {
         assert!(e.contains("does not decode"), "{e}");
     }
 
+    /// The first 4 s of the tank, recorded.
+    fn short_tank_run() -> (RunSource, Vec<LogEvent>) {
+        let text = include_str!("../../../scenarios/tank.toml")
+            .replace("duration_s = 120.0", "duration_s = 4.0");
+        let scenario = Scenario::from_toml_str("tank.toml", &text).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let mut opts = super::super::runner::RunOptions::new(dir.path());
+        opts.plot = false;
+        let out = super::super::runner::run(&scenario, &opts).unwrap();
+        let events = read_log(&out.log_path).unwrap();
+        let source = run_source(&events, None, None).unwrap();
+        assert_eq!(source.scenario, scenario.for_seed(scenario.seed));
+        assert!(source.has_run_info);
+        (source, events)
+    }
+
+    fn what(v: Verdict) -> (String, Option<usize>) {
+        match v {
+            Verdict::Identical(a) => panic!("identical: {a:?}"),
+            Verdict::Different(d) => (d.what, d.recorded),
+        }
+    }
+
+    #[test]
+    fn every_kind_of_difference_is_caught() {
+        let (source, events) = short_tank_run();
+        let replay = |evs: &[LogEvent]| replay_module(Module::Planner, &source, evs).unwrap();
+        let Verdict::Identical(a) = replay(&events) else {
+            panic!("the recorded run does not replay");
+        };
+        assert!(a.messages > 10 && a.channels.len() == 3, "{a:?}");
+        let outputs: Vec<usize> = (0..events.len())
+            .filter(|&i| owners(&events)[i] == Some(Module::Planner))
+            .collect();
+        let (first, last) = (outputs[0], outputs[outputs.len() - 1]);
+
+        let mut e = events.clone();
+        let n = e[first].data.len();
+        e[first].data[n - 1] ^= 0x80;
+        assert_eq!(what(replay(&e)), ("different content".into(), Some(first)));
+
+        let mut e = events.clone();
+        e[first].utime += 10_000;
+        let (w, at) = what(replay(&e));
+        assert!(
+            w.contains("not the same sim step") && at == Some(first),
+            "{w}"
+        );
+
+        // An output moved before every input (right after SHOAL_RUN).
+        let mut e = events.clone();
+        let out = e.remove(first);
+        e.insert(1, out);
+        let (w, at) = what(replay(&e));
+        assert!(
+            w.contains("logged before the input") && at == Some(1),
+            "{w}"
+        );
+
+        let mut e = events.clone();
+        e.remove(last);
+        let (w, at) = what(replay(&e));
+        assert!(
+            w.contains("the replay publishes more") && at.is_none(),
+            "{w}"
+        );
+
+        let mut e = events.clone();
+        e.push(events[last].clone());
+        let (w, at) = what(replay(&e));
+        assert!(
+            w.contains("publishes only") && at == Some(events.len()),
+            "{w}"
+        );
+
+        // The tank has no formation node: nothing to compare, unless the log says otherwise.
+        let f = replay_module(Module::Formation, &source, &events).unwrap();
+        assert!(matches!(f, Verdict::Identical(a) if a.messages == 0 && a.note.is_some()));
+        let mut e = events.clone();
+        e.push(formation(0));
+        let (w, _) = what(replay_module(Module::Formation, &source, &e).unwrap());
+        assert!(w.contains("no formation node"), "{w}");
+    }
+
     #[test]
     fn damaged_logs_are_refused_with_the_reason() {
         let dir = tempfile::tempdir().unwrap();

@@ -14,9 +14,17 @@ use super::setup;
 /// Channel of the run information.
 pub const RUN_CHANNEL: &str = "SHOAL_RUN";
 
-/// The `SHOAL_RUN` message of a run of `s` with `seed`.
+/// The `SHOAL_RUN` message of a run of `s` (as the runner uses it: resolved for the seed, so
+/// `s.seed == seed`) with `seed`.
+///
+/// A TOML integer is an i64: a seed above `i64::MAX` is written as `seed = 0` in the text and
+/// travels in the message's `seed` field only ([`scenario_of`] puts it back).
 pub fn message(s: &Scenario, seed: u64) -> anyhow::Result<RunInfo> {
-    let scenario_toml = toml::to_string(s)
+    let mut s = s.clone();
+    if i64::try_from(s.seed).is_err() {
+        s.seed = 0;
+    }
+    let scenario_toml = toml::to_string(&s)
         .with_context(|| format!("writing scenario {} as TOML for {RUN_CHANNEL}", s.name))?;
     Ok(RunInfo {
         utime: 0,
@@ -24,15 +32,16 @@ pub fn message(s: &Scenario, seed: u64) -> anyhow::Result<RunInfo> {
         scenario_toml,
         // The seed's bits, reinterpreted (int64 on the wire), as in SHOAL_CLOCK.
         seed: seed as i64,
-        dt_us: setup::dt_us(s),
+        dt_us: setup::dt_us(&s),
         shoal_version: env!("CARGO_PKG_VERSION").to_string(),
     })
 }
 
-/// The scenario a `SHOAL_RUN` message carries (parsed and validated).
+/// The scenario a `SHOAL_RUN` message carries (parsed and validated), with the run's seed.
 pub fn scenario_of(info: &RunInfo) -> anyhow::Result<Scenario> {
     let file = format!("{RUN_CHANNEL} scenario {}", info.scenario_name);
-    let s = Scenario::from_toml_str(&file, &info.scenario_toml)?;
+    let mut s = Scenario::from_toml_str(&file, &info.scenario_toml)?;
+    s.seed = seed_of(info);
     Ok(s)
 }
 
@@ -65,9 +74,13 @@ mod tests {
     fn every_scenario_survives_the_trip_through_run_info() {
         let files = scenario_files();
         assert!(files.len() >= 4, "{files:?}");
-        for f in files {
-            let s = Scenario::from_file(&f).unwrap();
-            let seed = u64::MAX - 3;
+        // As the runner uses them: fault draws resolved for the seed, which may not fit a TOML
+        // integer.
+        let scenarios = files.iter().flat_map(|f| {
+            let s = Scenario::from_file(f).unwrap();
+            [1, 7, u64::MAX - 3].map(|seed| (f.clone(), seed, s.for_seed(seed)))
+        });
+        for (f, seed, s) in scenarios {
             let msg = message(&s, seed).unwrap();
             let back = RunInfo::decode(&msg.encode().unwrap()).unwrap();
             assert_eq!(back, msg);
