@@ -64,6 +64,7 @@ entries!(
     SimTruth,
     RobotTruth,
     ThrusterCommand,
+    RunInfo,
 );
 
 /// The entry for a fingerprint.
