@@ -57,6 +57,28 @@ pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
     }
 }
 
+/// Like [`open_with_origin`], for a process that has a bus: `sim://link?robot=N` (a robot of
+/// `shoal sim` in another process) is opened on `lcm`; every other URL as without one.
+pub fn open_on_bus(url: &str, lcm: &std::sync::Arc<bus::Lcm>) -> anyhow::Result<Opened> {
+    if let Ok(sim) = sim_backend::SimUrl::parse(url) {
+        if sim.link {
+            let link = sim
+                .open_link(lcm.clone())
+                .with_context(|| format!("opening sim link {url}"))?;
+            return Ok(Opened {
+                backend: boxed(link),
+                time_origin_utime: Some(0),
+            });
+        }
+    }
+    open_with_origin(url)
+}
+
+/// True for `sim://link` URLs (the backend needs the bus clock).
+pub fn is_sim_link(url: &str) -> bool {
+    sim_backend::SimUrl::parse(url).is_ok_and(|u| u.link)
+}
+
 /// The robot id a backend URL implies, if it names one (`replay://...?robot=N`,
 /// `sim://?robot=N`).
 pub fn implied_robot_id(url: &str) -> Option<i32> {

@@ -36,6 +36,8 @@ enum Command {
     Run(cmd::run::Args),
     /// Run a scenario over many seeds and aggregate the results (eval.json).
     Eval(cmd::eval::Args),
+    /// Run a scenario's simulator for robot processes on a udpm bus (multi-process missions).
+    Sim(cmd::sim::Args),
     /// Run one robot's driver node on a live bus.
     Robot(cmd::robot::Args),
     /// Run the formation node (V/triangle, line, fault handling) on a live bus.
@@ -44,8 +46,6 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Run the planner node (D* Lite path, leader setpoints) on a live bus.
     Planner(cmd::planner::Args),
-    /// Replay a module against a run log, or re-run the mission, and report any difference.
-    Replay(cmd::replay::Args),
     /// Emulate robots' onboard controllers on pseudo-terminals (serial:// without hardware).
     FirmwareEmu(cmd::firmware_emu::Args),
 }
@@ -65,6 +65,7 @@ fn main() -> anyhow::Result<()> {
         Command::Echo(a) => cmd::echo::run(a),
         Command::Pub(a) => cmd::publish::run(a),
         Command::Log(a) => cmd::log::run(a),
+        Command::Sim(a) => cmd::sim::run(a),
         Command::Robot(a) => cmd::robot::run(a),
         Command::Formation(a) => cmd::formation::run(a),
         Command::Run(a) => cmd::run::run(a),
@@ -72,6 +73,5 @@ fn main() -> anyhow::Result<()> {
         Command::Plan(a) => cmd::plan::run(a),
         Command::Planner(a) => cmd::planner::run(a),
         Command::FirmwareEmu(a) => cmd::firmware_emu::run(a),
-        Command::Replay(a) => cmd::replay::run(a),
     }
 }

@@ -19,19 +19,32 @@ pub struct Args {
     #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
     pub lcm_url: String,
     /// Formation configuration (TOML); defaults apply when omitted.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "scenario")]
     pub config: Option<PathBuf>,
+    /// Configure the formation from this mission scenario's [formation] table (team = every
+    /// robot unless listed), as `shoal run` does.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub duration_s: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg = match &args.config {
-        Some(p) => {
+    let cfg = match (&args.config, &args.scenario) {
+        (Some(p), _) => {
             FormationConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?
         }
-        None => FormationConfig::default(),
+        (None, Some(p)) => {
+            let s = crate::mission::scenario::Scenario::from_file(p)?;
+            crate::mission::setup::formation_config(&s).with_context(|| {
+                format!(
+                    "{}: no [formation] table (a single robot follows the planner)",
+                    p.display()
+                )
+            })?
+        }
+        (None, None) => FormationConfig::default(),
     };
     let deadline = match args.duration_s {
         Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),

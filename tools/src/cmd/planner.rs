@@ -19,16 +19,32 @@ pub struct Args {
     #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
     pub lcm_url: String,
     /// Planner configuration (TOML, see docs/planner.md).
+    #[arg(
+        long,
+        required_unless_present = "scenario",
+        conflicts_with = "scenario"
+    )]
+    pub config: Option<PathBuf>,
+    /// Configure the planner (map, inflation, speeds, first leader) from this mission
+    /// scenario, as `shoal run` does.
     #[arg(long)]
-    pub config: PathBuf,
+    pub scenario: Option<PathBuf>,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub duration_s: Option<f64>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let cfg = PlannerConfig::from_file(&args.config)
-        .with_context(|| format!("loading {}", args.config.display()))?;
+    let cfg = match (&args.config, &args.scenario) {
+        (Some(p), _) => {
+            PlannerConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?
+        }
+        (None, Some(p)) => {
+            let s = crate::mission::scenario::Scenario::from_file(p)?;
+            crate::mission::setup::planner_config(&s)
+        }
+        (None, None) => anyhow::bail!("give --config or --scenario"),
+    };
     let deadline = match args.duration_s {
         Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
         Some(_) => anyhow::bail!("--duration-s must be a non-negative number"),

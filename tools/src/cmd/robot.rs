@@ -30,8 +30,8 @@ pub struct Args {
     /// Robot id: channels are SHOAL_*_<ID>.
     #[arg(long)]
     pub id: i32,
-    /// Backend URL: sim://?robot=N[&advance=self], serial:///dev/ttyUSB0?baud=115200,
-    /// replay://FILE.lcmlog?robot=N.
+    /// Backend URL: sim://?robot=N[&advance=self], sim://link?robot=N (a robot of `shoal sim`,
+    /// needs --clock bus), serial:///dev/ttyUSB0?baud=115200, replay://FILE.lcmlog?robot=N.
     #[arg(long)]
     pub backend: String,
     /// LCM URL of the bus.
@@ -43,9 +43,14 @@ pub struct Args {
     /// Loop rate with --clock wall, Hz (the controller runs at 50 Hz within it).
     #[arg(long, default_value_t = 100.0)]
     pub step_hz: f64,
-    /// Failsafe timeout: thrusters to zero without a fresh setpoint for this long, ms.
-    #[arg(long, default_value_t = 300)]
-    pub setpoint_timeout_ms: i64,
+    /// Failsafe timeout: thrusters to zero without a fresh setpoint for this long, ms
+    /// (default 300, or the scenario's).
+    #[arg(long)]
+    pub setpoint_timeout_ms: Option<i64>,
+    /// Configure the driver (gains, mass, timeouts) from this mission scenario, as `shoal run`
+    /// does for robot --id.
+    #[arg(long)]
+    pub scenario: Option<std::path::PathBuf>,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub duration_s: Option<f64>,
@@ -65,14 +70,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.step_hz.is_finite() && args.step_hz > 0.0 && args.step_hz <= 10_000.0,
         "--step-hz must be in (0, 10000]"
     );
-    let mut config = DriverConfig::new(args.id);
-    config.setpoint_timeout_us = args.setpoint_timeout_ms.saturating_mul(1000);
-    let opened = backend::open_with_origin(&args.backend)?;
-    let backend = opened.backend;
-    let driver = RobotDriver::new(backend, config).context("configuring the robot driver")?;
+    anyhow::ensure!(
+        args.clock == ClockArg::Bus || !backend::is_sim_link(&args.backend),
+        "--backend {}: a sim link runs on the simulator's time: use --clock bus",
+        args.backend
+    );
+    let mut config = match &args.scenario {
+        Some(path) => {
+            let s = crate::mission::scenario::Scenario::from_file(path)?;
+            anyhow::ensure!(
+                s.robots.iter().any(|r| r.id == args.id),
+                "{}: no robot with id {}",
+                path.display(),
+                args.id
+            );
+            crate::mission::setup::driver_config(&s, args.id)
+        }
+        None => DriverConfig::new(args.id),
+    };
+    if let Some(ms) = args.setpoint_timeout_ms {
+        config.setpoint_timeout_us = ms.saturating_mul(1000);
+    } else if args.scenario.is_none() {
+        config.setpoint_timeout_us = 300_000;
+    }
     let lcm = Arc::new(
         Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
     );
+    let opened = backend::open_on_bus(&args.backend, &lcm)?;
+    let backend = opened.backend;
+    let driver = RobotDriver::new(backend, config).context("configuring the robot driver")?;
     let deadline = match args.duration_s {
         Some(s) if s.is_finite() && s >= 0.0 => Some(Instant::now() + Duration::from_secs_f64(s)),
         Some(_) => anyhow::bail!("--duration-s must be a non-negative number"),

@@ -1,0 +1,444 @@
+//! `shoal sim SCENARIO.toml`: the mission's simulator as its own process, shared by robot
+//! processes (`shoal robot --backend sim://link?robot=N --clock bus`) on a udpm bus.
+//!
+//! The world is built exactly as `shoal run` builds it (`mission::setup`). Per step, paced at
+//! `--speed` x real time (`sim_backend::Pacer`, the only wall-clock use besides the start-up
+//! wait and the summary's timing):
+//! 1. the actuator commands received since the last step are applied (`LinkHost`), and a
+//!    robot whose commands stopped has its thrust zeroed;
+//! 2. the world steps;
+//! 3. each robot's new sensor data (`SHOAL_SIM_IMU_<id>`, `SHOAL_SIM_OBSTACLE_<id>`), then
+//!    `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate) and `SHOAL_GOAL`
+//!    (from `goal.at_s`, then at 1 Hz) are published, in the runner's order;
+//! 4. everything heard on the bus goes to the mission recorder (and with `--out` to
+//!    `run.lcmlog`), stamped with the sim time of the last `SHOAL_CLOCK` heard before it.
+//!
+//! Before the first step it publishes `SHOAL_CLOCK` at t = 0 (every 100 ms) until every
+//! robot's link has sent a command, so robots started in any order all see the whole run.
+//! It ends when the mission is complete plus `run.end_after_goal_s`, at `run.duration_s`, or
+//! on Ctrl-C, and then writes `summary.json` (+ plot) with the mission recorder.
+//!
+//! `--analyze LOG` instead analyses a log recorded on the bus by anyone (lcm-logger) the same
+//! way, sim time again from its `SHOAL_CLOCK`s.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, ensure, Context};
+use bus::eventlog::{LogReader, LogWriter};
+use bus::{Lcm, LcmUrl, Subscription};
+use clap::Args as ClapArgs;
+use lcm_types::shoal::{Goal, SimClock};
+use lcm_types::Message;
+use sim_backend::link_host::{LinkHost, COMMAND_REGEX};
+use sim_backend::{messages, World};
+
+use crate::mission::analysis::Recorder;
+use crate::mission::runner::{check_lcm_url, write_json};
+use crate::mission::scenario::Scenario;
+use crate::mission::setup;
+use crate::mission::summary::{Summary, Timing};
+
+#[derive(Debug, ClapArgs)]
+pub struct Args {
+    /// Scenario file (see docs/mission.md).
+    pub scenario: PathBuf,
+    /// The bus: udpm://ADDR:PORT?ttl=0 only.
+    #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
+    pub lcm_url: String,
+    /// Seed (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Sim time per wall time (1 = real time).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Write run.lcmlog (everything heard on the bus), summary.json and the plot here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Skip plot.svg / plot.png.
+    #[arg(long)]
+    pub no_plot: bool,
+    /// Wall seconds to wait for every robot's link before giving up.
+    #[arg(long, default_value_t = 60.0)]
+    pub wait_s: f64,
+    /// A robot whose commands stop for this long (sim time) gets zero thrust, ms.
+    #[arg(long, default_value_t = 500)]
+    pub command_timeout_ms: i64,
+    /// Do not run: analyse LOG (e.g. lcm-logger's recording of a run) and write
+    /// summary.json into --out.
+    #[arg(long, value_name = "LOG", requires = "out")]
+    pub analyze: Option<PathBuf>,
+}
+
+/// Sim time of a bus stream: the `utime` of the last `SHOAL_CLOCK` before each message.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SimTime {
+    last_clock_utime: i64,
+}
+
+impl SimTime {
+    /// The sim time to record `channel`'s message at.
+    pub fn stamp(&mut self, channel: &str, data: &[u8]) -> i64 {
+        if channel == messages::CLOCK_CHANNEL {
+            if let Ok(c) = SimClock::decode(data) {
+                self.last_clock_utime = self.last_clock_utime.max(c.utime);
+            }
+        }
+        self.last_clock_utime
+    }
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let scenario = Scenario::from_file(&args.scenario)?;
+    setup::check(&scenario)?;
+    let seed = args.seed.unwrap_or(scenario.seed);
+    if let Some(log) = &args.analyze {
+        let out = args.out.as_deref().context("--analyze needs --out")?;
+        let summary = analyze(&scenario, seed, log, out, !args.no_plot)?;
+        println!("{}", summary.table());
+        return Ok(());
+    }
+    ensure!(
+        matches!(args.lcm_url.parse::<LcmUrl>(), Ok(LcmUrl::Udpm { .. })),
+        "--lcm-url {}: shoal sim needs udpm://ADDR:PORT?ttl=0 (robots run in other processes)",
+        args.lcm_url
+    );
+    check_lcm_url(&args.lcm_url)?;
+    ensure!(
+        args.wait_s.is_finite() && args.wait_s > 0.0,
+        "--wait-s must be positive"
+    );
+    for r in &scenario.robots {
+        ensure!(
+            r.backend.starts_with("sim:"),
+            "robot {} has backend {}: in a multi-process run the sim simulates every robot",
+            r.id,
+            r.backend
+        );
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let mut sim = LiveSim::new(&scenario, seed, &args)?;
+    let started = Instant::now();
+    if !sim.wait_for_robots(Duration::from_secs_f64(args.wait_s), &stop)? {
+        bail!(
+            "robots {:?} did not link within {} s (linked: {:?}); start `shoal robot --backend sim://link?robot=N --clock bus` for each",
+            sim.ids,
+            args.wait_s,
+            sim.host.linked_ids()
+        );
+    }
+    tracing::info!(speed = args.speed, "every robot linked: running");
+    let end_reason = sim.run(args.speed, &stop)?;
+    sim.grace(Duration::from_millis(200));
+    let wall_s = started.elapsed().as_secs_f64();
+    let sim_s = sim.world.utime() as f64 * 1e-6;
+    let host = sim.host.stats();
+    tracing::info!(
+        ?host,
+        recorder_drops = sim.all.stats().dropped,
+        "sim stopped"
+    );
+    let mut summary = sim.recorder.summary(seed, end_reason);
+    summary.timing = Some(Timing {
+        wall_s,
+        sim_over_wall: if wall_s > 0.0 {
+            sim_s / wall_s
+        } else {
+            f64::INFINITY
+        },
+    });
+    if let Some(dir) = &args.out {
+        if let Some(mut log) = sim.log.take() {
+            log.flush()?;
+        }
+        write_outputs(&scenario, &sim.recorder, &summary, dir, !args.no_plot)?;
+    }
+    println!("{}", summary.table());
+    if let Some(dir) = &args.out {
+        println!("run:     {}", dir.display());
+    }
+    Ok(())
+}
+
+/// The simulator process's state.
+struct LiveSim {
+    lcm: Arc<Lcm>,
+    world: World,
+    ids: Vec<i32>,
+    host: LinkHost,
+    cmds: Subscription<Vec<u8>>,
+    all: Subscription<Vec<u8>>,
+    time: SimTime,
+    recorder: Recorder,
+    log: Option<LogWriter>,
+    goal: Goal,
+    goal_first_us: i64,
+    next_goal_us: i64,
+    truth_every: u64,
+    duration_us: i64,
+    linger_us: i64,
+    publish_errors: u64,
+}
+
+impl LiveSim {
+    fn new(s: &Scenario, seed: u64, args: &Args) -> anyhow::Result<Self> {
+        let world = World::new(setup::sim_config(s, seed)).context("building the world")?;
+        let ids: Vec<i32> = s.robots_by_id().iter().map(|r| r.id).collect();
+        let host = LinkHost::new(ids.clone(), args.command_timeout_ms.saturating_mul(1000))?;
+        let lcm = Arc::new(
+            Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
+        );
+        let cmds = lcm.subscribe_raw(COMMAND_REGEX, 1 << 16)?;
+        let all = lcm.subscribe_raw(".*", 1 << 20)?;
+        let log = match &args.out {
+            Some(dir) => {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("creating run directory {}", dir.display()))?;
+                Some(LogWriter::create(dir.join("run.lcmlog"))?)
+            }
+            None => None,
+        };
+        let dt_us = setup::dt_us(s);
+        let goal_first_us = (s.goal.at_s * 1e6).round() as i64;
+        Ok(Self {
+            lcm,
+            world,
+            ids,
+            host,
+            cmds,
+            all,
+            time: SimTime::default(),
+            recorder: Recorder::new(s),
+            log,
+            goal: Goal {
+                utime: 0,
+                position_in_world_m: [
+                    s.goal.position_m[0],
+                    s.goal.position_m[1],
+                    setup::mission_z_m(s),
+                ],
+                tolerance_m: s.goal.tolerance_m,
+            },
+            goal_first_us,
+            next_goal_us: goal_first_us,
+            truth_every: ((1e6 / s.run.truth_rate_hz / dt_us as f64).round() as u64).max(1),
+            duration_us: (s.run.duration_s * 1e6).round() as i64,
+            linger_us: (s.run.end_after_goal_s * 1e6).round() as i64,
+            publish_errors: 0,
+        })
+    }
+
+    fn publish_raw(&mut self, channel: &str, data: &[u8]) {
+        if let Err(e) = self.lcm.publish_raw(channel, data) {
+            self.publish_errors += 1;
+            tracing::warn!(channel, error = %e, "publish failed");
+        }
+    }
+
+    fn publish<T: Message>(&mut self, channel: &str, msg: &T) -> anyhow::Result<()> {
+        let bytes = msg
+            .encode()
+            .with_context(|| format!("encoding {channel}"))?;
+        self.publish_raw(channel, &bytes);
+        Ok(())
+    }
+
+    /// Sensor data, clock, collisions, truth and goal for the world's current step.
+    fn publish_step(&mut self) -> anyhow::Result<()> {
+        let utime = self.world.utime();
+        for (c, d) in self.host.sensor_messages(&mut self.world) {
+            self.publish_raw(&c, &d);
+        }
+        let clock = messages::clock_msg(&self.world);
+        self.publish(messages::CLOCK_CHANNEL, &clock)?;
+        for e in self.world.drain_collisions() {
+            self.publish(messages::COLLISION_CHANNEL, &messages::collision_msg(&e)?)?;
+        }
+        if self.world.step_count() % self.truth_every == 0 {
+            let truth = messages::truth_msg(&self.world.truth())?;
+            self.publish(messages::TRUTH_CHANNEL, &truth)?;
+        }
+        if utime >= self.goal_first_us && utime >= self.next_goal_us {
+            let mut g = self.goal.clone();
+            g.utime = utime;
+            self.publish("SHOAL_GOAL", &g)?;
+            self.next_goal_us = utime + 1_000_000;
+        }
+        Ok(())
+    }
+
+    /// Everything heard since the last call: commands to the world, all to the recorder/log.
+    fn receive(&mut self) -> anyhow::Result<()> {
+        for m in self.cmds.try_iter() {
+            self.host.on_command(&mut self.world, &m.channel, &m.msg);
+        }
+        for m in self.all.try_iter() {
+            let t = self.time.stamp(&m.channel, &m.msg);
+            if let Some(log) = &mut self.log {
+                log.write_event(t, &m.channel, &m.msg)?;
+            }
+            self.recorder.observe(t, &m.channel, &m.msg);
+        }
+        Ok(())
+    }
+
+    /// Publishes step 0, then its clock every 100 ms until every robot has linked.
+    fn wait_for_robots(&mut self, limit: Duration, stop: &AtomicBool) -> anyhow::Result<bool> {
+        let start = Instant::now();
+        self.publish_step()?;
+        let clock = messages::clock_msg(&self.world);
+        while start.elapsed() < limit && !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_millis(100));
+            self.receive()?;
+            if self.host.all_linked() {
+                return Ok(true);
+            }
+            self.publish(messages::CLOCK_CHANNEL, &clock)?;
+        }
+        Ok(false)
+    }
+
+    fn run(&mut self, speed: f64, stop: &AtomicBool) -> anyhow::Result<&'static str> {
+        let mut pacer = sim_backend::Pacer::new(speed).context("--speed")?;
+        pacer.pace(self.world.utime());
+        loop {
+            self.receive()?;
+            let utime = self.world.utime();
+            if stop.load(Ordering::Relaxed) {
+                return Ok("interrupted");
+            }
+            if self
+                .recorder
+                .complete_utime()
+                .is_some_and(|c| utime >= c + self.linger_us)
+            {
+                return Ok("mission complete");
+            }
+            if utime >= self.duration_us {
+                return Ok("duration reached");
+            }
+            self.host.enforce_timeouts(&mut self.world);
+            self.world.step();
+            self.publish_step()?;
+            pacer.pace(self.world.utime());
+        }
+    }
+
+    /// Keeps recording for `d` so the answers to the last step are in the log.
+    fn grace(&mut self, d: Duration) {
+        let until = Instant::now() + d;
+        while Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
+            if let Err(e) = self.receive() {
+                tracing::warn!(error = %e, "recording after the run");
+                return;
+            }
+        }
+    }
+}
+
+/// Analyses a bus recording of a run (see the module docs).
+fn analyze(s: &Scenario, seed: u64, log: &Path, out: &Path, plot: bool) -> anyhow::Result<Summary> {
+    let mut rec = Recorder::new(s);
+    let mut time = SimTime::default();
+    let reader = LogReader::open(log).with_context(|| format!("opening {}", log.display()))?;
+    let mut read_error = None;
+    for ev in reader {
+        match ev {
+            Ok(e) => {
+                let t = time.stamp(&e.channel, &e.data);
+                rec.observe(t, &e.channel, &e.data);
+            }
+            Err(e) => {
+                read_error = Some(e);
+                break;
+            }
+        }
+    }
+    if let Some(e) = read_error {
+        tracing::warn!(error = %e, "log ends in a damaged record: analysed up to it");
+    }
+    let end = if rec.complete_utime().is_some() {
+        "mission complete"
+    } else {
+        "end of log"
+    };
+    let summary = rec.summary(seed, end);
+    write_outputs(s, &rec, &summary, out, plot)?;
+    Ok(summary)
+}
+
+fn write_outputs(
+    s: &Scenario,
+    rec: &Recorder,
+    summary: &Summary,
+    dir: &Path,
+    plot: bool,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    write_json(&dir.join("summary.json"), summary)?;
+    if plot {
+        let svg = crate::mission::plot::render_svg(s, &rec.plot_data(), summary);
+        let svg_path = dir.join("plot.svg");
+        std::fs::write(&svg_path, &svg)
+            .with_context(|| format!("writing {}", svg_path.display()))?;
+        if let Err(e) = crate::mission::plot::rasterize(&svg, &dir.join("plot.png")) {
+            tracing::warn!(error = %e, "plot.png not written");
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn clock(utime: i64) -> Vec<u8> {
+        SimClock {
+            utime,
+            step: 0,
+            dt_us: 10_000,
+            seed: 1,
+        }
+        .encode()
+        .unwrap()
+    }
+
+    #[test]
+    fn sim_time_is_the_last_clock_before_a_message() {
+        let mut t = SimTime::default();
+        assert_eq!(t.stamp("SHOAL_POSE_0", b"x"), 0);
+        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(20_000)), 20_000);
+        assert_eq!(t.stamp("SHOAL_POSE_0", b"x"), 20_000);
+        // Garbage and a clock going backwards leave the time alone.
+        assert_eq!(t.stamp("SHOAL_CLOCK", b"bad"), 20_000);
+        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(10_000)), 20_000);
+        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(30_000)), 30_000);
+    }
+
+    #[test]
+    fn only_udpm_with_ttl_zero() {
+        for bad in ["memq://", "udpm://239.255.76.67:7667?ttl=1"] {
+            let args = Args {
+                scenario: PathBuf::from(concat!(
+                    env!("CARGO_MANIFEST_DIR"),
+                    "/../scenarios/three-robots.toml"
+                )),
+                lcm_url: bad.into(),
+                seed: None,
+                speed: 1.0,
+                out: None,
+                no_plot: true,
+                wait_s: 1.0,
+                command_timeout_ms: 500,
+                analyze: None,
+            };
+            assert!(run(args).is_err(), "{bad}");
+        }
+    }
+}
