@@ -46,6 +46,8 @@ enum Command {
     Plan(cmd::plan::Args),
     /// Run the planner node (D* Lite path, leader setpoints) on a live bus.
     Planner(cmd::planner::Args),
+    /// Replay a module against a run log, or re-run the mission, and report any difference.
+    Replay(cmd::replay::Args),
     /// Emulate robots' onboard controllers on pseudo-terminals (serial:// without hardware).
     FirmwareEmu(cmd::firmware_emu::Args),
 }
@@ -73,5 +75,6 @@ fn main() -> anyhow::Result<()> {
         Command::Plan(a) => cmd::plan::run(a),
         Command::Planner(a) => cmd::planner::run(a),
         Command::FirmwareEmu(a) => cmd::firmware_emu::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
     }
 }

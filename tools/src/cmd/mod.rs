@@ -7,6 +7,7 @@ pub mod log;
 pub mod plan;
 pub mod planner;
 pub mod publish;
+pub mod replay;
 pub mod robot;
 pub mod run;
 pub mod sim;
