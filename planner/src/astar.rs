@@ -2,11 +2,10 @@
 //!
 //! Forward search from start to goal with a binary heap and lazy deletion; ties on `f`
 //! go to the larger `g` (the vertex nearer the goal; [`TieBreak::LargerG`], the default),
-//! or to the smaller `g` ([`TieBreak::SmallerG`], the convention of D* Lite's keys, which
-//! expands every cell of an open region that lies on some optimal path), then to the
-//! smaller id. Buffers are
-//! kept between searches and reset lazily with a generation stamp, so a search costs time
-//! proportional to what it touches, not to the grid size.
+//! or to the smaller `g` ([`TieBreak::SmallerG`], the convention of the paper's D* Lite
+//! keys, which expands every cell of an open region that lies on some optimal path), then
+//! to the smaller id. Buffers are kept between searches and reset lazily with a generation
+//! stamp, so a search costs time proportional to what it touches, not to the grid size.
 //!
 //! ```
 //! use planner::astar::AStar;
@@ -32,7 +31,7 @@ pub enum TieBreak {
     /// Larger `g` first (deepest first): few expansions on open grids.
     #[default]
     LargerG,
-    /// Smaller `g` first, as D* Lite's second key component.
+    /// Smaller `g` first, as the second key component of the paper's D* Lite.
     SmallerG,
 }
 
