@@ -12,7 +12,9 @@
 //! | `obstacle_feed_silent` | nothing to detect (a silent feed looks like open water): success alone | same |
 //!
 //! The leader at injection is the first leader, or the last robot a leader change made leader
-//! at or before the injection time.
+//! at or before the injection time; while the formation is in V (or forming) no robot leads —
+//! the virtual leader does — so a fault then is a follower fault (the robot leaves its slot
+//! and the ranks behind it shift up).
 
 use serde::{Deserialize, Serialize};
 
@@ -41,17 +43,32 @@ pub struct FaultOutcome {
     pub handled: bool,
 }
 
-/// The leader at sim time `t_s`.
-fn leader_at(s: &Summary, first_leader: i32, t_s: f64) -> i32 {
-    s.formation
-        .as_ref()
-        .and_then(|f| f.leader_changes.iter().rev().find(|c| c.t_s <= t_s))
-        .map_or(first_leader, |c| c.to)
+/// The robot leading at sim time `t_s`, if one does (none in V mode or while forming).
+fn leader_at(s: &Summary, first_leader: i32, t_s: f64) -> Option<i32> {
+    let Some(f) = s.formation.as_ref() else {
+        return Some(first_leader);
+    };
+    let mode = f
+        .mode_switches
+        .iter()
+        .rev()
+        .find(|m| m.t_s <= t_s)
+        .map_or("FORMING", |m| m.to.as_str());
+    if matches!(mode, "V" | "FORMING") {
+        return None;
+    }
+    Some(
+        f.leader_changes
+            .iter()
+            .rev()
+            .find(|c| c.t_s <= t_s)
+            .map_or(first_leader, |c| c.to),
+    )
 }
 
 /// How fault `f` of run `s` was handled.
 pub fn outcome(s: &Summary, first_leader: i32, f: &FaultSummary) -> FaultOutcome {
-    let role = if leader_at(s, first_leader, f.injected_s) == f.robot {
+    let role = if leader_at(s, first_leader, f.injected_s) == Some(f.robot) {
         Role::Leader
     } else {
         Role::Follower
@@ -148,8 +165,15 @@ mod tests {
         role(&mut s, 1, "faulty");
         assert_eq!(recovered(&s, 0), Some(true));
         // Once robot 1 leads (an earlier change), the same fault is a leader fault.
-        let s = run("propulsion_stop", 1, true, &[(30.0, 0, 1)]);
+        let s = run("propulsion_stop", 1, true, &[(40.0, 0, 1)]);
         assert_eq!(outcome(&s, 0, &s.faults[0]).role, Role::Leader);
+        // In V mode (before the switch to line at 36.2 s) the virtual leader leads: robot 0
+        // is a follower there.
+        let mut s = run("propulsion_stop", 0, true, &[]);
+        s.faults[0].injected_s = 20.0;
+        let o = outcome(&s, 0, &s.faults[0]);
+        assert_eq!((o.role, o.taken_out), (Role::Follower, true));
+        assert_eq!(recovered(&s, 0), Some(true));
     }
 
     #[test]

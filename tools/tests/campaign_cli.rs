@@ -1,0 +1,121 @@
+//! The fault-injection campaign machinery end to end, cheaply: `shoal eval` on a shortened
+//! copy of `scenarios/campaign/leader-fault.toml` (50 s of sim, the leader's propulsion
+//! stopping at a time drawn in 8..15 s, in V mode, where the virtual leader leads and robot 0
+//! holds the first slot) for two seeds. Checks that the drawn fault times are in range and
+//! differ per seed, that the fault is detected and the robot taken out of the ranks (a
+//! follower fault in V), and that the aggregate fields in `eval.json` and `eval.md` agree with
+//! the per-seed summaries.
+
+use std::path::Path;
+use std::process::Command;
+
+use serde_json::Value;
+
+fn read_json(p: &Path) -> Value {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn eval_of_a_campaign_scenario_detects_the_drawn_faults_and_aggregates_them() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/campaign/leader-fault.toml");
+    let text = std::fs::read_to_string(&src).unwrap();
+    let short = text
+        .replacen("duration_s = 300.0", "duration_s = 50.0", 1)
+        .replacen(
+            "at_s = { min = 40.0, max = 120.0 }",
+            "at_s = { min = 8.0, max = 15.0 }",
+            1,
+        );
+    assert_ne!(short, text);
+    assert!(short.contains("min = 8.0") && short.contains("duration_s = 50.0"));
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("leader-fault-short.toml");
+    std::fs::write(&scenario, short).unwrap();
+    let out = dir.path().join("eval");
+    let o = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("eval")
+        .arg(&scenario)
+        .args(["--seeds", "2", "--first-seed", "3", "--jobs", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "shoal eval failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+
+    let e = read_json(&out.join("eval.json"));
+    assert_eq!(e["runs"], 2);
+    let mut injected = Vec::new();
+    let (mut detected, mut taken_out, mut latencies) = (0, 0, Vec::new());
+    for seed in [3, 4] {
+        let s = read_json(&out.join(format!("summaries/seed-{seed}.json")));
+        assert_eq!(s["seed"], seed);
+        let faults = s["faults"].as_array().unwrap();
+        assert_eq!(faults.len(), 1);
+        let f = &faults[0];
+        assert_eq!(f["robot"], 0);
+        let t = f["injected_s"].as_f64().unwrap();
+        assert!(
+            (8.0..=15.0).contains(&t),
+            "seed {seed}: fault drawn at {t} s"
+        );
+        injected.push(t);
+        if let Some(l) = f["latency_s"].as_f64() {
+            detected += 1;
+            latencies.push(l);
+            assert!(l > 0.0 && l < 35.0, "seed {seed}: latency {l}");
+        }
+        assert_eq!(s["formation"]["final_mode"], "V");
+        if s["robots"][0]["final_role"] == "faulty" {
+            taken_out += 1;
+        }
+    }
+    assert_ne!(injected[0], injected[1], "each seed draws its own time");
+    assert_eq!(
+        detected, 2,
+        "the leader fault is detected for both seeds: {e:#}"
+    );
+    assert_eq!(
+        taken_out, 2,
+        "robot 0 leaves the ranks for both seeds: {e:#}"
+    );
+
+    // The aggregate agrees with the summaries.
+    assert_eq!(e["faults_injected"], 2);
+    assert_eq!(e["faults_detected"], detected);
+    assert_eq!(e["fault_detection_rate"], 1.0);
+    assert_eq!(e["leader_faults"], 0);
+    assert_eq!(e["follower_faults"], 2);
+    assert_eq!(e["followers_taken_out"], taken_out);
+    assert_eq!(e["fault_runs"], 2);
+    let l = &e["detection_latency_s"];
+    assert_eq!(l["n"], 2);
+    let (lo, hi) = (
+        latencies.iter().copied().fold(f64::INFINITY, f64::min),
+        latencies.iter().copied().fold(0.0, f64::max),
+    );
+    assert_eq!(l["min"].as_f64().unwrap(), lo);
+    assert_eq!(l["max"].as_f64().unwrap(), hi);
+    for k in ["median", "p90"] {
+        let v = l[k].as_f64().unwrap();
+        assert!((lo..=hi).contains(&v), "{k} = {v}");
+    }
+    // 50 s is too short to reach the goal: nothing succeeds, so nothing recovers.
+    assert_eq!(e["successes"], 0);
+    assert_eq!(e["recovered_runs"], 0);
+    assert_eq!(e["failures"].as_array().unwrap().len(), 2);
+
+    // eval.md: the campaign table's header and this row.
+    let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
+    let lines: Vec<&str> = md.lines().collect();
+    assert_eq!(lines.len(), 3, "{md}");
+    assert!(
+        lines[2].starts_with("| leader-fault | 2 | 0/2 (0%) |"),
+        "{md}"
+    );
+    assert!(lines[2].contains("| 2/2 (100%) |"), "{md}");
+    assert_eq!(lines[0].matches('|').count(), lines[2].matches('|').count());
+}
