@@ -282,3 +282,55 @@ fn a_log_without_run_info_needs_the_scenario() {
     );
     assert_eq!(n, evs.len() - 1);
 }
+
+#[test]
+fn a_run_with_injected_traffic_resims_with_the_same_injection() {
+    let dir = tempfile::tempdir().unwrap();
+    let inject = dir.path().join("inject.lcmlog");
+    let mut w = LogWriter::create(&inject).unwrap();
+    w.write_event(2_000_000, "SHOAL_POSE_0", b"not a pose")
+        .unwrap();
+    w.write_event(3_000_000, "SHOAL_GOAL", b"nor a goal")
+        .unwrap();
+    w.finish().unwrap();
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/replay/tank-short.toml");
+    let run_dir = dir.path().join("run");
+    let run = Command::new(shoal_bin())
+        .arg("run")
+        .arg(&scenario)
+        .arg("--inject")
+        .arg(&inject)
+        .arg("--out")
+        .arg(&run_dir)
+        .arg("--no-plot")
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let log = run_dir.join("run.lcmlog");
+    let evs = events(&log);
+    let injected = find(&evs, 0, "SHOAL_POSE_0", |e| e.data == b"not a pose");
+    // The planner reads the garbage, counts it and publishes the same as without it.
+    identical(
+        &replay(&log, &["--module", "planner"]),
+        "injected run, planner",
+    );
+    let o = replay(&log, &["--resim"]);
+    assert_eq!(o.code, Some(1), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stdout
+            .starts_with(&format!("different: event {injected} ")),
+        "{}",
+        o.stdout
+    );
+    let inject = inject.to_str().unwrap();
+    let (n, _) = identical(
+        &replay(&log, &["--resim", "--inject", inject]),
+        "injected run, resim",
+    );
+    assert_eq!(n, evs.len());
+}

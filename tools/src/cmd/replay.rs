@@ -6,6 +6,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::Args as ClapArgs;
 use lcm_types::dynamic::TypeRegistry;
 
@@ -35,6 +36,10 @@ pub struct Args {
     /// Seed (default: the log's).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// With --resim: the `--inject` log the recorded run was made with (not recorded in
+    /// SHOAL_RUN).
+    #[arg(long, value_name = "FILE.lcmlog", requires = "resim")]
+    pub inject: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -55,7 +60,11 @@ fn check(args: &Args) -> anyhow::Result<bool> {
     let what = replay::describe(&args.log, &source);
     let reg = TypeRegistry::shoal();
     if args.resim {
-        let v = resim::resim(&source, &events)?;
+        let inject = match &args.inject {
+            Some(p) => replay::read_log(p).with_context(|| format!("--inject {}", p.display()))?,
+            None => Vec::new(),
+        };
+        let v = resim::resim(&source, &events, inject)?;
         return Ok(match v {
             resim::ResimVerdict::Identical { events, channels } => {
                 println!("identical: {events} events on {channels} channels (re-run of {what})");

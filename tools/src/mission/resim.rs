@@ -4,6 +4,9 @@
 //!
 //! A log without `SHOAL_RUN` (given `--scenario`) is compared with the re-run's events other
 //! than `SHOAL_RUN`.
+//!
+//! `SHOAL_RUN` does not record traffic injected with `shoal run --inject FILE`: a re-run of
+//! such a run needs the same file again (`shoal replay --resim --inject FILE`).
 
 use std::collections::BTreeSet;
 
@@ -56,8 +59,13 @@ pub fn compare_events(recorded: &[LogEvent], rerun: &[LogEvent]) -> ResimVerdict
     }
 }
 
-/// Runs `source` again and compares its log with `recorded`.
-pub fn resim(source: &RunSource, recorded: &[LogEvent]) -> anyhow::Result<ResimVerdict> {
+/// Runs `source` again (with `inject` published into it, as `shoal run --inject` did) and
+/// compares its log with `recorded`.
+pub fn resim(
+    source: &RunSource,
+    recorded: &[LogEvent],
+    inject: Vec<LogEvent>,
+) -> anyhow::Result<ResimVerdict> {
     let tmp = tempfile::Builder::new()
         .prefix("shoal-resim-")
         .tempdir()
@@ -65,6 +73,7 @@ pub fn resim(source: &RunSource, recorded: &[LogEvent]) -> anyhow::Result<ResimV
     let mut opts = RunOptions::new(tmp.path().join("run"));
     opts.seed = Some(source.seed);
     opts.plot = false;
+    opts.inject = inject;
     let out = runner::run(&source.scenario, &opts).context("re-running the mission")?;
     let mut rerun = read_log(&out.log_path).context("reading the re-run's log")?;
     if !source.has_run_info {
