@@ -9,6 +9,7 @@
 #
 #   bash scripts/campaign-serial.sh                 # seeds 1..3 -> runs/campaign-serial/
 #   SEEDS=5 LINK_FAULTS="--drop-rate 0.001" bash scripts/campaign-serial.sh
+#   REPORT_ONLY=1 bash scripts/campaign-serial.sh   # the table again from OUT's runs
 #
 # A run passes when the formation completes (DONE), the leader fault is detected, a new
 # leader takes over, and every robot without a fault ends (emulator truth) within
@@ -25,12 +26,13 @@ scenario="${SCENARIO:-scenarios/campaign/leader-fault.toml}"
 # failsafe, reconnect) and one 0.3 s stall of the robots' output at 90 s.
 faults="${LINK_FAULTS:---drop-rate 0.0005 --bit-flip-rate 0.0005 --dup-rate 0.0002 --unplug 45:2 --stall 90:0.3}"
 shoal="${SHOAL:-${CARGO_TARGET_DIR:-target}/release/shoal}"
-if [ -z "${SHOAL:-}" ]; then
+if [ -z "${SHOAL:-}" ] && [ -z "${REPORT_ONLY:-}" ]; then
     cargo build --release -p tools --bin shoal
 fi
 mkdir -p "$out"
 
 for ((seed = first; seed < first + seeds; seed++)); do
+    [ -n "${REPORT_ONLY:-}" ] && break
     dir="$out/seed-$seed"
     rm -rf "$dir"
     mkdir -p "$dir"
@@ -66,7 +68,7 @@ done
 python3 - "$out" "$first" "$seeds" "$faults" <<'PY' | tee "$out/campaign-serial.md"
 import json, math, os, re, sys
 out, first, n, faults = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-print("| seed | complete | fault injected s | detected s | new leader | robots at their place (truth) | emulator: crc errors / bytes dropped / flipped / unplugs | pass |")
+print("| seed | complete | fault injected s | detected s (by) | new leader | robots at their place (truth) | emulator: crc errors / bytes dropped / flipped / unplugs | pass |")
 print("|---|---|---|---|---|---|---|---|")
 passed = 0
 for seed in range(first, first + n):
@@ -95,7 +97,7 @@ for seed in range(first, first + n):
     passed += ok
     dists = ", ".join(f"{x:.2f}" for x in healthy)
     print(f"| {seed} | {s['complete']} | {f.get('injected_s', 0):.1f} | "
-          f"{f['detected_s'] if f.get('detected_s') is not None else '-'} | {new_leader} | "
+          f"{f['detected_s'] if f.get('detected_s') is not None else '-'} ({f.get('detected_by')}) | {new_leader} | "
           f"{'yes' if places else 'no'} ({dists} m) | {crc} / {drop} / {flip} / {unplug} | {'yes' if ok else 'no'} |")
 print(f"\n{passed}/{n} passed; link faults: `{faults}`; baud 921600, realtime.")
 PY

@@ -91,6 +91,7 @@ fn eval_of_a_campaign_scenario_detects_the_drawn_faults_and_aggregates_them() {
     assert_eq!(e["follower_faults"], 2);
     assert_eq!(e["followers_taken_out"], taken_out);
     assert_eq!(e["fault_runs"], 2);
+    assert_eq!(e["healthy_taken_out"], 0);
     let l = &e["detection_latency_s"];
     assert_eq!(l["n"], 2);
     let (lo, hi) = (

@@ -107,6 +107,10 @@ pub struct EvalReport {
     /// Faults on a follower, and how many of those followers the formation took out.
     pub follower_faults: usize,
     pub followers_taken_out: usize,
+    /// Robots without an injected fault that the formation took out (false motion faults),
+    /// summed over runs, and the runs where it happened.
+    pub healthy_taken_out: usize,
+    pub runs_with_healthy_taken_out: usize,
     pub leader_changes: Stats,
     pub mission_time_s: Stats,
     pub wall_s_per_run: Stats,
@@ -216,6 +220,14 @@ pub fn aggregate(
         leaders_replaced: of_role(Role::Leader).filter(|o| o.leader_replaced).count(),
         follower_faults: of_role(Role::Follower).count(),
         followers_taken_out: of_role(Role::Follower).filter(|o| o.taken_out).count(),
+        healthy_taken_out: runs
+            .iter()
+            .map(|(_, s)| recovery::healthy_taken_out(s).len())
+            .sum(),
+        runs_with_healthy_taken_out: runs
+            .iter()
+            .filter(|(_, s)| !recovery::healthy_taken_out(s).is_empty())
+            .count(),
         leader_changes: Stats::of(&form(&|f| Some(f.leader_changes.len() as f64))),
         mission_time_s: Stats::of(&col(&|s| s.mission_time_s)),
         wall_s_per_run: Stats::of(&col(&|s| s.timing.map(|t| t.wall_s))),
@@ -256,8 +268,8 @@ impl EvalReport {
     pub fn markdown_header() -> String {
         "| scenario | N | success | runs with powered collisions (unpowered hits) | faults detected | \
          detection latency s (min / median / p90 / max) | recovery | leaders replaced | \
-         followers taken out | mission time s (median) | wall s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|"
+         followers taken out | healthy robots taken out (runs) | mission time s (median) | wall s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|"
             .into()
     }
 
@@ -278,7 +290,7 @@ impl EvalReport {
             format!("{:.1}", self.mission_time_s.median)
         };
         format!(
-            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {:.0} |",
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} ({}) | {} | {:.0} |",
             self.scenario,
             self.runs,
             pct(self.successes, self.runs),
@@ -289,6 +301,8 @@ impl EvalReport {
             pct(self.recovered_runs, self.fault_runs),
             pct(self.leaders_replaced, self.leader_faults),
             pct(self.followers_taken_out, self.follower_faults),
+            self.healthy_taken_out,
+            self.runs_with_healthy_taken_out,
             mission,
             self.total_wall_s
         )
@@ -347,6 +361,10 @@ impl EvalReport {
             self.leader_faults,
             self.followers_taken_out,
             self.follower_faults
+        );
+        t += &format!(
+            "  {:<30} {} in {} runs\n",
+            "healthy robots taken out", self.healthy_taken_out, self.runs_with_healthy_taken_out
         );
         t += &stats_row("leader changes", &self.leader_changes, "");
         t += &stats_row("mission time", &self.mission_time_s, " s");
@@ -528,7 +546,11 @@ mod tests {
         assert_eq!(r.failures[0].seed, 2);
         let row = r.markdown_row();
         assert!(row.starts_with("| x | 2 | 1/2 (50%) |"), "{row}");
-        assert!(row.contains("| 1/2 (50%) | 1/2 (50%) | - |"), "{row}");
+        assert!(
+            row.contains("| 1/2 (50%) | 1/2 (50%) | - | 0 (0) |"),
+            "{row}"
+        );
+        assert_eq!((r.healthy_taken_out, r.runs_with_healthy_taken_out), (0, 0));
         let cols = |t: &str| t.matches('|').count();
         assert_eq!(
             cols(&row),

@@ -11,6 +11,9 @@
 //! | `imu_dropout` | detected | detected |
 //! | `obstacle_feed_silent` | nothing to detect (a silent feed looks like open water): success alone | same |
 //!
+//! A run where the formation took out a robot that had no injected fault (a false motion
+//! fault: [`healthy_taken_out`]) never recovers, however the mission ended.
+//!
 //! The leader at injection is the first leader, or the last robot a leader change made leader
 //! at or before the injection time; while the formation is in V (or forming) no robot leads —
 //! the virtual leader does — so a fault then is a follower fault (the robot leaves its slot
@@ -100,12 +103,25 @@ pub fn outcome(s: &Summary, first_leader: i32, f: &FaultSummary) -> FaultOutcome
     }
 }
 
+/// Robots the formation took out (final role `faulty`) without an injected fault.
+pub fn healthy_taken_out(s: &Summary) -> Vec<i32> {
+    s.robots
+        .iter()
+        .filter(|r| r.final_role == "faulty" && !s.faults.iter().any(|f| f.robot == r.id))
+        .map(|r| r.id)
+        .collect()
+}
+
 /// `Some(recovered)` for a run with faults, `None` without.
 pub fn recovered(s: &Summary, first_leader: i32) -> Option<bool> {
     if s.faults.is_empty() {
         return None;
     }
-    Some(s.success && s.faults.iter().all(|f| outcome(s, first_leader, f).handled))
+    Some(
+        s.success
+            && healthy_taken_out(s).is_empty()
+            && s.faults.iter().all(|f| outcome(s, first_leader, f).handled),
+    )
 }
 
 #[cfg(test)]
@@ -146,6 +162,11 @@ mod tests {
         assert_eq!(recovered(&s, 0), Some(false));
         // Not detected.
         let s = run("propulsion_stop", 0, false, &[(77.1, 0, 1)]);
+        assert_eq!(recovered(&s, 0), Some(false));
+        // Taking out a healthy robot as well is not a recovery.
+        let mut s = run("propulsion_stop", 0, true, &[(77.1, 0, 1), (83.0, 1, 2)]);
+        role(&mut s, 1, "faulty");
+        assert_eq!(healthy_taken_out(&s), vec![1]);
         assert_eq!(recovered(&s, 0), Some(false));
         // A failed run never recovers.
         let mut s = run("propulsion_stop", 0, true, &[(77.1, 0, 1)]);
