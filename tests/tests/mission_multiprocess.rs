@@ -9,7 +9,7 @@
 //!
 //! The multi-process run is not deterministic (processes run concurrently, commands reach the
 //! sim a step or two late), so the tolerances below come from measurements. Measured on the
-//! shared 2-core VM (debug build, other builds running, speed 5, seed 1), five multi-process
+//! shared 2-core VM (debug build, other builds running, speed 5, seed 1), four multi-process
 //! runs against the lockstep run (mission time 151.00 s, V RMS 0.064 m, line spacing RMS
 //! 0.086 m, leader change at 114.0 s):
 //!
