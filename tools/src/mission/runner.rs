@@ -496,6 +496,49 @@ mod tests {
     }
 
     #[test]
+    fn injected_events_are_published_at_their_step_before_its_traffic() {
+        let text = SHORT_TANK.replace("duration_s = 120.0", "duration_s = 2.0");
+        let scenario = Scenario::from_toml_str("tank.toml", &text).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let mut opts = RunOptions::new(dir.path());
+        opts.plot = false;
+        let event = |utime, channel: &str, data: &[u8]| LogEvent {
+            eventnum: 0,
+            utime,
+            channel: channel.into(),
+            data: data.to_vec(),
+        };
+        // Out of file order on purpose; 0.505 s is not a step time (10 ms steps).
+        opts.inject = vec![
+            event(505_000, "SHOAL_POSE_0", b"garbage"),
+            event(200_000, "SHOAL_GOAL", b"\x01"),
+        ];
+        let out = run(&scenario, &opts).unwrap();
+        let (events, _) = bus::eventlog::LogReader::read_all(&out.log_path).unwrap();
+        let at = |channel: &str, data: &[u8]| {
+            events
+                .iter()
+                .position(|e| e.channel == channel && e.data == data)
+                .unwrap()
+        };
+        for (channel, data, step_us) in [
+            ("SHOAL_GOAL", &b"\x01"[..], 200_000),
+            ("SHOAL_POSE_0", &b"garbage"[..], 510_000),
+        ] {
+            let i = at(channel, data);
+            assert_eq!(events[i].utime, step_us);
+            // First of its step: the step's clock comes right after it.
+            assert!(events[i - 1].utime < step_us);
+            assert_eq!(events[i + 1].channel, "SHOAL_CLOCK");
+        }
+        let c: RunCounters =
+            serde_json::from_slice(&std::fs::read(&out.counters_path).unwrap()).unwrap();
+        assert_eq!(c.injected, 2);
+        assert_eq!(c.planner.get("decode_errors"), Some(&2));
+        assert!(c.subscriptions.contains_key("planner"));
+    }
+
+    #[test]
     fn stop_flag_ends_the_run_with_a_summary() {
         let scenario = Scenario::from_toml_str("tank.toml", SHORT_TANK).unwrap();
         let dir = tempfile::tempdir().unwrap();
