@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every shoal check: formatting, clippy, all tests (unit, black-box, cross-crate interop with the
-# real lcm-gen / Python lcm / lcm-logger / Java peers), and each benchmark once in test mode.
+# real lcm-gen / Python lcm / lcm-logger / Java peers), each benchmark once in test mode, and a
+# bounded fuzzing smoke run (scripts/fuzz-smoke.sh).
 # Installs what it needs first (scripts/setup.sh). udpm traffic only ever runs inside private
 # network namespaces that the tests create themselves.
 set -euo pipefail
@@ -23,3 +24,7 @@ cargo test --workspace --locked --no-fail-fast
 
 echo "== benchmarks, once each in test mode"
 cargo test --workspace --benches --locked
+
+echo "== fuzzing (docs/fuzzing.md): a bounded, fixed-seed libFuzzer run of every target over the"
+echo "   committed corpus and regression inputs (their own workspace in fuzz/)"
+bash scripts/fuzz-smoke.sh
