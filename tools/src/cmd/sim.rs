@@ -124,7 +124,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .context("installing the Ctrl-C handler")?;
     let mut sim = LiveSim::new(&scenario, seed, &args)?;
     let started = Instant::now();
-    if !sim.wait_for_robots(Duration::from_secs_f64(args.wait_s), &stop)? {
+    let linked = sim.wait_for_robots(Duration::from_secs_f64(args.wait_s), &stop)?;
+    if stop.load(Ordering::Relaxed) {
+        eprintln!(
+            "interrupted before the run started (linked: {:?})",
+            sim.host.linked_ids()
+        );
+        return Ok(());
+    }
+    if !linked {
         bail!(
             "robots {:?} did not link within {} s (linked: {:?}); start `shoal robot --backend sim://link?robot=N --clock bus` for each",
             sim.ids,
