@@ -9,7 +9,7 @@
 //!
 //! The multi-process run is not deterministic (processes run concurrently, commands reach the
 //! sim a step or two late), so the tolerances below come from measurements. Measured on the
-//! shared 2-core VM (debug build, other builds running, speed 5, seed 1), four multi-process
+//! shared 2-core VM (debug build, other builds running, speed 5, seed 1), eight multi-process
 //! runs against the lockstep run (mission time 151.00 s, V RMS 0.064 m, line spacing RMS
 //! 0.086 m, leader change at 114.0 s):
 //!
@@ -19,9 +19,13 @@
 //! | 153.10 | 0.064 | 0.094 | 113.4 |
 //! | 151.70 | 0.066 | 0.102 | 114.2 |
 //! | 151.70 | 0.066 | 0.087 | 113.7 |
+//! | 150.80 | 0.064 | 0.097 | 113.6 |
+//! | 152.04 | 0.063 | 0.092 | 114.6 |
+//! | 150.70 | 0.064 | 0.095 | 113.5 |
+//! | 150.64 | 0.065 | 0.089 | 113.4 |
 //!
-//! i.e. mission time +0.4..+2.1 s, formation RMS up to +0.016 m, leader change within 0.6 s.
-//! The whole test takes about 75 s of wall time (the lockstep reference ~20 s, the 157 s
+//! i.e. mission time -0.4..+2.1 s, formation RMS up to +0.016 m, leader change within 0.6 s.
+//! The whole test takes 50-75 s of wall time (the lockstep reference ~20 s, the 157 s
 //! mission at 5x ~32 s, analysis and replay).
 
 use std::collections::BTreeSet;
