@@ -46,7 +46,16 @@ pub trait Node: Send {
     fn subscriptions(&self) -> Vec<String>;
     /// Handles one message; everything to publish goes into `out`.
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox);
+    /// The node's own named counters (messages rejected by reason, replans, ...), for the
+    /// report a process writes when it stops ([`NodeHandle::stop_with_counters`]). A node that
+    /// counts nothing of its own keeps the default: no counters.
+    fn named_counters(&self) -> NamedCounters {
+        Vec::new()
+    }
 }
+
+/// A node's own counters by name ([`Node::named_counters`]).
+pub type NamedCounters = Vec<(String, u64)>;
 
 /// Messages a node wants published, in order.
 #[derive(Debug, Default, Clone)]
@@ -157,7 +166,7 @@ pub const DEFAULT_NODE_QUEUE: usize = 1024;
 pub struct NodeHandle {
     name: String,
     stop_tx: Option<Sender<()>>,
-    thread: Option<JoinHandle<Result<()>>>,
+    thread: Option<JoinHandle<Result<NamedCounters>>>,
     counters: Arc<NodeCounters>,
     sub_counters: Option<Arc<Counters>>,
 }
@@ -203,10 +212,17 @@ impl NodeHandle {
         Ok(self.stats())
     }
 
-    fn stop_and_join(&mut self) -> Result<()> {
+    /// Like [`NodeHandle::stop`], also returning the node's own [`Node::named_counters`] as of the
+    /// moment its thread ended.
+    pub fn stop_with_counters(mut self) -> Result<(NodeStats, NamedCounters)> {
+        let counters = self.stop_and_join()?;
+        Ok((self.stats(), counters))
+    }
+
+    fn stop_and_join(&mut self) -> Result<NamedCounters> {
         self.stop_tx.take();
         match self.thread.take() {
-            None => Ok(()),
+            None => Ok(Vec::new()),
             Some(h) => h.join().unwrap_or_else(|p| {
                 Err(Error::NodePanicked {
                     name: self.name.clone(),
@@ -219,7 +235,7 @@ impl NodeHandle {
 
 impl Drop for NodeHandle {
     fn drop(&mut self) {
-        if let Err(e) = self.stop_and_join() {
+        if let Err(e) = self.stop_and_join().map(drop) {
             tracing::error!(node = %self.name, error = %e, "node ended with an error");
         }
     }
@@ -264,15 +280,15 @@ pub fn spawn_node_with_capacity(
     let node_name = name.clone();
     let thread = std::thread::Builder::new()
         .name(thread_name.clone())
-        .spawn(move || -> Result<()> {
+        .spawn(move || -> Result<NamedCounters> {
             let never = crossbeam_channel::never();
             let rx: &Receiver<_> = sub.as_ref().map_or(&never, |s| s.receiver());
             let mut out = Outbox::new();
             let mut rejected_seen = 0u64;
             loop {
                 let received = select! {
-                    recv(rx) -> m => match m { Ok(m) => m, Err(_) => return Ok(()) },
-                    recv(stop_rx) -> _ => return Ok(()),
+                    recv(rx) -> m => match m { Ok(m) => m, Err(_) => return Ok(node.named_counters()) },
+                    recv(stop_rx) -> _ => return Ok(node.named_counters()),
                 };
                 let handled = catch_unwind(AssertUnwindSafe(|| {
                     node.on_message(&received.channel, &received.msg, &mut out);

@@ -40,6 +40,9 @@ impl Node for Doubler {
             }
         }
     }
+    fn named_counters(&self) -> bus::node::NamedCounters {
+        vec![("garbage".into(), self.garbage)]
+    }
 }
 
 #[test]
@@ -66,6 +69,22 @@ fn spawned_node_replies_once_per_message() {
         (st.handled, st.published, st.publish_errors, st.dropped),
         (3, 3, 0, 0)
     );
+}
+
+#[test]
+fn stop_with_counters_returns_the_nodes_own_counters() {
+    let lcm = Arc::new(Lcm::new("memq://").unwrap());
+    let garbage = lcm.subscribe_raw("GARBAGE_SEEN", 64).unwrap();
+    let node = spawn_node(Arc::clone(&lcm), Box::new(Doubler { garbage: 0 })).unwrap();
+    for bad in [&b"x"[..], b"not a ping", b""] {
+        lcm.publish_raw("PING_4", bad).unwrap();
+    }
+    for _ in 0..3 {
+        garbage.recv_timeout(WAIT).unwrap();
+    }
+    let (stats, counters) = node.stop_with_counters().unwrap();
+    assert_eq!(stats.handled, 3);
+    assert_eq!(counters, vec![("garbage".to_string(), 3)]);
 }
 
 struct Panicker;

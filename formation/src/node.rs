@@ -57,6 +57,25 @@ pub struct NodeCounters {
     pub steps: u64,
 }
 
+impl NodeCounters {
+    /// Every counter by name, for reports (`counters.json`, `shoal formation --stats-out`).
+    pub fn named(&self) -> Vec<(String, u64)> {
+        [
+            ("handled", self.handled),
+            ("decode_errors", self.decode_errors),
+            ("invalid_values", self.invalid_values),
+            ("id_mismatches", self.id_mismatches),
+            ("bad_utimes", self.bad_utimes),
+            ("stale_messages", self.stale_messages),
+            ("unknown_channels", self.unknown_channels),
+            ("steps", self.steps),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
+
 /// The formation node (see the module docs).
 pub struct FormationNode {
     engine: FormationEngine,
@@ -370,6 +389,10 @@ impl FormationNode {
 impl Node for FormationNode {
     fn name(&self) -> &str {
         "formation"
+    }
+
+    fn named_counters(&self) -> Vec<(String, u64)> {
+        self.counters.named()
     }
 
     fn subscriptions(&self) -> Vec<String> {

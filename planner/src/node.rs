@@ -61,6 +61,26 @@ pub struct NodeCounters {
     pub expansions: u64,
 }
 
+impl NodeCounters {
+    /// Every counter by name, for reports (`counters.json`, `shoal planner --stats-out`).
+    pub fn named(&self) -> Vec<(String, u64)> {
+        [
+            ("handled", self.handled),
+            ("decode_errors", self.decode_errors),
+            ("invalid_values", self.invalid_values),
+            ("id_mismatches", self.id_mismatches),
+            ("bad_utimes", self.bad_utimes),
+            ("stale_messages", self.stale_messages),
+            ("unknown_channels", self.unknown_channels),
+            ("replans", self.replans),
+            ("expansions", self.expansions),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct RobotPose {
     utime: i64,
@@ -576,6 +596,10 @@ impl PlannerNode {
 impl Node for PlannerNode {
     fn name(&self) -> &str {
         "planner"
+    }
+
+    fn named_counters(&self) -> Vec<(String, u64)> {
+        self.counters.named()
     }
 
     fn subscriptions(&self) -> Vec<String> {

@@ -6,6 +6,7 @@ mod backend;
 mod cmd;
 mod firmware;
 mod mission;
+mod node_run;
 mod spyjar;
 mod types;
 

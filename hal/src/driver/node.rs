@@ -99,6 +99,16 @@ impl<B: Backend> Node for DriverNode<B> {
         &self.name
     }
 
+    /// The counters of `robot_status_t` as of the driver's last step.
+    fn named_counters(&self) -> Vec<(String, u64)> {
+        let s = self.driver.status(self.driver.now_utime().unwrap_or(0));
+        s.counter_names
+            .into_iter()
+            .zip(s.counter_values)
+            .map(|(k, v)| (k, u64::try_from(v).unwrap_or(0)))
+            .collect()
+    }
+
     fn subscriptions(&self) -> Vec<String> {
         let mut subs = vec![self.setpoint_channel.clone(), FORMATION_CHANNEL.to_string()];
         if self.time == TimeSource::BusClock {

@@ -25,9 +25,12 @@ pub struct Args {
     /// robot unless listed), as `shoal run` does.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Stop after this many seconds (default: run until killed).
+    /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long)]
     pub duration_s: Option<f64>,
+    /// When stopped, write what the node handled, dropped and rejected here (JSON).
+    #[arg(long)]
+    pub stats_out: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -55,12 +58,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let lcm = Arc::new(
         Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
     );
-    let handle = bus::node::spawn_node(Arc::clone(&lcm), Box::new(node))?;
-    tracing::info!(lcm = %args.lcm_url, "formation node running");
-    while !handle.is_finished() && deadline.is_none_or(|d| Instant::now() < d) {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let stats = handle.stop()?;
-    tracing::info!(?stats, "formation node stopped");
+    crate::node_run::run_node(lcm, Box::new(node), deadline, args.stats_out.as_deref())?;
     Ok(())
 }

@@ -51,9 +51,13 @@ pub struct Args {
     /// does for robot --id.
     #[arg(long)]
     pub scenario: Option<std::path::PathBuf>,
-    /// Stop after this many seconds (default: run until killed).
+    /// Stop after this many seconds (default: until Ctrl-C).
     #[arg(long)]
     pub duration_s: Option<f64>,
+    /// When stopped (`--clock bus`), write what the driver handled, dropped and rejected
+    /// here (JSON).
+    #[arg(long)]
+    pub stats_out: Option<std::path::PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -108,12 +112,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     match args.clock {
         ClockArg::Bus => {
             let node = DriverNode::new(driver, TimeSource::BusClock);
-            let handle = bus::node::spawn_node(Arc::clone(&lcm), Box::new(node))?;
-            while !handle.is_finished() && deadline.is_none_or(|d| Instant::now() < d) {
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            let stats = handle.stop()?;
-            tracing::info!(?stats, "robot driver stopped");
+            crate::node_run::run_node(
+                Arc::clone(&lcm),
+                Box::new(node),
+                deadline,
+                args.stats_out.as_deref(),
+            )?;
         }
         ClockArg::Wall => {
             let clock: Box<dyn Clock> = match opened.time_origin_utime {

@@ -60,6 +60,10 @@ pub struct Args {
     /// Skip plot.svg / plot.png.
     #[arg(long)]
     pub no_plot: bool,
+    /// When the run ends, write the link host's counters (commands applied, bad packets,
+    /// rejected, out of order, timeouts) and the recorder's drops here (JSON).
+    #[arg(long)]
+    pub stats_out: Option<PathBuf>,
     /// Wall seconds to wait for every robot's link before giving up.
     #[arg(long, default_value_t = 60.0)]
     pub wait_s: f64,
@@ -146,11 +150,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let wall_s = started.elapsed().as_secs_f64();
     let sim_s = sim.world.utime() as f64 * 1e-6;
     let host = sim.host.stats();
-    tracing::info!(
-        ?host,
-        recorder_drops = sim.all.stats().dropped,
-        "sim stopped"
-    );
+    let recorder_drops = sim.all.stats().dropped;
+    tracing::info!(?host, recorder_drops, "sim stopped");
+    if let Some(path) = &args.stats_out {
+        let report = serde_json::json!({
+            "node": "sim",
+            "commands_applied": host.commands_applied,
+            "bad_packets": host.bad_packets,
+            "rejected": host.rejected,
+            "out_of_order": host.out_of_order,
+            "timeouts": host.timeouts,
+            "imu_samples_sent": host.imu_samples_sent,
+            "imu_errors": host.imu_errors,
+            "obstacle_reports_sent": host.obstacle_reports_sent,
+            "recorder_drops": recorder_drops,
+        });
+        crate::node_run::write_report(path, &report)?;
+    }
     let mut summary = sim.recorder.summary(seed, end_reason);
     summary.timing = Some(Timing {
         wall_s,
@@ -442,6 +458,7 @@ mod tests {
                 speed: 1.0,
                 out: None,
                 no_plot: true,
+                stats_out: None,
                 wait_s: 1.0,
                 command_timeout_ms: 500,
                 analyze: None,

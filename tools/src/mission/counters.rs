@@ -39,38 +39,14 @@ pub fn subscriptions(n: &dyn Node) -> (String, Vec<String>) {
     (n.name().to_string(), n.subscriptions())
 }
 
-fn named<'a>(pairs: impl IntoIterator<Item = (&'a str, u64)>) -> Named {
-    pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
-}
-
 /// The planner node's counters by name.
 pub fn planner(p: &PlannerNode) -> Named {
-    let c = p.counters();
-    named([
-        ("handled", c.handled),
-        ("decode_errors", c.decode_errors),
-        ("invalid_values", c.invalid_values),
-        ("id_mismatches", c.id_mismatches),
-        ("bad_utimes", c.bad_utimes),
-        ("stale_messages", c.stale_messages),
-        ("unknown_channels", c.unknown_channels),
-        ("replans", c.replans),
-    ])
+    p.counters().named().into_iter().collect()
 }
 
 /// The formation node's counters by name.
 pub fn formation(f: &FormationNode) -> Named {
-    let c = f.counters();
-    named([
-        ("handled", c.handled),
-        ("decode_errors", c.decode_errors),
-        ("invalid_values", c.invalid_values),
-        ("id_mismatches", c.id_mismatches),
-        ("bad_utimes", c.bad_utimes),
-        ("stale_messages", c.stale_messages),
-        ("unknown_channels", c.unknown_channels),
-        ("steps", c.steps),
-    ])
+    f.counters().named().into_iter().collect()
 }
 
 /// A driver's status counters at `now`.

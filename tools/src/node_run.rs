@@ -1,0 +1,98 @@
+//! Running one module as a process: until Ctrl-C, a deadline or the node's end, then a report.
+//!
+//! `shoal planner`, `shoal formation` and `shoal robot --clock bus` run their node on its own
+//! thread (`bus::node::spawn_node`). Ctrl-C (SIGINT) stops it cleanly, and `--stats-out FILE`
+//! writes what it handled, published, dropped and rejected as JSON ([`NodeReport`]) — the
+//! numbers a load test or an operator needs to see that bad traffic was counted, not lost in
+//! silence.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use bus::node::{Node, NodeStats};
+use bus::Lcm;
+use serde::Serialize;
+
+/// What a module process reports when it stops (`--stats-out`).
+#[derive(Debug, Clone, Serialize)]
+pub struct NodeReport {
+    pub node: String,
+    /// The channel regexes the node subscribed to.
+    pub subscriptions: Vec<String>,
+    /// Messages passed to the node.
+    pub handled: u64,
+    pub published: u64,
+    pub publish_errors: u64,
+    /// Outbox messages skipped (encode errors, invalid channels).
+    pub outbox_rejected: u64,
+    /// Messages dropped because the node's queue was full.
+    pub dropped: u64,
+    /// The node's own counters (decode errors, invalid values, ... by name).
+    pub counters: std::collections::BTreeMap<String, u64>,
+}
+
+impl NodeReport {
+    pub fn new(
+        node: &str,
+        subscriptions: Vec<String>,
+        stats: &NodeStats,
+        counters: Vec<(String, u64)>,
+    ) -> Self {
+        Self {
+            node: node.to_string(),
+            subscriptions,
+            handled: stats.handled,
+            published: stats.published,
+            publish_errors: stats.publish_errors,
+            outbox_rejected: stats.outbox_rejected,
+            dropped: stats.dropped,
+            counters: counters.into_iter().collect(),
+        }
+    }
+}
+
+/// A flag set by Ctrl-C (SIGINT/SIGTERM via the `ctrlc` crate).
+pub fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    Ok(stop)
+}
+
+/// Spawns `node` on `lcm` and runs it until Ctrl-C, `deadline` or the end of its thread; then
+/// logs its statistics and writes them to `stats_out` if given.
+pub fn run_node(
+    lcm: Arc<Lcm>,
+    node: Box<dyn Node>,
+    deadline: Option<Instant>,
+    stats_out: Option<&Path>,
+) -> anyhow::Result<()> {
+    let stop = stop_flag()?;
+    let name = node.name().to_string();
+    let subscriptions = node.subscriptions();
+    let handle = bus::node::spawn_node(lcm, node)?;
+    tracing::info!(node = %name, "running");
+    while !handle.is_finished()
+        && !stop.load(Ordering::Relaxed)
+        && deadline.is_none_or(|d| Instant::now() < d)
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let (stats, counters) = handle.stop_with_counters()?;
+    let report = NodeReport::new(&name, subscriptions, &stats, counters);
+    tracing::info!(?report, "stopped");
+    if let Some(path) = stats_out {
+        write_report(path, &report)?;
+    }
+    Ok(())
+}
+
+/// Writes `report` as pretty JSON.
+pub fn write_report<T: Serialize>(path: &Path, report: &T) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(report)?;
+    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
