@@ -30,17 +30,18 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::eventlog::LogReader;
 use bus::Lcm;
 use serde_json::Value;
-use shoal_tests::child::{interrupt_and_wait, wait_or_kill, KillOnDrop};
+use shoal_tests::child::wait_or_kill;
 use shoal_tests::logger::{self, LcmLogger};
 use shoal_tests::netns::{self, TEST_UDPM_URL};
 use shoal_tests::peers::workspace_root;
 use shoal_tests::shoal_bin::shoal_bin;
+use shoal_tests::team::Team;
 
 /// Sim time per wall time: the 157 s mission takes about 32 s.
 const SPEED: f64 = 5.0;
@@ -120,53 +121,6 @@ fn leader_changes(v: &Value) -> Vec<(f64, i64, i64)> {
         .collect()
 }
 
-/// Named child processes, all killed and reaped if the test fails anywhere.
-struct Team {
-    procs: Vec<(String, KillOnDrop, PathBuf)>,
-}
-
-impl Team {
-    fn spawn(&mut self, name: &str, dir: &Path, args: &[&str]) {
-        let err = dir.join(format!("{name}.stderr"));
-        let child = Command::new(shoal_bin())
-            .args(args)
-            .env("RUST_LOG", "warn")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&err).unwrap())
-            .spawn()
-            .unwrap_or_else(|e| panic!("starting {name}: {e}"));
-        self.procs
-            .push((name.to_string(), KillOnDrop::new(child), err));
-    }
-
-    /// Every process's stderr tail, for failure messages.
-    fn logs(&self) -> String {
-        self.procs
-            .iter()
-            .map(|(n, _, p)| {
-                let t = std::fs::read_to_string(p).unwrap_or_default();
-                let tail: Vec<&str> = t.lines().rev().take(15).collect();
-                format!(
-                    "--- {n}\n{}",
-                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("\n")
-    }
-
-    /// Interrupts every process (as Ctrl-C would) and waits for it.
-    fn stop(self) {
-        for (name, guard, _) in self.procs {
-            let child: Child = guard.into_inner();
-            if let Err(e) = interrupt_and_wait(child, Duration::from_secs(10)) {
-                panic!("stopping {name}: {e}");
-            }
-        }
-    }
-}
-
 fn run_shoal(args: &[&str]) -> String {
     let out = Command::new(shoal_bin())
         .args(args)
@@ -209,38 +163,7 @@ fn three_robots_across_processes_match_the_lockstep_run() {
             // The team: logger, planner, formation, robots; the sim last (it waits for the links).
             let logger_log = d.join("logger.lcmlog");
             let logger = LcmLogger::start(url, &logger_log).unwrap();
-            let mut team = Team { procs: Vec::new() };
-            team.spawn(
-                "planner",
-                d,
-                &["planner", "--lcm-url", url, "--scenario", scen],
-            );
-            team.spawn(
-                "formation",
-                d,
-                &["formation", "--lcm-url", url, "--scenario", scen],
-            );
-            for id in 0..3 {
-                let backend = format!("sim://link?robot={id}");
-                let id = id.to_string();
-                team.spawn(
-                    &format!("robot{id}"),
-                    d,
-                    &[
-                        "robot",
-                        "--id",
-                        &id,
-                        "--backend",
-                        &backend,
-                        "--clock",
-                        "bus",
-                        "--lcm-url",
-                        url,
-                        "--scenario",
-                        scen,
-                    ],
-                );
-            }
+            let team = Team::start_modules(d, url, &scenario(), &[0, 1, 2]);
             let sim_dir = d.join("sim");
             let sim_err = d.join("sim.stderr");
             let sim = Command::new(shoal_bin())
