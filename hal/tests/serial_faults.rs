@@ -22,7 +22,11 @@ fn survive(faults: WireFaults, seed: u64) -> Host {
     let (emu, applied) = robot(noisy(faults, seed));
     // The handshake itself may lose a frame or two; it retries HELLO every 100 ms.
     let mut host = Host::connect(emu.path(0).unwrap(), 921_600);
-    host.run_commanding(Duration::from_millis(2500));
+    // Command until enough got through (the limit is a hang guard: how many commands pass in
+    // a given wall time depends on the machine's load, so that is never what is asserted).
+    let through = host.run_commanding_until(Duration::from_secs(60), |h| {
+        applied.lock().unwrap().thrust.len() > 30 && h.counter("serial_frames_ok") > 100
+    });
     let st = emu.status();
     let a = applied.lock().unwrap().clone();
     assert!(
@@ -30,11 +34,11 @@ fn survive(faults: WireFaults, seed: u64) -> Host {
         "a thrust the host never sent reached the robot"
     );
     assert!(
-        a.thrust.len() > 30,
-        "only {} commands got through",
-        a.thrust.len()
+        through,
+        "only {} commands and {} frames got through",
+        a.thrust.len(),
+        host.counter("serial_frames_ok")
     );
-    assert!(host.counter("serial_frames_ok") > 100);
     // Recovered: the link is up and new commands still arrive.
     assert!(host.run_until(Duration::from_secs(5), |h| {
         hal::backend::LinkCounters::link_up(&h.backend)
@@ -169,9 +173,10 @@ fn unplug_and_replug_reconnects_with_backoff() {
     );
     // The first thrust after reconnecting is zero (host failsafe), then commands resume.
     let before = applied.lock().unwrap().thrust.len();
-    host.run_commanding(Duration::from_millis(400));
+    assert!(host.run_commanding_until(Duration::from_secs(30), |_| {
+        applied.lock().unwrap().thrust.len() > before + 5
+    }));
     let a = applied.lock().unwrap().clone();
-    assert!(a.thrust.len() > before + 5);
     assert!(applied_only_what_was_sent(&a, &host.sent_thrust));
     assert!(host.counter("serial_device_watchdog_trips") >= 1);
     // The replugged robot may have come back on another pty; the symlink followed it.

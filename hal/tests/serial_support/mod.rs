@@ -174,11 +174,25 @@ impl Host {
 
     /// Runs the host at ~200 Hz for `d` of wall time, commanding a changing thrust every 20 ms.
     pub fn run_commanding(&mut self, d: Duration) {
-        let end = Instant::now() + d;
+        self.run_commanding_until(d, |_| false);
+    }
+
+    /// Like [`Host::run_commanding`], but stops as soon as `cond` holds; false if `limit` of
+    /// wall time passed first (a guard against a hang, not a measurement: how much gets
+    /// through in a given wall time depends on the machine's load).
+    pub fn run_commanding_until(
+        &mut self,
+        limit: Duration,
+        mut cond: impl FnMut(&mut Self) -> bool,
+    ) -> bool {
+        let end = Instant::now() + limit;
         let mut k = 0u32;
         let mut next_cmd = Instant::now();
         while Instant::now() < end {
             self.step();
+            if cond(self) {
+                return true;
+            }
             if Instant::now() >= next_cmd {
                 k += 1;
                 let t = f64::from(k % 17) * 0.2 - 1.6;
@@ -187,6 +201,7 @@ impl Host {
             }
             std::thread::sleep(Duration::from_millis(5));
         }
+        false
     }
 
     /// Steps until `cond` holds or `limit` of wall time passes (a guard, not a measurement).
