@@ -1,11 +1,13 @@
-//! `scenario_toml`: the TOML loaders reachable from a library.
-//!
-//! The mission scenario loader (`tools/src/mission/scenario.rs`) lives in the `shoal` binary
-//! crate and cannot be linked from here; this target fuzzes what its sections are made of:
-//! `sim_backend::SimConfig`, `planner::config::PlannerConfig`,
+//! `scenario_toml`: every TOML loader: the mission scenario (`shoal run`'s
+//! `shoal_tools::mission::scenario::Scenario`, with its validation) and what its sections are
+//! made of: `sim_backend::SimConfig`, `planner::config::PlannerConfig`,
 //! `formation::config::FormationConfig` and `planner::world::World`.
 //!
-//! Input: a selector byte (which loader), then TOML text. Oracles: loading returns `Ok` or
+//! Input: a selector byte (which loader: 0xF0-0xFF the mission scenario, else by value mod 4),
+//! then TOML text. For the mission scenario: an
+//! accepted scenario, resolved for its seed, travels through its `SHOAL_RUN` message and
+//! parses back equal, and its assembled configurations validate and build a world, a planner
+//! node and a formation node (small worlds only). Oracles: loading returns `Ok` or
 //! an error, never panics; an accepted config serialises back to TOML that loads to an equal
 //! config; and what the loader feeds is built without panicking — the simulator world
 //! (stepped 5 times under a nominal, a far-beyond-limit or a NaN thrust command, its state
@@ -26,11 +28,46 @@ pub fn run(data: &[u8]) {
         return;
     };
     let text = String::from_utf8_lossy(text);
+    // 0xF0..=0xFF select the mission scenario; other bytes keep the older corpus's meaning.
+    if sel >= 0xF0 {
+        return mission_scenario(&text);
+    }
     match sel % 4 {
         0 => sim(&text),
         1 => planner_config(&text),
         2 => formation_config(&text),
         _ => world(&text),
+    }
+}
+
+fn mission_scenario(text: &str) {
+    use shoal_tools::mission::{run_info, scenario::Scenario, setup};
+    let Ok(s) = Scenario::from_toml_str("fuzz.toml", text) else {
+        return;
+    };
+    let resolved = s.for_seed(s.seed);
+    let info = run_info::message(&resolved, resolved.seed)
+        .unwrap_or_else(|e| panic!("an accepted scenario has no SHOAL_RUN: {e:#}"));
+    let back = run_info::scenario_of(&info).unwrap_or_else(|e| {
+        panic!(
+            "SHOAL_RUN's scenario does not load: {e:#}\n{}",
+            info.scenario_toml
+        )
+    });
+    assert_eq!(back, resolved, "scenario changed through SHOAL_RUN");
+    let planner = setup::planner_config(&resolved);
+    if cells(&planner.grid) > GRID_CELLS || resolved.robots.len() > 16 {
+        return;
+    }
+    if setup::check(&resolved).is_err() {
+        return;
+    }
+    let sim = setup::sim_config(&resolved, resolved.seed);
+    let mut world = sim_backend::World::new(sim).expect("a checked scenario builds a world");
+    world.step();
+    planner::node::PlannerNode::new(planner).expect("a checked scenario builds a planner");
+    if let Some(f) = setup::formation_config(&resolved) {
+        formation::node::FormationNode::new(f).expect("a checked scenario builds a formation");
     }
 }
 

@@ -1,14 +1,7 @@
 //! `shoal`: the command-line front end of the shoal runtime.
 
 use clap::{Parser, Subcommand};
-
-mod backend;
-mod cmd;
-mod firmware;
-mod mission;
-mod node_run;
-mod spyjar;
-mod types;
+use shoal_tools::cmd;
 
 #[derive(Parser)]
 #[command(

@@ -5,7 +5,6 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::Context;
 use lcm_types::shoal::Path as PathMsg;
 
 use super::analysis::PlotData;
@@ -581,7 +580,9 @@ fn fmt_num(x: f64) -> String {
 }
 
 /// Renders `svg` to a PNG file with resvg (system fonts for the labels).
+#[cfg(feature = "png")]
 pub fn rasterize(svg: &str, png: &Path) -> anyhow::Result<()> {
+    use anyhow::Context;
     let mut opt = resvg::usvg::Options::default();
     opt.fontdb_mut().load_system_fonts();
     let tree = resvg::usvg::Tree::from_str(svg, &opt).context("parsing plot.svg")?;
@@ -597,4 +598,13 @@ pub fn rasterize(svg: &str, png: &Path) -> anyhow::Result<()> {
         .save_png(png)
         .with_context(|| format!("writing {}", png.display()))?;
     Ok(())
+}
+
+/// Without the `png` feature there is no rasterizer: an error the callers report.
+#[cfg(not(feature = "png"))]
+pub fn rasterize(_svg: &str, png: &Path) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "{} not written: shoal was built without the `png` feature",
+        png.display()
+    )
 }
