@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use crate::child::{interrupt_and_wait, KillOnDrop};
+use crate::child::{interrupt_and_wait, wait_or_kill, KillOnDrop};
 use crate::shoal_bin::shoal_bin;
 
 /// Named `shoal` processes.
@@ -91,6 +91,45 @@ impl Team {
             );
         }
         team
+    }
+
+    /// Runs `shoal sim SCENARIO --lcm-url URL --seed SEED --speed SPEED --out DIR/sim
+    /// --no-plot EXTRA...` to its end (killed after `limit`, a hang guard) and asserts it
+    /// succeeded, with its stderr and the team's in the failure message. Returns the run
+    /// directory (`run.lcmlog`, `summary.json`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_sim(
+        &self,
+        dir: &Path,
+        url: &str,
+        scenario: &Path,
+        seed: u64,
+        speed: f64,
+        extra: &[&str],
+        limit: Duration,
+    ) -> PathBuf {
+        let sim_dir = dir.join("sim");
+        let sim_err = dir.join("sim.stderr");
+        let sim = Command::new(shoal_bin())
+            .args(["sim", scenario.to_str().unwrap(), "--lcm-url", url])
+            .args(["--seed", &seed.to_string(), "--speed", &speed.to_string()])
+            .args(["--out", sim_dir.to_str().unwrap(), "--no-plot"])
+            .args(extra)
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&sim_err).unwrap())
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting shoal sim: {e}"));
+        let out = wait_or_kill(sim, limit).unwrap();
+        assert!(
+            out.status.success(),
+            "shoal sim failed ({}):\n{}\n{}",
+            out.status,
+            std::fs::read_to_string(&sim_err).unwrap_or_default(),
+            self.logs()
+        );
+        sim_dir
     }
 
     /// Where [`Team::start_modules`] has process `name` write its statistics.

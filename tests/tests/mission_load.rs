@@ -14,15 +14,12 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use serde_json::Value;
-use shoal_tests::child::wait_or_kill;
 use shoal_tests::flood::{mission_channels, Flood};
 use shoal_tests::netns::{self, TEST_UDPM_URL};
 use shoal_tests::peers::workspace_root;
-use shoal_tests::shoal_bin::shoal_bin;
 use shoal_tests::team::Team;
 
 /// Noise packets per second (issue #9: 10k msg/s).
@@ -69,47 +66,24 @@ fn mission_succeeds_under_a_10k_per_second_noise_flood() {
             let dir = tempfile::tempdir().unwrap();
             let d = dir.path();
             let scenario = workspace_root().join("scenarios/three-robots.toml");
-            let scen = scenario.to_str().unwrap();
             let url = TEST_UDPM_URL;
             let ids = [0, 1, 2];
 
             let team = Team::start_modules(d, url, &scenario, &ids);
             let flood = Flood::start(url, mission_channels(&ids), RATE_HZ, FLOOD_SEED).unwrap();
-            let sim_dir = d.join("sim");
             let sim_stats = d.join("sim.stats.json");
-            let sim_err = d.join("sim.stderr");
-            let sim = Command::new(shoal_bin())
-                .args([
-                    "sim",
-                    scen,
-                    "--lcm-url",
-                    url,
-                    "--seed",
-                    &SEED.to_string(),
-                    "--speed",
-                    &SPEED.to_string(),
-                    "--out",
-                    sim_dir.to_str().unwrap(),
-                    "--no-plot",
-                    "--stats-out",
-                    sim_stats.to_str().unwrap(),
-                ])
-                .env("RUST_LOG", "warn")
-                .stdin(Stdio::null())
-                .stdout(Stdio::null())
-                .stderr(std::fs::File::create(&sim_err).unwrap())
-                .spawn()
-                .unwrap();
-            let out = wait_or_kill(sim, SIM_LIMIT).unwrap();
+            let sim_dir = team.run_sim(
+                d,
+                url,
+                &scenario,
+                SEED,
+                SPEED,
+                &["--stats-out", sim_stats.to_str().unwrap()],
+                SIM_LIMIT,
+            );
             let report = flood.stop();
             let names = team.names();
             let logs = team.logs();
-            assert!(
-                out.status.success(),
-                "shoal sim failed ({}):\n{}\n{logs}",
-                out.status,
-                std::fs::read_to_string(&sim_err).unwrap_or_default()
-            );
             team.stop();
 
             // The mission.

@@ -164,35 +164,7 @@ fn three_robots_across_processes_match_the_lockstep_run() {
             let logger_log = d.join("logger.lcmlog");
             let logger = LcmLogger::start(url, &logger_log).unwrap();
             let team = Team::start_modules(d, url, &scenario(), &[0, 1, 2]);
-            let sim_dir = d.join("sim");
-            let sim_err = d.join("sim.stderr");
-            let sim = Command::new(shoal_bin())
-                .args([
-                    "sim",
-                    scen,
-                    "--lcm-url",
-                    url,
-                    "--seed",
-                    &seed,
-                    "--speed",
-                    &SPEED.to_string(),
-                    "--out",
-                    sim_dir.to_str().unwrap(),
-                    "--no-plot",
-                ])
-                .stdin(Stdio::null())
-                .stdout(Stdio::piped())
-                .stderr(std::fs::File::create(&sim_err).unwrap())
-                .spawn()
-                .unwrap();
-            let out = wait_or_kill(sim, SIM_LIMIT).unwrap();
-            assert!(
-                out.status.success(),
-                "shoal sim failed ({}):\n{}\n{}",
-                out.status,
-                std::fs::read_to_string(&sim_err).unwrap_or_default(),
-                team.logs()
-            );
+            let sim_dir = team.run_sim(d, url, &scenario(), SEED, SPEED, &[], SIM_LIMIT);
             let logs = team.logs();
             team.stop();
             // lcm-logger writes an event once the next one arrives: nudge it, then stop it.

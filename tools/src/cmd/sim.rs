@@ -227,7 +227,6 @@ impl LiveSim {
             }
             None => None,
         };
-        let dt_us = setup::dt_us(s);
         let goal_first_us = (s.goal.at_s * 1e6).round() as i64;
         Ok(Self {
             lcm,
@@ -239,18 +238,10 @@ impl LiveSim {
             time: SimTime::default(),
             recorder: Recorder::new(s),
             log,
-            goal: Goal {
-                utime: 0,
-                position_in_world_m: [
-                    s.goal.position_m[0],
-                    s.goal.position_m[1],
-                    setup::mission_z_m(s),
-                ],
-                tolerance_m: s.goal.tolerance_m,
-            },
+            goal: setup::goal_msg(s),
             goal_first_us,
             next_goal_us: goal_first_us,
-            truth_every: ((1e6 / s.run.truth_rate_hz / dt_us as f64).round() as u64).max(1),
+            truth_every: setup::truth_every_steps(s),
             duration_us: (s.run.duration_s * 1e6).round() as i64,
             linger_us: (s.run.end_after_goal_s * 1e6).round() as i64,
             publish_errors: 0,

@@ -293,8 +293,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         )?),
         None => None,
     };
-    let dt_us = setup::dt_us(scenario);
-    let truth_every = ((1e6 / scenario.run.truth_rate_hz / dt_us as f64).round() as u64).max(1);
+    let truth_every = setup::truth_every_steps(scenario);
     let goal_first_us = (scenario.goal.at_s * 1e6).round() as i64;
     let mut inject = opts.inject.clone();
     inject.sort_by_key(|e| e.utime);
@@ -309,15 +308,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         drivers,
         out: Outbox::new(),
         inbox: Vec::new(),
-        goal: Goal {
-            utime: 0,
-            position_in_world_m: [
-                scenario.goal.position_m[0],
-                scenario.goal.position_m[1],
-                setup::mission_z_m(scenario),
-            ],
-            tolerance_m: scenario.goal.tolerance_m,
-        },
+        goal: setup::goal_msg(scenario),
         goal_first_us,
         next_goal_us: goal_first_us,
         truth_every,

@@ -18,6 +18,20 @@ pub fn mission_z_m(s: &Scenario) -> f64 {
     -s.goal.depth_m
 }
 
+/// The mission's `SHOAL_GOAL` (utime set when published).
+pub fn goal_msg(s: &Scenario) -> lcm_types::shoal::Goal {
+    lcm_types::shoal::Goal {
+        utime: 0,
+        position_in_world_m: [s.goal.position_m[0], s.goal.position_m[1], mission_z_m(s)],
+        tolerance_m: s.goal.tolerance_m,
+    }
+}
+
+/// `SHOAL_TRUTH` is published every this many sim steps (`run.truth_rate_hz`).
+pub fn truth_every_steps(s: &Scenario) -> u64 {
+    ((1e6 / s.run.truth_rate_hz / dt_us(s) as f64).round() as u64).max(1)
+}
+
 /// Sim step, µs.
 pub fn dt_us(s: &Scenario) -> i64 {
     ((s.run.step_s * 1e6).round() as i64).max(1)
