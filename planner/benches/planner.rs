@@ -18,7 +18,7 @@ use planner::graph::{Graph, NodeId};
 use planner::grid::Grid;
 use planner::mapgen;
 use planner::movingai::MovingAiMap;
-use planner::nav::{self, AStarReplanner, DStarReplanner, NavStats, PlanTimer, Replanner};
+use planner::nav::{self, AStarReplanner, DStarReplanner, NavStats, PlanTimer, RecordExpansions};
 
 const SIZE: u32 = 512;
 const PROBLEMS: usize = 12;
@@ -191,29 +191,6 @@ fn run_nav(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32, timer: &mut Timer
     res.expect("navigation")
 }
 
-/// Records the expansions of every replan (for the distribution table).
-struct Recorder<R> {
-    inner: R,
-    exps: Vec<u64>,
-}
-
-impl<R: Replanner> Replanner for Recorder<R> {
-    fn replan(
-        &mut self,
-        known: &mut Grid,
-        start: NodeId,
-        goal: NodeId,
-    ) -> planner::Result<(bool, u64)> {
-        let r = self.inner.replan(known, start, goal)?;
-        self.exps.push(r.1);
-        Ok(r)
-    }
-
-    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
-        self.inner.next_cell(known, pos)
-    }
-}
-
 /// Expansions per replan: first, median, 90th percentile, largest, and the share of all
 /// expansions made by the largest 10 % of replans.
 #[derive(Default, Clone, Copy)]
@@ -321,16 +298,10 @@ fn main() {
                 ds.reached && asx.reached && asg.reached,
                 "{name} r={r}: goal not reached"
             );
-            let mut rp = Recorder {
-                inner: DStarReplanner::default(),
-                exps: Vec::new(),
-            };
+            let mut rp = RecordExpansions::new(DStarReplanner::default());
             nav::navigate(&g, s, t, r, &mut rp, &mut tm).expect("navigation");
             let rekeys = rp.inner.dstar().map_or(0, |d| d.rekeys_total());
-            let mut ra = Recorder {
-                inner: AStarReplanner::default(),
-                exps: Vec::new(),
-            };
+            let mut ra = RecordExpansions::new(AStarReplanner::default());
             nav::navigate(&g, s, t, r, &mut ra, &mut tm).expect("navigation");
             nav_rows.push(NavRow {
                 map: name,
@@ -339,7 +310,7 @@ fn main() {
                 steps: ds.steps,
                 exp: [ds.expansions, asx.expansions, asg.expansions],
                 rekeys,
-                dist: [dist(rp.exps), dist(ra.exps)],
+                dist: [dist(rp.expansions), dist(ra.expansions)],
             });
             let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
             grp.sample_size(10)

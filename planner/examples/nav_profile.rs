@@ -15,7 +15,7 @@ use planner::astar::TieBreak;
 use planner::graph::NodeId;
 use planner::grid::Grid;
 use planner::mapgen;
-use planner::nav::{self, AStarReplanner, DStarReplanner, NoTimer, Replanner};
+use planner::nav::{self, AStarReplanner, DStarReplanner, NoTimer, RecordExpansions, Replanner};
 
 const SIZE: u32 = 512;
 
@@ -32,29 +32,6 @@ fn cpu() -> Duration {
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
-/// Records the expansions of every replan.
-struct Recorder<R> {
-    inner: R,
-    exps: Vec<u64>,
-}
-
-impl<R: Replanner> Replanner for Recorder<R> {
-    fn replan(
-        &mut self,
-        known: &mut Grid,
-        start: NodeId,
-        goal: NodeId,
-    ) -> planner::Result<(bool, u64)> {
-        let r = self.inner.replan(known, start, goal)?;
-        self.exps.push(r.1);
-        Ok(r)
-    }
-
-    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
-        self.inner.next_cell(known, pos)
-    }
-}
-
 fn drive<R: Replanner>(
     inner: R,
     g: &Grid,
@@ -62,12 +39,9 @@ fn drive<R: Replanner>(
     t: NodeId,
     r: u32,
 ) -> (nav::NavStats, Vec<u64>) {
-    let mut rp = Recorder {
-        inner,
-        exps: Vec::new(),
-    };
+    let mut rp = RecordExpansions::new(inner);
     let st = nav::navigate(g, s, t, r, &mut rp, &mut NoTimer).expect("navigation");
-    (st, rp.exps)
+    (st, rp.expansions)
 }
 
 fn run(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32) -> (nav::NavStats, Vec<u64>) {

@@ -111,6 +111,41 @@ impl Replanner for AStarReplanner {
     }
 }
 
+/// Wraps a [`Replanner`] and records the expansions of every replan, in order (for the
+/// distribution of replan sizes the benchmarks print).
+///
+/// ```
+/// use planner::nav::{DStarReplanner, RecordExpansions};
+/// let r = RecordExpansions::new(DStarReplanner::default());
+/// assert!(r.expansions.is_empty());
+/// ```
+pub struct RecordExpansions<R> {
+    pub inner: R,
+    /// Expansions of each replan so far.
+    pub expansions: Vec<u64>,
+}
+
+impl<R> RecordExpansions<R> {
+    pub fn new(inner: R) -> Self {
+        Self {
+            inner,
+            expansions: Vec::new(),
+        }
+    }
+}
+
+impl<R: Replanner> Replanner for RecordExpansions<R> {
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)> {
+        let r = self.inner.replan(known, start, goal)?;
+        self.expansions.push(r.1);
+        Ok(r)
+    }
+
+    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
+        self.inner.next_cell(known, pos)
+    }
+}
+
 /// What a navigation run did.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct NavStats {
