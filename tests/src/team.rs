@@ -32,14 +32,7 @@ impl Team {
     /// Starts `shoal ARGS` as `name`, its stderr in `dir/<name>.stderr`.
     pub fn spawn(&mut self, name: &str, dir: &Path, args: &[&str]) {
         let err = dir.join(format!("{name}.stderr"));
-        let child = Command::new(shoal_bin())
-            .args(args)
-            .env("RUST_LOG", "warn")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&err).unwrap())
-            .spawn()
-            .unwrap_or_else(|e| panic!("starting {name}: {e}"));
+        let child = spawn_shoal(name, args, &err);
         self.procs
             .push((name.to_string(), KillOnDrop::new(child), err));
     }
@@ -110,17 +103,12 @@ impl Team {
     ) -> PathBuf {
         let sim_dir = dir.join("sim");
         let sim_err = dir.join("sim.stderr");
-        let sim = Command::new(shoal_bin())
-            .args(["sim", scenario.to_str().unwrap(), "--lcm-url", url])
-            .args(["--seed", &seed.to_string(), "--speed", &speed.to_string()])
-            .args(["--out", sim_dir.to_str().unwrap(), "--no-plot"])
-            .args(extra)
-            .env("RUST_LOG", "warn")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(std::fs::File::create(&sim_err).unwrap())
-            .spawn()
-            .unwrap_or_else(|e| panic!("starting shoal sim: {e}"));
+        let mut args = vec!["sim", scenario.to_str().unwrap(), "--lcm-url", url];
+        let (seed, speed) = (seed.to_string(), speed.to_string());
+        args.extend(["--seed", &seed, "--speed", &speed]);
+        args.extend(["--out", sim_dir.to_str().unwrap(), "--no-plot"]);
+        args.extend_from_slice(extra);
+        let sim = spawn_shoal("shoal sim", &args, &sim_err);
         let out = wait_or_kill(sim, limit).unwrap();
         assert!(
             out.status.success(),
@@ -174,4 +162,16 @@ impl Team {
             }
         }
     }
+}
+
+/// `shoal ARGS` with `RUST_LOG=warn`, no stdin or stdout, stderr into `err`.
+fn spawn_shoal(name: &str, args: &[&str], err: &Path) -> Child {
+    Command::new(shoal_bin())
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(err).unwrap())
+        .spawn()
+        .unwrap_or_else(|e| panic!("starting {name}: {e}"))
 }
