@@ -15,11 +15,15 @@
 //!
 //! # Keys
 //!
-//! The key of an inconsistent vertex `s` is `[k1, rank]` with
-//! `k1 = min(g(s), rhs(s)) + h(s_last, s) + km` and `rank = 0` if `s` is underconsistent
-//! (`g < rhs`), `1` if it is overconsistent, packed into one `u64` as `2 k1 + rank` (exact
-//! while `k1 < 2^63`; grid keys stay below `2^48`). `ComputeShortestPath` runs while the
-//! smallest key is below `[k1(s_start), 1]` or `rhs(s_start) > g(s_start)`.
+//! The key of an inconsistent vertex `s` is `[k1, rank, near]` with
+//! `k1 = min(g(s), rhs(s)) + h(s_last, s) + km`, `rank = 0` if `s` is underconsistent
+//! (`g < rhs`) and `1` if it is overconsistent, and `near` = `h(s_last, s)` rounded down to
+//! 15 bits, packed into one `u64` as `(k1 + bias) << 16 | rank << 15 | near` (`bias` keeps the
+//! queue's per-facet offsets non-negative; exact while `k1 + bias < 2^48`, which holds for
+//! grids of up to `2^26` cells and `km < 2^46`; `km` beyond that restarts the search, and a key
+//! that would not fit makes [`DStarLite::path`] an error instead of a wrong answer).
+//! `ComputeShortestPath` runs while the smallest key is below `[k1(s_start), 1, 0]` or
+//! `rhs(s_start) > g(s_start)`.
 //!
 //! The paper's second component is `min(g, rhs)` instead of the rank. The rank is enough
 //! for the paper's guarantees (a popped overconsistent vertex gets its true distance; at
@@ -33,11 +37,24 @@
 //!   underconsistent vertices come first on equal `k1`. The same two arguments, with the
 //!   start in place of `u`, give the termination rule.
 //!
-//! The rank orders fewer ties than `min(g, rhs)` (which expands, at equal `k1`, every
-//! overconsistent vertex nearer the goal first, like A* breaking ties towards smaller `g`),
-//! and the queue never reads vertex state to compare keys. `h` is measured from `s_last`,
-//! the start when `km` was last updated: `h(s_last, .)` is consistent, and equal to
-//! `h(s_start, .)` once `km` is synced.
+//! Any order among keys equal in `[k1, rank]` is therefore sound; `near` picks the vertex
+//! nearest the robot (largest `g`), as A* breaking ties towards larger `g` does, so the
+//! search reaches the start without expanding the whole set of equal-cost cells.
+//!
+//! # Queue
+//!
+//! The heuristic is the largest of a few potentials ([`Potentials`]: 8 for the octile
+//! distance), so on facet `i`, `h(s_last, s) = p_i(s) - p_i(s_last)` moves by the same
+//! amount for every vertex when the robot moves. The queue ([`KeyHeap`]) keeps one heap per
+//! facet, each entry in the heap of the facet that attained its `h` when it was keyed, and
+//! stores `min(g, rhs) + p_i(s)`; adding the heap's offset `km + bias - p_i(s_last)` gives
+//! the key. That sum is exact while the facet stays the largest and a lower bound of the
+//! key otherwise (the paper's stale keys after `km` grew), so a popped entry whose true key
+//! is larger is re-keyed into the heap of its new facet, as in Fig. 4. Storing one snapshot
+//! of the key instead (`km` and `s_last` of the time it was queued) makes it stale after
+//! every move off the direction of a vertex, and in the navigation benchmark a replan then
+//! re-keys about 2.5 entries per expansion; per facet, only vertices whose sector changed
+//! are re-keyed.
 //!
 //! ```
 //! use planner::dstar::DStarLite;
@@ -66,8 +83,8 @@
 //! ```
 
 use crate::cost::{add, Cost, INF};
-use crate::graph::{EdgeChange, Graph, NodeId};
-use crate::heap::KeyHeap;
+use crate::graph::{EdgeChange, Graph, NodeId, Potentials};
+use crate::heap::{KeyHeap, MAX_HEAPS};
 use crate::{Error, Result};
 
 /// A path found by a search: the vertices from start to goal and the sum of edge costs.
@@ -85,54 +102,87 @@ pub struct DStarLite {
     /// so that INF is 0 and a fresh array is zeroed memory (allocated lazily by the OS).
     gr: Vec<[Cost; 2]>,
     heap: KeyHeap,
+    /// Per facet: `km + bias - p_i(s_last)`, added to the stored keys of its heap.
+    offsets: [Cost; MAX_HEAPS],
+    /// Per facet: `p_i(s_last)`.
+    last_potential: [Cost; MAX_HEAPS],
+    /// The graph's potential bound: keeps offsets non-negative.
+    bias: Cost,
+    /// `near = h >> near_shift` fits 15 bits.
+    near_shift: u32,
     start: NodeId,
     goal: NodeId,
     last: NodeId,
     km: Cost,
+    /// `km` above this restarts the search (keeps keys below 2^48).
+    km_limit: Cost,
+    /// A key did not fit its 48 bits: the order may be wrong, `path` reports it.
+    key_overflow: bool,
     expansions_total: u64,
     rekeys_total: u64,
 }
 
+/// Keys are exact below this (48 bits above the rank and `near`).
+const KEY_LIMIT: Cost = 1 << 48;
+
+/// Default `km_limit`.
+const KM_LIMIT: Cost = 1 << 46;
+
 impl DStarLite {
     /// Initializes a search from `start` to `goal` (Initialize() of the paper). Ids outside
     /// the graph are accepted but never found; callers should validate them.
-    pub fn new<G: Graph>(graph: &G, start: NodeId, goal: NodeId) -> Self {
+    pub fn new<G: Potentials>(graph: &G, start: NodeId, goal: NodeId) -> Self {
         let n = graph.num_nodes();
+        let bias = graph.potential_bound();
         let mut s = Self {
             gr: vec![[0, 0]; n],
-            heap: KeyHeap::new(n),
+            heap: KeyHeap::new(n, graph.facet_count()),
+            offsets: [0; MAX_HEAPS],
+            last_potential: [0; MAX_HEAPS],
+            bias,
+            near_shift: (Cost::BITS - bias.leading_zeros()).saturating_sub(15),
             start,
             goal,
             last: start,
             km: 0,
+            km_limit: KM_LIMIT,
+            key_overflow: false,
             expansions_total: 0,
             rekeys_total: 0,
         };
-        s.init_goal(graph);
+        s.init(graph);
         s
     }
 
-    fn init_goal<G: Graph>(&mut self, graph: &G) {
-        if let Some(v) = self.gr.get_mut(self.goal as usize) {
-            v[1] = !0;
-            let h = graph.heuristic(self.last, self.goal);
-            self.heap.upsert(self.goal, pack(add(h, self.km), true));
+    /// Initialize() again for the current start and goal, keeping the allocations.
+    fn restart<G: Potentials>(&mut self, graph: &G) {
+        self.gr.fill([0, 0]);
+        self.heap.clear();
+        self.init(graph);
+    }
+
+    /// Initialize() on cleared state: `km = 0`, `s_last = s_start`, the goal queued.
+    fn init<G: Potentials>(&mut self, graph: &G) {
+        self.km = 0;
+        self.last = self.start;
+        self.key_overflow = false;
+        self.refresh_offsets(graph);
+        if self.goal as usize >= self.gr.len() {
+            return;
         }
+        self.set_rhs(self.goal, 0);
+        self.update_vertex(graph, self.goal);
     }
 
     /// Changes the goal: all search state is reset (Initialize() again), keeping the
     /// allocations. The next `compute_shortest_path` searches from scratch.
-    pub fn set_goal<G: Graph>(&mut self, graph: &G, goal: NodeId) {
+    pub fn set_goal<G: Potentials>(&mut self, graph: &G, goal: NodeId) {
         if self.gr.len() != graph.num_nodes() {
             *self = Self::new(graph, self.start, goal);
             return;
         }
-        self.gr.fill([0, 0]);
-        self.heap.clear();
         self.goal = goal;
-        self.km = 0;
-        self.last = self.start;
-        self.init_goal(graph);
+        self.restart(graph);
     }
 
     /// Moves the robot to `start`. `km` is updated by the next `update_edges`.
@@ -207,23 +257,60 @@ impl DStarLite {
         self.gr.capacity() * std::mem::size_of::<[Cost; 2]>() + self.heap.allocated_bytes()
     }
 
-    /// The packed key of an inconsistent vertex with the given `g` and `rhs`.
+    /// Whether a key did not fit its 48 bits since the last (re)start.
+    pub fn key_overflow(&self) -> bool {
+        self.key_overflow
+    }
+
+    /// For an inconsistent vertex with the given `g` and `rhs`: the facet of its heap, the
+    /// key stored there and the packed key itself (see "Keys" and "Queue").
     #[inline]
-    fn key<G: Graph>(&self, graph: &G, s: NodeId, g: Cost, rhs: Cost) -> u64 {
-        let k1 = add(add(g.min(rhs), graph.heuristic(self.last, s)), self.km);
-        pack(k1, g > rhs)
+    fn key<G: Potentials>(
+        &mut self,
+        graph: &G,
+        s: NodeId,
+        g: Cost,
+        rhs: Cost,
+    ) -> (usize, u64, u64) {
+        let f = graph.facet(self.last, s).min(MAX_HEAPS - 1);
+        let p = graph.potential(f, s);
+        let h = p.saturating_sub(self.last_potential[f]);
+        let low = (u64::from(g > rhs) << 15) | (h >> self.near_shift).min(0x7fff);
+        let m = g.min(rhs);
+        let mut k = add(add(add(m, h), self.km), self.bias);
+        if k >= KEY_LIMIT {
+            self.key_overflow = true;
+            k = KEY_LIMIT - 1;
+        }
+        let stored = k.saturating_sub(self.offsets[f]);
+        (f, (stored << 16) | low, (k << 16) | low)
+    }
+
+    /// The smallest queued key over all facets: `(vertex, its key)`.
+    #[inline]
+    fn top(&self) -> Option<(NodeId, u64)> {
+        let mut best: Option<(NodeId, u64)> = None;
+        for f in 0..self.heap.heap_count() {
+            if let Some((u, stored)) = self.heap.top(f) {
+                let k = stored.saturating_add(self.offsets[f].min(KEY_LIMIT - 1) << 16);
+                if best.is_none_or(|b| k < b.1) {
+                    best = Some((u, k));
+                }
+            }
+        }
+        best
     }
 
     /// UpdateVertex(u) of Fig. 4. Must be called right after any change of `g(u)` or `rhs(u)`.
     #[inline]
-    fn update_vertex<G: Graph>(&mut self, graph: &G, u: NodeId) {
+    fn update_vertex<G: Potentials>(&mut self, graph: &G, u: NodeId) {
         if u as usize >= self.gr.len() {
             return;
         }
         let [g, rhs] = self.g_rhs(u);
         if g != rhs {
-            let k = self.key(graph, u, g, rhs);
-            self.heap.upsert(u, k);
+            let (f, stored, _) = self.key(graph, u, g, rhs);
+            self.heap.upsert(u, f, stored);
         } else {
             self.heap.remove(u);
         }
@@ -258,11 +345,30 @@ impl DStarLite {
 
     /// `km += h(s_last, s_start); s_last = s_start` if the robot moved since the last time.
     /// Queued keys stay lower bounds of the true keys because `h` obeys the triangle
-    /// inequality.
-    fn sync_start<G: Graph>(&mut self, graph: &G) {
-        if self.last != self.start {
-            self.km = add(self.km, graph.heuristic(self.last, self.start));
-            self.last = self.start;
+    /// inequality. Returns true if `km` passed its limit and the search restarted.
+    fn sync_start<G: Potentials>(&mut self, graph: &G) -> bool {
+        if self.last == self.start {
+            return false;
+        }
+        self.km = add(self.km, graph.heuristic(self.last, self.start));
+        self.last = self.start;
+        if self.km > self.km_limit {
+            self.restart(graph);
+            return true;
+        }
+        self.refresh_offsets(graph);
+        false
+    }
+
+    /// Recomputes the per-facet offsets for the current `km` and `s_last`.
+    fn refresh_offsets<G: Potentials>(&mut self, graph: &G) {
+        for f in 0..self.heap.heap_count() {
+            let p = graph.potential(f, self.last);
+            self.last_potential[f] = p;
+            self.offsets[f] = add(self.km, self.bias).saturating_sub(p);
+            if self.offsets[f] >= KEY_LIMIT {
+                self.key_overflow = true;
+            }
         }
     }
 
@@ -270,23 +376,30 @@ impl DStarLite {
     ///
     /// If the robot moved since the last batch of changes, `km` is updated first, so this
     /// may be called after any move (the paper calls it only after changes).
-    pub fn compute_shortest_path<G: Graph>(&mut self, graph: &G) -> u64 {
+    pub fn compute_shortest_path<G: Potentials>(&mut self, graph: &G) -> u64 {
         self.sync_start(graph);
-        let h_start = graph.heuristic(self.last, self.start);
         let mut expanded = 0u64;
-        while let Some((u, key_old)) = self.heap.top() {
+        while let Some((u, key_old)) = self.top() {
             let [g_start, rhs_start] = self.g_rhs(self.start);
-            let k_start = pack(add(add(g_start.min(rhs_start), h_start), self.km), true);
-            if key_old >= k_start && rhs_start <= g_start {
-                break;
+            let m_start = g_start.min(rhs_start);
+            if m_start != INF {
+                // The start's key: rank 1, `near` 0 (h(s_last, s_start) = 0 after the sync).
+                let k_start = add(add(m_start, self.km), self.bias).min(KEY_LIMIT - 1);
+                if key_old >= (k_start << 16) | (1 << 15) && rhs_start <= g_start {
+                    break;
+                }
             }
             let [g_u, rhs_u] = self.g_rhs(u);
-            let key_new = self.key(graph, u, g_u, rhs_u);
-            debug_assert!(key_old <= key_new, "queued key above the true key");
-            if key_old < key_new {
-                // Stale since km grew: re-insert with the current key.
+            let (f, stored, key_new) = self.key(graph, u, g_u, rhs_u);
+            debug_assert!(
+                self.key_overflow || key_old >> 15 <= key_new >> 15,
+                "queued key above the true key"
+            );
+            if key_old >> 15 < key_new >> 15 && !self.key_overflow {
+                // Stale: its facet changed since it was keyed. Re-insert with the true key.
+                // (After an overflow keys are not exact: expanding in any order still ends.)
                 self.rekeys_total += 1;
-                self.heap.increase_top(key_new);
+                self.heap.upsert(u, f, stored);
                 continue;
             }
             expanded += 1;
@@ -326,11 +439,10 @@ impl DStarLite {
     /// in Fig. 4. Both directions of an undirected edge must be listed. A vertex left with
     /// no edge in or out (a newly blocked cell) gets `g = rhs = INF` at once instead of
     /// being queued and expanded: no `rhs` reads its `g` any more.
-    pub fn update_edges<G: Graph>(&mut self, graph: &G, changes: &[EdgeChange]) {
-        if changes.is_empty() {
+    pub fn update_edges<G: Potentials>(&mut self, graph: &G, changes: &[EdgeChange]) {
+        if changes.is_empty() || self.sync_start(graph) {
             return;
         }
-        self.sync_start(graph);
         let mut unreachable = Vec::new();
         for ch in changes {
             let (u, v, c_old) = (ch.from, ch.to, ch.old_cost);
@@ -385,6 +497,9 @@ impl DStarLite {
     /// the successor enumerated first. `Ok(None)` when there is no path. Call after
     /// `compute_shortest_path`. Errors only if the search state is inconsistent.
     pub fn path<G: Graph>(&self, graph: &G) -> Result<Option<SearchPath>> {
+        if self.key_overflow {
+            return Err(Error::Inconsistent("a queue key exceeded 48 bits"));
+        }
         if self.cost_to_goal() == INF {
             return Ok(None);
         }
@@ -416,16 +531,110 @@ impl DStarLite {
     }
 }
 
-/// Packs `[k1, rank]` (rank 1 = overconsistent) into one integer, `2 k1 + rank`;
-/// `k1 >= 2^63` saturates.
-#[inline]
-fn pack(k1: Cost, over: bool) -> u64 {
-    (k1.min(u64::MAX >> 1) << 1) | u64::from(over)
-}
-
 /// Whether some edge enters `u`.
 fn has_predecessor<G: Graph>(graph: &G, u: NodeId) -> bool {
     let mut any = false;
     graph.for_each_predecessor(u, |_, _| any = true);
     any
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    /// A line of `n` vertices joined by edges of cost `c`; `h` is exact (2 potentials).
+    struct Line {
+        n: u32,
+        c: Cost,
+    }
+
+    impl Graph for Line {
+        fn num_nodes(&self) -> usize {
+            self.n as usize
+        }
+        fn for_each_successor<F: FnMut(NodeId, Cost)>(&self, u: NodeId, mut f: F) {
+            if u > 0 {
+                f(u - 1, self.c);
+            }
+            if u + 1 < self.n {
+                f(u + 1, self.c);
+            }
+        }
+        fn for_each_predecessor<F: FnMut(NodeId, Cost)>(&self, v: NodeId, f: F) {
+            self.for_each_successor(v, f);
+        }
+        fn cost(&self, u: NodeId, v: NodeId) -> Cost {
+            if u.abs_diff(v) == 1 && u.max(v) < self.n {
+                self.c
+            } else {
+                INF
+            }
+        }
+        fn heuristic(&self, a: NodeId, b: NodeId) -> Cost {
+            self.c * Cost::from(a.abs_diff(b))
+        }
+    }
+
+    impl Potentials for Line {
+        fn facet_count(&self) -> usize {
+            2
+        }
+        fn facet(&self, a: NodeId, b: NodeId) -> usize {
+            usize::from(b < a)
+        }
+        fn potential(&self, i: usize, s: NodeId) -> Cost {
+            self.c * Cost::from(if i == 0 { s } else { self.n - 1 - s })
+        }
+        fn potential_bound(&self) -> Cost {
+            self.c * Cost::from(self.n)
+        }
+    }
+
+    #[test]
+    fn keys_that_do_not_fit_make_path_an_error() {
+        let small = Line { n: 8, c: 1 << 20 };
+        let mut d = DStarLite::new(&small, 0, 7);
+        d.compute_shortest_path(&small);
+        assert!(!d.key_overflow());
+        assert_eq!(d.path(&small).unwrap().unwrap().cost, 7 << 20);
+
+        let huge = Line { n: 8, c: 1 << 46 };
+        let mut d = DStarLite::new(&huge, 0, 7);
+        d.compute_shortest_path(&huge);
+        assert!(d.key_overflow());
+        assert!(matches!(d.path(&huge), Err(Error::Inconsistent(_))));
+    }
+
+    /// Past `km_limit` the search restarts from the robot's cell (km back to 0) and its
+    /// answers stay exact.
+    #[test]
+    fn km_past_its_limit_restarts_the_search() {
+        let mut grid = Grid::with_size(20, 20, 1.0).unwrap();
+        let goal = grid.index(19, 19);
+        let mut d = DStarLite::new(&grid, grid.index(0, 0), goal);
+        d.km_limit = 3 * crate::cost::DIAG;
+        d.compute_shortest_path(&grid);
+        let mut restarts = 0;
+        for i in 1..10u32 {
+            let here = grid.index(i, i);
+            d.set_start(here);
+            grid.set_wall(grid.index(i + 2, i + 1), true);
+            let cells = grid.take_changes();
+            let km_before = d.km();
+            d.update_edges(&grid, &grid.edge_changes(&cells));
+            if d.km() < km_before {
+                restarts += 1;
+                assert_eq!(d.km(), 0);
+            }
+            d.compute_shortest_path(&grid);
+            let want = crate::astar::AStar::new()
+                .search(&grid, here, goal)
+                .unwrap()
+                .cost;
+            assert_eq!(d.cost_to_goal(), want, "step {i}");
+            assert!(d.km() <= d.km_limit);
+        }
+        assert!(restarts >= 2, "{restarts} restarts");
+    }
 }

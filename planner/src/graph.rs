@@ -40,3 +40,25 @@ pub struct EdgeChange {
     pub to: NodeId,
     pub old_cost: Cost,
 }
+
+/// A heuristic that is the largest of a few *potentials*, one per facet of its unit ball:
+/// `heuristic(a, b) == max over i of potential(i, b) - potential(i, a)`, attained at
+/// `i = facet(a, b)`. Polyhedral distances have this form (octile: 8 facets; Manhattan: 4;
+/// no heuristic: 1 facet with potential 0).
+///
+/// D* Lite uses it to keep its queue keys exact while the robot moves: within one facet
+/// `h(s_start, s)` changes by the same amount for every vertex (see [`crate::dstar`],
+/// "Queue").
+pub trait Potentials: Graph {
+    /// Number of facets, `1..=8`.
+    fn facet_count(&self) -> usize;
+
+    /// The facet attaining `heuristic(a, b)`, in `0..facet_count()`.
+    fn facet(&self, a: NodeId, b: NodeId) -> usize;
+
+    /// Potential `i` of vertex `s`, in `0..=potential_bound()`.
+    fn potential(&self, i: usize, s: NodeId) -> Cost;
+
+    /// An upper bound of every potential.
+    fn potential_bound(&self) -> Cost;
+}

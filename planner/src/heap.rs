@@ -1,15 +1,43 @@
-//! An indexed 4-ary min-heap for D* Lite's priority queue.
+//! An indexed family of 4-ary min-heaps for D* Lite's priority queue.
 //!
-//! Each entry stores one `u64` key and the vertex: 12 bytes. D* Lite packs its whole key
-//! into that `u64` (see [`crate::dstar`], "Keys"), so comparisons never read vertex state.
-//! A position per vertex (`u32`) allows `O(log n)` decrease-key, increase-key and removal
-//! of any vertex. Four children per node halve the depth of a binary heap, and the four
-//! children of a node are adjacent in memory (48 bytes, usually one cache line).
+//! A [`KeyHeap`] holds up to [`MAX_HEAPS`] heaps that share one position array, so a vertex
+//! is in at most one of them. D* Lite keeps one heap per facet of its heuristic (see
+//! [`crate::dstar`], "Queue"): within a heap the stored keys keep their order while the robot
+//! moves, and the caller compares the heaps' tops after adding a per-heap offset.
+//!
+//! Each entry stores one `u64` key and the vertex: 12 bytes. A position per vertex (`u32`:
+//! heap number in the top 3 bits, index + 1 below) allows `O(log n)` decrease-key,
+//! increase-key, moves between heaps and removal of any vertex. Four children per node
+//! halve the depth of a binary heap, and the four children of a node are adjacent in memory
+//! (48 bytes, usually one cache line).
+//!
+//! ```
+//! use planner::heap::KeyHeap;
+//! let mut q = KeyHeap::new(10, 2);
+//! q.upsert(3, 0, 50);
+//! q.upsert(4, 1, 20);
+//! q.upsert(5, 0, 30);
+//! assert_eq!(q.top(0), Some((5, 30)));
+//! q.upsert(5, 1, 10); // moves vertex 5 to heap 1
+//! assert_eq!(q.top(0), Some((3, 50)));
+//! assert_eq!(q.top(1), Some((5, 10)));
+//! q.remove(5);
+//! assert_eq!(q.top(1), Some((4, 20)));
+//! assert_eq!(q.len(), 2);
+//! ```
 
 use crate::graph::NodeId;
 
-/// `pos` holds index + 1; 0 means "not queued", so a fresh array is zeroed memory.
+/// `pos` holds `(heap << INDEX_BITS) | (index + 1)`; 0 means "not queued", so a fresh array
+/// is zeroed memory.
 const ABSENT: u32 = 0;
+
+/// Bits of a position that hold the index; the rest hold the heap number.
+const INDEX_BITS: u32 = 29;
+const INDEX_MASK: u32 = (1 << INDEX_BITS) - 1;
+
+/// Most heaps a [`KeyHeap`] can hold.
+pub const MAX_HEAPS: usize = 1 << (32 - INDEX_BITS);
 
 /// Children per node.
 const ARITY: usize = 4;
@@ -22,41 +50,51 @@ struct Entry {
     node: NodeId,
 }
 
-/// Indexed 4-ary heap of `(key, node)`, smallest key first; equal keys in no defined order.
+/// Indexed 4-ary heaps of `(key, node)`, smallest key first; equal keys in no defined order.
 #[derive(Debug, Clone)]
 pub struct KeyHeap {
-    entries: Vec<Entry>,
+    heaps: Vec<Vec<Entry>>,
     pos: Vec<u32>,
+    len: usize,
 }
 
 impl KeyHeap {
-    /// An empty heap for vertices `0..num_nodes`.
-    pub fn new(num_nodes: usize) -> Self {
+    /// `heaps` empty heaps (clamped to `1..=MAX_HEAPS`) for vertices `0..num_nodes`
+    /// (ids from `2^29 - 1` on are ignored).
+    pub fn new(num_nodes: usize, heaps: usize) -> Self {
         Self {
-            entries: Vec::new(),
-            pos: vec![ABSENT; num_nodes],
+            heaps: vec![Vec::new(); heaps.clamp(1, MAX_HEAPS)],
+            pos: vec![ABSENT; num_nodes.min(INDEX_MASK as usize)],
+            len: 0,
         }
     }
 
-    /// Removes every entry (keeps the allocation).
+    /// Number of heaps.
+    pub fn heap_count(&self) -> usize {
+        self.heaps.len()
+    }
+
+    /// Removes every entry (keeps the allocations).
     pub fn clear(&mut self) {
-        for e in &self.entries {
-            let n = e.node as usize;
-            if let Some(p) = self.pos.get_mut(n) {
-                *p = ABSENT;
+        for h in &mut self.heaps {
+            for e in h.iter() {
+                if let Some(p) = self.pos.get_mut(e.node as usize) {
+                    *p = ABSENT;
+                }
             }
+            h.clear();
         }
-        self.entries.clear();
+        self.len = 0;
     }
 
-    /// Number of queued vertices.
+    /// Number of queued vertices, all heaps together.
     pub fn len(&self) -> usize {
-        self.entries.len()
+        self.len
     }
 
     /// True when nothing is queued.
     pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
+        self.len == 0
     }
 
     /// Whether `node` is queued.
@@ -65,132 +103,147 @@ impl KeyHeap {
         self.pos.get(node as usize).is_some_and(|&p| p != ABSENT)
     }
 
-    /// The smallest entry as `(node, key)`.
+    /// The heap holding `node`, if it is queued.
     #[inline]
-    pub fn top(&self) -> Option<(NodeId, u64)> {
-        self.entries.first().map(|e| (e.node, e.key))
+    pub fn heap_of(&self, node: NodeId) -> Option<usize> {
+        match self.pos.get(node as usize) {
+            Some(&p) if p != ABSENT => Some((p >> INDEX_BITS) as usize),
+            _ => None,
+        }
     }
 
-    /// Bytes allocated by the heap (positions plus entry capacity).
+    /// The smallest entry of heap `h` as `(node, key)`.
+    #[inline]
+    pub fn top(&self, h: usize) -> Option<(NodeId, u64)> {
+        self.heaps.get(h)?.first().map(|e| (e.node, e.key))
+    }
+
+    /// Bytes allocated by the heaps (positions plus entry capacity).
     pub fn allocated_bytes(&self) -> usize {
         self.pos.capacity() * std::mem::size_of::<u32>()
-            + self.entries.capacity() * std::mem::size_of::<Entry>()
+            + self
+                .heaps
+                .iter()
+                .map(|h| h.capacity() * std::mem::size_of::<Entry>())
+                .sum::<usize>()
     }
 
     /// Size of one queue entry in bytes.
     pub const ENTRY_BYTES: usize = std::mem::size_of::<Entry>();
 
-    /// Inserts `node` with `key`, or changes its key if it is already queued.
-    /// Ids outside `0..num_nodes` are ignored.
+    /// Puts `node` in heap `h` with `key`: inserts it, changes its key, or moves it from
+    /// the heap it is in. Ids without a position and heaps out of range are ignored.
     #[inline]
-    pub fn upsert(&mut self, node: NodeId, key: u64) {
+    pub fn upsert(&mut self, node: NodeId, h: usize, key: u64) {
         let Some(&p) = self.pos.get(node as usize) else {
             return;
         };
-        if p == ABSENT {
-            let i = self.entries.len();
-            self.entries.push(Entry { key, node });
-            self.sift_up(i, Entry { key, node });
-        } else {
-            let i = p as usize - 1;
-            let old = self.entries.get(i).map_or(key, |e| e.key);
-            let e = Entry { key, node };
+        if h >= self.heaps.len() {
+            return;
+        }
+        let e = Entry { key, node };
+        if p != ABSENT && (p >> INDEX_BITS) as usize == h {
+            let i = (p & INDEX_MASK) as usize - 1;
+            let old = self.heaps[h].get(i).map_or(key, |e| e.key);
             if key < old {
-                self.sift_up(i, e);
+                self.sift_up(h, i, e);
             } else {
-                self.sift_down(i, e);
+                self.sift_down(h, i, e);
             }
+            return;
         }
-    }
-
-    /// Changes the key of the smallest entry (`top`) to a key that is not smaller.
-    #[inline]
-    pub fn increase_top(&mut self, key: u64) {
-        if let Some(&e) = self.entries.first() {
-            self.sift_down(0, Entry { key, node: e.node });
+        if p != ABSENT {
+            self.remove(node);
         }
+        let heap = &mut self.heaps[h];
+        let i = heap.len();
+        heap.push(e);
+        self.len += 1;
+        self.sift_up(h, i, e);
     }
 
     /// Removes `node` if it is queued.
     pub fn remove(&mut self, node: NodeId) {
-        let Some(&p) = self.pos.get(node as usize) else {
+        let Some(p) = self.pos.get_mut(node as usize) else {
             return;
         };
-        if p == ABSENT {
+        if *p == ABSENT {
             return;
         }
-        let i = p as usize - 1;
-        if let Some(p) = self.pos.get_mut(node as usize) {
-            *p = ABSENT;
-        }
-        let Some(last) = self.entries.pop() else {
+        let (h, i) = ((*p >> INDEX_BITS) as usize, (*p & INDEX_MASK) as usize - 1);
+        *p = ABSENT;
+        let Some(heap) = self.heaps.get_mut(h) else {
             return;
         };
-        if i < self.entries.len() {
-            let old = self.entries[i].key;
+        let Some(last) = heap.pop() else {
+            return;
+        };
+        self.len -= 1;
+        if i < heap.len() {
+            let old = heap[i].key;
             if last.key < old {
-                self.sift_up(i, last);
+                self.sift_up(h, i, last);
             } else {
-                self.sift_down(i, last);
+                self.sift_down(h, i, last);
             }
         }
     }
 
     #[inline]
-    fn set_pos(&mut self, node: NodeId, i: usize) {
+    fn set_pos(&mut self, node: NodeId, h: usize, i: usize) {
         if let Some(p) = self.pos.get_mut(node as usize) {
-            *p = i as u32 + 1;
+            *p = ((h as u32) << INDEX_BITS) | (i as u32 + 1);
         }
     }
 
-    /// Places `e` at hole `i` or above.
+    /// Places `e` at hole `i` of heap `h` or above.
     #[inline]
-    fn sift_up(&mut self, mut i: usize, e: Entry) {
+    fn sift_up(&mut self, h: usize, mut i: usize, e: Entry) {
         while i > 0 {
             let parent = (i - 1) / ARITY;
-            let pe = self.entries[parent];
+            let pe = self.heaps[h][parent];
             if e.key < pe.key {
-                self.entries[i] = pe;
-                self.set_pos(pe.node, i);
+                self.heaps[h][i] = pe;
+                self.set_pos(pe.node, h, i);
                 i = parent;
             } else {
                 break;
             }
         }
-        self.entries[i] = e;
-        self.set_pos(e.node, i);
+        self.heaps[h][i] = e;
+        self.set_pos(e.node, h, i);
     }
 
-    /// Places `e` at hole `i` or below.
+    /// Places `e` at hole `i` of heap `h` or below.
     #[inline]
-    fn sift_down(&mut self, mut i: usize, e: Entry) {
-        let n = self.entries.len();
+    fn sift_down(&mut self, h: usize, mut i: usize, e: Entry) {
+        let n = self.heaps[h].len();
         loop {
             let first = ARITY * i + 1;
             if first >= n {
                 break;
             }
             let end = (first + ARITY).min(n);
+            let heap = &self.heaps[h];
             let mut c = first;
-            let mut ck = self.entries[first].key;
-            for j in first + 1..end {
-                let k = self.entries[j].key;
-                if k < ck {
+            let mut ck = heap[first].key;
+            for (j, child) in heap.iter().enumerate().take(end).skip(first + 1) {
+                if child.key < ck {
                     c = j;
-                    ck = k;
+                    ck = child.key;
                 }
             }
             if ck < e.key {
-                let ce = self.entries[c];
-                self.entries[i] = ce;
-                self.set_pos(ce.node, i);
+                let ce = heap[c];
+                self.heaps[h][i] = ce;
+                self.set_pos(ce.node, h, i);
                 i = c;
             } else {
                 break;
             }
         }
-        self.entries[i] = e;
-        self.set_pos(e.node, i);
+        self.heaps[h][i] = e;
+        self.set_pos(e.node, h, i);
     }
 }
 
@@ -206,59 +259,71 @@ mod tests {
         assert_eq!(KeyHeap::ENTRY_BYTES, 12);
     }
 
-    /// Random upserts/removes/pops/top increases against a BTreeMap model.
+    /// The smallest `(key, node)` of heap `h` in the model.
+    fn model_top(model: &BTreeMap<u32, (usize, u64)>, h: usize) -> Option<u64> {
+        model.values().filter(|v| v.0 == h).map(|v| v.1).min()
+    }
+
+    /// Random upserts (within and across heaps), removes and pops against a BTreeMap model.
     #[test]
     fn matches_model() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let n = 200u32;
-        let mut h = KeyHeap::new(n as usize);
-        let mut model: BTreeMap<u32, u64> = BTreeMap::new();
-        for _ in 0..40_000 {
+        let (n, heaps) = (200u32, 3usize);
+        let mut q = KeyHeap::new(n as usize, heaps);
+        let mut model: BTreeMap<u32, (usize, u64)> = BTreeMap::new();
+        for _ in 0..60_000 {
             let node = rng.gen_range(0..n);
+            let h = rng.gen_range(0..heaps);
             match rng.gen_range(0..5) {
                 0 | 1 => {
                     let k = rng.gen_range(0..40);
-                    h.upsert(node, k);
-                    model.insert(node, k);
+                    q.upsert(node, h, k);
+                    model.insert(node, (h, k));
                 }
                 2 => {
-                    h.remove(node);
+                    q.remove(node);
                     model.remove(&node);
                 }
                 3 => {
-                    if let Some((nd, k)) = h.top() {
+                    // Re-key the top of a heap upwards, possibly into another heap.
+                    if let Some((nd, k)) = q.top(h) {
+                        let to = rng.gen_range(0..heaps);
                         let k2 = k + rng.gen_range(0..10);
-                        h.increase_top(k2);
-                        model.insert(nd, k2);
+                        q.upsert(nd, to, k2);
+                        model.insert(nd, (to, k2));
                     }
                 }
                 _ => {
-                    let best = model.values().min().copied();
-                    let got = h.top().map(|(_, k)| k);
-                    assert_eq!(best, got);
-                    if let Some((nd, k)) = h.top() {
-                        assert_eq!(model.get(&nd), Some(&k));
-                        h.remove(nd);
+                    assert_eq!(q.top(h).map(|(_, k)| k), model_top(&model, h));
+                    if let Some((nd, k)) = q.top(h) {
+                        assert_eq!(model.get(&nd), Some(&(h, k)));
+                        q.remove(nd);
                         model.remove(&nd);
                     }
                 }
             }
-            assert_eq!(h.len(), model.len());
-            assert_eq!(h.contains(node), model.contains_key(&node));
+            assert_eq!(q.len(), model.len());
+            assert_eq!(q.contains(node), model.contains_key(&node));
+            assert_eq!(q.heap_of(node), model.get(&node).map(|v| v.0));
         }
-        // Drain in order.
-        let mut last = 0;
-        while let Some((nd, k)) = h.top() {
-            assert!(k >= last);
-            assert_eq!(model.remove(&nd), Some(k));
-            last = k;
-            h.remove(nd);
+        // Drain every heap in order.
+        for h in 0..heaps {
+            let mut last = 0;
+            while let Some((nd, k)) = q.top(h) {
+                assert!(k >= last);
+                assert_eq!(model.remove(&nd), Some((h, k)));
+                last = k;
+                q.remove(nd);
+            }
         }
         assert!(model.is_empty());
-        h.upsert(3, 1);
-        h.upsert(500, 1); // out of range: ignored
-        h.clear();
-        assert!(h.is_empty());
-        assert!((0..n).all(|x| !h.contains(x)));
+        assert!(q.is_empty());
+        q.upsert(3, 0, 1);
+        q.upsert(500, 0, 1); // out of range: ignored
+        q.upsert(4, heaps, 1); // no such heap: ignored
+        assert_eq!(q.len(), 1);
+        q.clear();
+        assert!(q.is_empty());
+        assert!((0..n).all(|x| !q.contains(x)));
     }
 }

@@ -25,6 +25,7 @@ pub mod movingai;
 pub mod nav;
 pub mod node;
 pub mod polyline;
+pub mod potentials;
 pub mod world;
 
 #[cfg(doctest)]
