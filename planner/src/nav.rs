@@ -7,8 +7,9 @@
 //! next cell of a path is always known before the robot enters it).
 
 use crate::astar::{AStar, TieBreak};
-use crate::cost::INF;
+use crate::cost::{add, Cost, INF};
 use crate::dstar::DStarLite;
+use crate::graph::Graph;
 use crate::graph::NodeId;
 use crate::grid::Grid;
 use crate::Result;
@@ -138,6 +139,77 @@ impl<R: Replanner> Replanner for RecordExpansions<R> {
     fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)> {
         let r = self.inner.replan(known, start, goal)?;
         self.expansions.push(r.1);
+        Ok(r)
+    }
+
+    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
+        self.inner.next_cell(known, pos)
+    }
+}
+
+/// The cells below the bar on `known` for a robot at `start`: every `s` with
+/// `g*(s) + h(start, s) < g*(start)` (`g*`: cost to `goal`), with its `g*`, found by a fresh
+/// A* from the goal towards the robot (with a consistent `h` it closes exactly these cells
+/// before it reaches the robot, each with its true cost). Empty when there is no path.
+///
+/// After a replan D* Lite has `g = g*` on all of them, and since a cell's `g` changes only
+/// when it is expanded, a replan must expand every one whose `g` was wrong before it
+/// ([`BoundedDStar`] counts them).
+pub fn cells_below_bar(
+    known: &Grid,
+    backward: &mut AStar,
+    start: NodeId,
+    goal: NodeId,
+) -> Vec<(NodeId, Cost)> {
+    let Some(p) = backward.search(known, goal, start) else {
+        return Vec::new();
+    };
+    (0..known.num_nodes() as NodeId)
+        .filter_map(|s| {
+            let g = backward.g(s);
+            (g != INF && add(g, known.heuristic(start, s)) < p.cost).then_some((s, g))
+        })
+        .collect()
+}
+
+/// [`DStarReplanner`] that first counts, at every replan, the cells below the bar whose `g`
+/// is wrong ([`cells_below_bar`]): a lower bound on the expansions of that replan for D* Lite
+/// and, by the usual argument for A*, for any search rooted at the goal that proves
+/// optimality with the same heuristic. Slow (a full backward A* per replan): for analysis.
+///
+/// ```
+/// use planner::grid::Grid;
+/// use planner::nav::{self, BoundedDStar, NoTimer};
+///
+/// let truth = Grid::with_size(20, 20, 1.0).unwrap();
+/// let (s, g) = (truth.index(0, 0), truth.index(19, 12));
+/// let mut b = BoundedDStar::default();
+/// let st = nav::navigate(&truth, s, g, 2, &mut b, &mut NoTimer).unwrap();
+/// assert!(st.reached);
+/// assert!(b.bound <= st.expansions && b.below_bound == 0);
+/// ```
+#[derive(Default)]
+pub struct BoundedDStar {
+    pub inner: DStarReplanner,
+    backward: AStar,
+    /// Sum of the per-replan bounds so far.
+    pub bound: u64,
+    /// Replans that expanded fewer cells than their bound (0 unless the theory is wrong).
+    pub below_bound: u64,
+}
+
+impl Replanner for BoundedDStar {
+    fn replan(&mut self, known: &mut Grid, start: NodeId, goal: NodeId) -> Result<(bool, u64)> {
+        let below = cells_below_bar(known, &mut self.backward, start, goal);
+        let must = match self.inner.dstar() {
+            Some(d) => below.iter().filter(|&&(s, g)| d.g(s) != g).count(),
+            None => below.len(),
+        } as u64;
+        let r = self.inner.replan(known, start, goal)?;
+        self.bound += must;
+        if r.1 < must {
+            self.below_bound += 1;
+        }
         Ok(r)
     }
 

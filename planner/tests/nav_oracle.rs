@@ -1,7 +1,10 @@
 //! Property tests of navigation in unknown terrain (many small change batches, the start
 //! moving between them): after every D* Lite replan its cost equals a fresh A*'s on the
-//! known map, every move it makes lies on a shortest known path, and the robot reaches the
-//! goal exactly when the true map connects start and goal.
+//! known map, every cell below the bar (`g*(s) + h(s_start, s) < g*(s_start)`, from a fresh
+//! backward A*) has its true `g`, the replan expanded at least every such cell whose `g` was
+//! wrong before it (the bound `nav::BoundedDStar` sums), every move lies on a shortest
+//! known path, and the robot reaches the goal exactly when the true map connects start and
+//! goal.
 
 use planner::astar::AStar;
 use planner::cost::INF;
@@ -17,6 +20,7 @@ use proptest::prelude::*;
 struct Checked {
     inner: DStarReplanner,
     astar: AStar,
+    backward: AStar,
     failure: Option<String>,
 }
 
@@ -33,7 +37,28 @@ impl Replanner for Checked {
         start: NodeId,
         goal: NodeId,
     ) -> planner::Result<(bool, u64)> {
+        // Cells below the bar on the known map, with their true distance to the goal and
+        // D* Lite's `g` before the replan.
+        let below: Vec<_> = nav::cells_below_bar(known, &mut self.backward, start, goal)
+            .into_iter()
+            .map(|(s, g_star)| (s, g_star, self.inner.dstar().map_or(INF, |d| d.g(s))))
+            .collect();
         let r = self.inner.replan(known, start, goal)?;
+        let must = below.iter().filter(|&&(_, g, before)| g != before).count() as u64;
+        if r.1 < must {
+            self.fail(format!(
+                "replan at {start}: {} expansions, but {must} cells below the bar had a wrong g",
+                r.1
+            ));
+        }
+        for &(s, g_star, _) in &below {
+            let g = self.inner.dstar().map_or(INF, |d| d.g(s));
+            if g != g_star {
+                self.fail(format!(
+                    "replan at {start}: g({s}) = {g} below the bar, true {g_star}"
+                ));
+            }
+        }
         let d = self.inner.dstar().map_or(INF, |d| d.cost_to_goal());
         let a = self
             .astar
