@@ -18,7 +18,9 @@ use planner::graph::{Graph, NodeId};
 use planner::grid::Grid;
 use planner::mapgen;
 use planner::movingai::MovingAiMap;
-use planner::nav::{self, AStarReplanner, DStarReplanner, NavStats, PlanTimer, RecordExpansions};
+use planner::nav::{
+    self, AStarReplanner, BoundedDStar, DStarReplanner, NavStats, PlanTimer, RecordExpansions,
+};
 
 const SIZE: u32 = 512;
 const PROBLEMS: usize = 12;
@@ -135,10 +137,12 @@ fn thread_cpu() -> Duration {
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
-/// Sums thread CPU time between `begin` and `end`.
+/// Sums thread CPU time between `begin` and `end`, and counts the intervals.
+#[derive(Default)]
 struct Timer {
     start: Option<Duration>,
     total: Duration,
+    intervals: u64,
 }
 impl PlanTimer for Timer {
     fn begin(&mut self) {
@@ -147,8 +151,30 @@ impl PlanTimer for Timer {
     fn end(&mut self) {
         if let Some(s) = self.start.take() {
             self.total += thread_cpu().saturating_sub(s);
+            self.intervals += 1;
         }
     }
+}
+
+impl Timer {
+    /// The timed total less the timer's own cost (`overhead` per interval).
+    fn net(&self, overhead: Duration) -> Duration {
+        self.total
+            .saturating_sub(overhead.mul_f64(self.intervals as f64))
+    }
+}
+
+/// What one empty `begin`/`end` pair adds to a timed total: reading the thread CPU clock is
+/// a system call (about 0.3 us here), and the navigation loop times every step apart, so
+/// D* Lite's small replans would otherwise carry a large share of clock reads.
+fn timer_overhead() -> Duration {
+    const N: u32 = 50_000;
+    let mut t = Timer::default();
+    for _ in 0..N {
+        t.begin();
+        t.end();
+    }
+    t.total / N
 }
 
 /// Start and goal near opposite corners, walls cleared around them.
@@ -234,6 +260,8 @@ struct NavRow {
     rekeys: u64,
     /// Expansions per replan, D* Lite and A*.
     dist: [Dist; 2],
+    /// Sum over D* Lite's replans of the cells it had to expand (`nav::BoundedDStar`).
+    bound: u64,
 }
 
 fn main() {
@@ -284,13 +312,11 @@ fn main() {
     }
 
     // Navigation in unknown terrain.
+    let overhead = timer_overhead();
     for (name, map) in &maps {
         let (g, s, t) = nav_setup(map);
         for r in [1u32, 3, 7] {
-            let mut tm = Timer {
-                start: None,
-                total: Duration::ZERO,
-            };
+            let mut tm = Timer::default();
             let ds = run_nav("dstar", &g, s, t, r, &mut tm);
             let asx = run_nav("astar", &g, s, t, r, &mut tm);
             let asg = run_nav("astar_small_g", &g, s, t, r, &mut tm);
@@ -303,6 +329,16 @@ fn main() {
             let rekeys = rp.inner.dstar().map_or(0, |d| d.rekeys_total());
             let mut ra = RecordExpansions::new(AStarReplanner::default());
             nav::navigate(&g, s, t, r, &mut ra, &mut tm).expect("navigation");
+            let mut bd = BoundedDStar::default();
+            let bs = nav::navigate(&g, s, t, r, &mut bd, &mut tm).expect("navigation");
+            assert_eq!(
+                bs.expansions, ds.expansions,
+                "{name} r={r}: D* Lite not deterministic"
+            );
+            assert_eq!(
+                bd.below_bound, 0,
+                "{name} r={r}: a replan expanded less than its bound"
+            );
             nav_rows.push(NavRow {
                 map: name,
                 radius: r,
@@ -311,6 +347,7 @@ fn main() {
                 exp: [ds.expansions, asx.expansions, asg.expansions],
                 rekeys,
                 dist: [dist(rp.expansions), dist(ra.expansions)],
+                bound: bd.bound,
             });
             let mut grp = c.benchmark_group(format!("navigate/{name}/r{r}"));
             grp.sample_size(10)
@@ -321,14 +358,12 @@ fn main() {
                 let id = format!("navigate/{name}/r{r}/{kind}");
                 grp.bench_function(BenchmarkId::from_parameter(kind), |b| {
                     b.iter_custom(|iters| {
-                        let mut tm = Timer {
-                            start: None,
-                            total: Duration::ZERO,
-                        };
+                        let mut tm = Timer::default();
                         for _ in 0..iters {
                             std::hint::black_box(run_nav(kind, &g, s, t, r, &mut tm));
                         }
-                        record(&id, tm.total, iters);
+                        record(&id, tm.net(overhead), iters);
+                        record(&format!("{id}/raw"), tm.total, iters);
                         tm.total
                     })
                 });
@@ -337,10 +372,10 @@ fn main() {
         }
     }
     c.final_summary();
-    summary(&initial_rows, &nav_rows);
+    summary(&initial_rows, &nav_rows, overhead);
 }
 
-fn summary(initial: &[InitialRow], navs: &[NavRow]) {
+fn summary(initial: &[InitialRow], navs: &[NavRow], overhead: Duration) {
     println!("\n## planner benchmark summary ({SIZE}x{SIZE} maps, {PROBLEMS} problems per map)\n");
     println!("### initial plan (time per problem; expansions per problem; ns per expansion)\n");
     println!("| map | D* Lite | A* | pathfinding astar | D*/A* time | D*/A* expansions | ns/exp D* | ns/exp A* | ns/exp pathfinding |");
@@ -368,22 +403,26 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
         );
     }
     println!("\n### navigation in unknown terrain (freespace assumption; replanning time and expansions per run)\n");
-    println!("A* = A* from scratch at every change, ties to larger g; A*sg = same with ties to smaller g (the order of the second key component in the paper's D* Lite).\n");
-    println!("| map | r | steps | replans | D* Lite | D* re-keys | A* | A*sg | A*/D* time | A*/D* exp | A*sg/D* time | A*sg/D* exp | ns/exp D* | ns/exp A* |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("A* = A* from scratch at every change, ties to larger g; A*sg = same with ties to smaller g (the order of the second key component in the paper's D* Lite). Bound = cells D* Lite had to expand (sum over its replans of the cells below the bar whose g was wrong; nav::BoundedDStar). Times less the timer's own cost, {} ns per timed step.\n", overhead.as_nanos());
+    println!("| map | r | steps | replans | D* Lite | D* re-keys | bound | A* | A*sg | A*/D* time | A*/D* exp | A*/bound exp | A*sg/D* time | A*sg/D* exp | ns/exp D* | ns/exp A* |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut sums = [0.0f64; 3];
+    let mut raw = [0.0f64; 3];
     let mut exps = [0u64; 3];
+    let mut bound = 0u64;
     for r in navs {
         let t: Vec<f64> = NAV_KINDS
             .iter()
             .map(|k| mean_ns(&format!("navigate/{}/r{}/{k}", r.map, r.radius)))
             .collect();
-        for i in 0..3 {
+        for (i, k) in NAV_KINDS.iter().enumerate() {
             sums[i] += t[i];
+            raw[i] += mean_ns(&format!("navigate/{}/r{}/{k}/raw", r.map, r.radius));
             exps[i] += r.exp[i];
         }
+        bound += r.bound;
         println!(
-            "| {} | {} | {} | {} | {:.2} ms / {} | {} | {:.2} ms / {} | {:.2} ms / {} | {:.1}x | {:.1}x | {:.1}x | {:.1}x | {:.0} | {:.0} |",
+            "| {} | {} | {} | {} | {:.2} ms / {} | {} | {} | {:.2} ms / {} | {:.2} ms / {} | {:.1}x | {:.1}x | {:.1}x | {:.1}x | {:.1}x | {:.0} | {:.0} |",
             r.map,
             r.radius,
             r.steps,
@@ -391,12 +430,14 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
             t[0] / 1e6,
             r.exp[0],
             r.rekeys,
+            r.bound,
             t[1] / 1e6,
             r.exp[1],
             t[2] / 1e6,
             r.exp[2],
             t[1] / t[0],
             r.exp[1] as f64 / r.exp[0] as f64,
+            r.exp[1] as f64 / r.bound.max(1) as f64,
             t[2] / t[0],
             r.exp[2] as f64 / r.exp[0] as f64,
             t[0] / r.exp[0] as f64,
@@ -409,6 +450,19 @@ fn summary(initial: &[InitialRow], navs: &[NavRow]) {
         exps[1] as f64 / exps[0] as f64,
         sums[2] / sums[0],
         exps[2] as f64 / exps[0] as f64
+    );
+    println!(
+        "Bound: D* Lite expanded {:.2}x its bound; A* expanded {:.1}x the bound (the most any goal-rooted search could gain on these trajectories), A*sg {:.1}x.",
+        exps[0] as f64 / bound.max(1) as f64,
+        exps[1] as f64 / bound.max(1) as f64,
+        exps[2] as f64 / bound.max(1) as f64
+    );
+    println!(
+        "Without subtracting the timer's cost: A*/D* Lite time {:.1}x, A*sg/D* Lite {:.1}x; D* Lite {:.0} ns per expansion overall ({:.0} net).",
+        raw[1] / raw[0],
+        raw[2] / raw[0],
+        raw[0] / exps[0] as f64,
+        sums[0] / exps[0] as f64
     );
     println!("\n### expansions per replan (first replan, median, 90th percentile, largest; share of all expansions in the largest 10 % of replans)\n");
     println!("| map | r | D* first | D* p50 | D* p90 | D* max | D* top-10% share | A* first | A* p50 | A* p90 | A* max | A* top-10% share |");

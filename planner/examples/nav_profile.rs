@@ -6,8 +6,9 @@
 //! cargo run --release -p planner --example nav_profile -- hist
 //! ```
 //!
-//! The first form prints thread CPU time per run (sensing and map updates included),
-//! expansions, replans and steps; `hist` prints the distribution of expansions per replan.
+//! The first form prints the thread CPU time spent planning per run (what the bench times:
+//! replans and next-cell choices, not sensing or map updates), expansions, replans and
+//! steps; `hist` prints the distribution of expansions per replan.
 
 use std::time::Duration;
 
@@ -15,7 +16,7 @@ use planner::astar::TieBreak;
 use planner::graph::NodeId;
 use planner::grid::Grid;
 use planner::mapgen;
-use planner::nav::{self, AStarReplanner, DStarReplanner, NoTimer, RecordExpansions, Replanner};
+use planner::nav::{self, AStarReplanner, DStarReplanner, PlanTimer, RecordExpansions, Replanner};
 
 const SIZE: u32 = 512;
 
@@ -32,28 +33,64 @@ fn cpu() -> Duration {
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
+/// Sums thread CPU time spent planning (between `begin` and `end`), as the bench does.
+#[derive(Default)]
+struct CpuTimer {
+    since: Duration,
+    total: Duration,
+}
+
+impl PlanTimer for CpuTimer {
+    fn begin(&mut self) {
+        self.since = cpu();
+    }
+    fn end(&mut self) {
+        self.total += cpu().saturating_sub(self.since);
+    }
+}
+
+thread_local! {
+    /// D* Lite re-keys over every run so far.
+    static REKEYS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
 fn drive<R: Replanner>(
     inner: R,
     g: &Grid,
     s: NodeId,
     t: NodeId,
     r: u32,
+    timer: &mut CpuTimer,
 ) -> (nav::NavStats, Vec<u64>) {
     let mut rp = RecordExpansions::new(inner);
-    let st = nav::navigate(g, s, t, r, &mut rp, &mut NoTimer).expect("navigation");
+    let st = nav::navigate(g, s, t, r, &mut rp, timer).expect("navigation");
     (st, rp.expansions)
 }
 
-fn run(kind: &str, g: &Grid, s: NodeId, t: NodeId, r: u32) -> (nav::NavStats, Vec<u64>) {
+fn run(
+    kind: &str,
+    g: &Grid,
+    s: NodeId,
+    t: NodeId,
+    r: u32,
+    timer: &mut CpuTimer,
+) -> (nav::NavStats, Vec<u64>) {
     match kind {
-        "dstar" => drive(DStarReplanner::default(), g, s, t, r),
-        "astar" => drive(AStarReplanner::default(), g, s, t, r),
+        "dstar" => {
+            let mut rp = RecordExpansions::new(DStarReplanner::default());
+            let st = nav::navigate(g, s, t, r, &mut rp, timer).expect("navigation");
+            let rekeys = rp.inner.dstar().map_or(0, |d| d.rekeys_total());
+            REKEYS.with(|c| c.set(c.get() + rekeys));
+            (st, rp.expansions)
+        }
+        "astar" => drive(AStarReplanner::default(), g, s, t, r, timer),
         _ => drive(
             AStarReplanner::with_tie_break(TieBreak::SmallerG),
             g,
             s,
             t,
             r,
+            timer,
         ),
     }
 }
@@ -107,16 +144,16 @@ fn main() {
             println!("{name} r{r}:");
             for (k, kind) in kinds.iter().enumerate() {
                 if mode == "hist" {
-                    let (_, exps) = run(kind, &g, s, t, r);
+                    let (_, exps) = run(kind, &g, s, t, r, &mut CpuTimer::default());
                     println!("  {kind:9} {}", describe(exps));
                     continue;
                 }
-                let t0 = cpu();
+                let mut timer = CpuTimer::default();
                 let mut last = None;
                 for _ in 0..reps.max(1) {
-                    last = Some(run(kind, &g, s, t, r).0);
+                    last = Some(run(kind, &g, s, t, r, &mut timer).0);
                 }
-                let ms = cpu().saturating_sub(t0).as_secs_f64() * 1e3 / reps.max(1) as f64;
+                let ms = timer.total.as_secs_f64() * 1e3 / reps.max(1) as f64;
                 let st = last.expect("one run");
                 totals[k].0 += ms;
                 totals[k].1 += st.expansions;
@@ -130,6 +167,9 @@ fn main() {
     if mode != "hist" {
         for (kind, (ms, exp)) in kinds.iter().zip(totals) {
             println!("total {kind:9} {ms:8.2} ms {exp:9} expansions");
+        }
+        if kinds.contains(&"dstar") {
+            println!("D* Lite re-keys, all runs: {}", REKEYS.with(|c| c.get()));
         }
     }
 }
