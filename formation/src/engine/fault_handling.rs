@@ -2,7 +2,7 @@
 
 use nalgebra::Vector2;
 
-use super::{FormationEngine, PlanStatus};
+use super::{Command, FormationEngine, PlanStatus};
 use crate::faults::{Duty, Excuse, HeartbeatEvent};
 use crate::mode::Mode;
 
@@ -49,7 +49,14 @@ impl FormationEngine {
         let faults = self.cfg.faults;
         let mut newly_faulty = Vec::new();
         for &id in &all {
-            let commanded = self.last_commands.get(&id).map(|c| c.target_m());
+            // A follower sent somewhere is judged against its formation target, not the
+            // setpoint: the separation filters can pin the setpoint beside a stuck robot
+            // (a detour point around a pillar) while the slot it should reach moves on.
+            let commanded = match self.last_commands.get(&id) {
+                Some(Command::Position { .. }) => self.last_targets.get(&id).copied(),
+                Some(c) => Some(c.target_m()),
+                None => None,
+            };
             let Some(r) = self.robots.get_mut(&id) else {
                 continue;
             };

@@ -65,6 +65,9 @@ pub struct FormationEngine {
     leader_track: Trail,
     holds: BTreeMap<i32, Vector2<f64>>,
     last_commands: BTreeMap<i32, Command>,
+    /// Formation targets of the last step (where each robot should be, before the
+    /// separation filters shorten the setpoint).
+    last_targets: BTreeMap<i32, Vector2<f64>>,
     metrics: BTreeMap<i32, RobotMetrics>,
     last_step_utime: Option<i64>,
     last_key: Option<(i8, i32, Vec<i32>, Vec<i32>)>,
@@ -95,6 +98,7 @@ impl FormationEngine {
             leader_track,
             holds: BTreeMap::new(),
             last_commands: BTreeMap::new(),
+            last_targets: BTreeMap::new(),
             metrics: BTreeMap::new(),
             last_step_utime: None,
             last_key: None,
@@ -322,6 +326,7 @@ impl FormationEngine {
         self.record_metrics(&targets);
         self.last_commands = commands.clone();
         let snapshot = self.snapshot(now_utime, &targets);
+        self.last_targets = targets;
         let key = (
             snapshot.mode.code(),
             snapshot.leader_id,
