@@ -54,19 +54,7 @@ thread_local! {
     static REKEYS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
-fn drive<R: Replanner>(
-    inner: R,
-    g: &Grid,
-    s: NodeId,
-    t: NodeId,
-    r: u32,
-    timer: &mut CpuTimer,
-) -> (nav::NavStats, Vec<u64>) {
-    let mut rp = RecordExpansions::new(inner);
-    let st = nav::navigate(g, s, t, r, &mut rp, timer).expect("navigation");
-    (st, rp.expansions)
-}
-
+/// One navigation run of the planner `kind` from `s` to `t` with sensor radius `r`.
 fn run(
     kind: &str,
     g: &Grid,
@@ -75,23 +63,56 @@ fn run(
     r: u32,
     timer: &mut CpuTimer,
 ) -> (nav::NavStats, Vec<u64>) {
+    let mut go = |inner| {
+        let mut rp = RecordExpansions::new(inner);
+        let st = nav::navigate(g, s, t, r, &mut rp, timer).expect("navigation");
+        (st, rp)
+    };
     match kind {
         "dstar" => {
-            let mut rp = RecordExpansions::new(DStarReplanner::default());
-            let st = nav::navigate(g, s, t, r, &mut rp, timer).expect("navigation");
-            let rekeys = rp.inner.dstar().map_or(0, |d| d.rekeys_total());
-            REKEYS.with(|c| c.set(c.get() + rekeys));
+            let (st, rp) = go(Planner::DStar(DStarReplanner::default()));
+            if let Planner::DStar(d) = &rp.inner {
+                let rekeys = d.dstar().map_or(0, |d| d.rekeys_total());
+                REKEYS.with(|c| c.set(c.get() + rekeys));
+            }
             (st, rp.expansions)
         }
-        "astar" => drive(AStarReplanner::default(), g, s, t, r, timer),
-        _ => drive(
-            AStarReplanner::with_tie_break(TieBreak::SmallerG),
-            g,
-            s,
-            t,
-            r,
-            timer,
-        ),
+        "astar" => {
+            let (st, rp) = go(Planner::AStar(AStarReplanner::default()));
+            (st, rp.expansions)
+        }
+        _ => {
+            let tie = TieBreak::SmallerG;
+            let (st, rp) = go(Planner::AStar(AStarReplanner::with_tie_break(tie)));
+            (st, rp.expansions)
+        }
+    }
+}
+
+/// The planners compared, behind one type so that `run` has one driver.
+enum Planner {
+    DStar(DStarReplanner),
+    AStar(AStarReplanner),
+}
+
+impl Replanner for Planner {
+    fn replan(
+        &mut self,
+        known: &mut Grid,
+        start: NodeId,
+        goal: NodeId,
+    ) -> planner::Result<(bool, u64)> {
+        match self {
+            Planner::DStar(p) => p.replan(known, start, goal),
+            Planner::AStar(p) => p.replan(known, start, goal),
+        }
+    }
+
+    fn next_cell(&mut self, known: &Grid, pos: NodeId) -> Option<NodeId> {
+        match self {
+            Planner::DStar(p) => p.next_cell(known, pos),
+            Planner::AStar(p) => p.next_cell(known, pos),
+        }
     }
 }
 
