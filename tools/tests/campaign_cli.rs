@@ -4,7 +4,7 @@
 //! holds the first slot) for two seeds. Checks that the drawn fault times are in range and
 //! differ per seed, that the fault is detected and the robot taken out of the ranks (a
 //! follower fault in V), and that the aggregate fields in `eval.json` and `eval.md` agree with
-//! the per-seed summaries.
+//! the per-seed summaries. Also re-runs campaign seeds that once went wrong.
 
 use std::path::Path;
 use std::process::Command;
@@ -14,6 +14,28 @@ use serde_json::Value;
 fn read_json(p: &Path) -> Value {
     let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     serde_json::from_str(&text).unwrap()
+}
+
+/// `shoal eval SCENARIO --seeds N --first-seed F --jobs J --out OUT`; panics if it fails.
+fn shoal_eval(scenario: &Path, seeds: u32, first_seed: u32, jobs: u32, out: &Path) {
+    let o = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("eval")
+        .arg(scenario)
+        .args([
+            "--seeds",
+            &seeds.to_string(),
+            "--first-seed",
+            &first_seed.to_string(),
+        ])
+        .args(["--jobs", &jobs.to_string(), "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "shoal eval failed:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 #[test]
@@ -33,18 +55,7 @@ fn eval_of_a_campaign_scenario_detects_the_drawn_faults_and_aggregates_them() {
     let scenario = dir.path().join("leader-fault-short.toml");
     std::fs::write(&scenario, short).unwrap();
     let out = dir.path().join("eval");
-    let o = Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .arg("eval")
-        .arg(&scenario)
-        .args(["--seeds", "2", "--first-seed", "3", "--jobs", "2", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "shoal eval failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    shoal_eval(&scenario, 2, 3, 2, &out);
 
     let e = read_json(&out.join("eval.json"));
     assert_eq!(e["runs"], 2);
@@ -119,4 +130,39 @@ fn eval_of_a_campaign_scenario_detects_the_drawn_faults_and_aggregates_them() {
     );
     assert!(lines[2].contains("| 2/2 (100%) |"), "{md}");
     assert_eq!(lines[0].matches('|').count(), lines[2].matches('|').count());
+}
+
+/// A campaign seed that once went wrong, re-run as it is: follower-fault seed 26. Robot 1
+/// stops at 60.4 s against a pillar. Its setpoint (a detour point beside the pillar) then
+/// stood still while its slot moved on, and a monitor watching the setpoint excused it for
+/// the rest of the run: 77 s undetected, robot 2 left 11 m short of the goal behind it, and
+/// the run counted as a success. The monitor now watches the slot (RELIABILITY.md). The run
+/// is deterministic; if planner, formation or sim behaviour changes on purpose, check that
+/// the seed still shows the case.
+#[test]
+fn follower_fault_seed_26_the_stopped_middle_follower_is_detected() {
+    let src =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/campaign/follower-fault.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eval");
+    shoal_eval(&src, 1, 26, 1, &out);
+    let s = read_json(&out.join("summaries/seed-26.json"));
+    let f = &s["faults"][0];
+    assert_eq!(f["robot"], 1);
+    let injected = f["injected_s"].as_f64().unwrap();
+    assert!(
+        (60.0..61.0).contains(&injected),
+        "fault drawn at {injected} s"
+    );
+    let detected = f["detected_s"].as_f64();
+    assert!(
+        detected.is_some_and(|d| d > injected + 5.0 && d < injected + 40.0),
+        "detected at {detected:?}"
+    );
+    let robots = s["robots"].as_array().unwrap();
+    assert_eq!(robots[1]["final_role"], "faulty");
+    // Robot 2 re-linked behind robot 0 and arrived.
+    let d2 = robots[2]["final_distance_to_goal_m"].as_f64().unwrap();
+    assert!(d2 < 2.0, "robot 2 ends {d2} m from the goal");
+    assert_eq!(s["success"], true);
 }
