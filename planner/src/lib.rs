@@ -1,7 +1,10 @@
 //! D* Lite path planner on an 8-connected grid with obstacle inflation.
 //!
 //! - [`cost`]: exact fixed-point costs (1 cell = 1_000_000 units) and the octile heuristic;
-//! - [`graph`]: the [`Graph`](graph::Graph) trait the searches are generic over;
+//! - [`graph`]: the [`Graph`](graph::Graph) trait the searches are generic over, and
+//!   [`Potentials`](graph::Potentials), the heuristic as the largest of a few potentials
+//!   (implemented for the grid's octile distance in [`potentials`]);
+//! - [`heap`]: the indexed 4-ary heaps of D* Lite's queue, one per facet;
 //! - [`grid`] and [`inflation`]: the occupancy grid, circular obstacles, change tracking;
 //! - [`dstar`]: D* Lite (optimized version, Koenig & Likhachev 2002);
 //! - [`astar`]: A* from scratch with the same costs (baseline and oracle);
