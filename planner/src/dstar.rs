@@ -165,7 +165,8 @@ impl DStarLite {
     fn init<G: Potentials>(&mut self, graph: &G) {
         self.km = 0;
         self.last = self.start;
-        self.key_overflow = false;
+        // More facets than heaps would mix potentials: refuse to answer rather than guess.
+        self.key_overflow = graph.facet_count() > MAX_HEAPS;
         self.refresh_offsets(graph);
         if self.goal as usize >= self.gr.len() {
             return;
@@ -257,7 +258,8 @@ impl DStarLite {
         self.gr.capacity() * std::mem::size_of::<[Cost; 2]>() + self.heap.allocated_bytes()
     }
 
-    /// Whether a key did not fit its 48 bits since the last (re)start.
+    /// Whether a key did not fit its 48 bits since the last (re)start, or the graph has
+    /// more facets than the queue has heaps ([`MAX_HEAPS`]).
     pub fn key_overflow(&self) -> bool {
         self.key_overflow
     }
@@ -547,6 +549,8 @@ mod tests {
     struct Line {
         n: u32,
         c: Cost,
+        /// What `facet_count` claims (2 is the truth).
+        facets: usize,
     }
 
     impl Graph for Line {
@@ -578,7 +582,7 @@ mod tests {
 
     impl Potentials for Line {
         fn facet_count(&self) -> usize {
-            2
+            self.facets
         }
         fn facet(&self, a: NodeId, b: NodeId) -> usize {
             usize::from(b < a)
@@ -593,17 +597,38 @@ mod tests {
 
     #[test]
     fn keys_that_do_not_fit_make_path_an_error() {
-        let small = Line { n: 8, c: 1 << 20 };
+        let small = Line {
+            n: 8,
+            c: 1 << 20,
+            facets: 2,
+        };
         let mut d = DStarLite::new(&small, 0, 7);
         d.compute_shortest_path(&small);
         assert!(!d.key_overflow());
         assert_eq!(d.path(&small).unwrap().unwrap().cost, 7 << 20);
 
-        let huge = Line { n: 8, c: 1 << 46 };
+        let huge = Line {
+            n: 8,
+            c: 1 << 46,
+            facets: 2,
+        };
         let mut d = DStarLite::new(&huge, 0, 7);
         d.compute_shortest_path(&huge);
         assert!(d.key_overflow());
         assert!(matches!(d.path(&huge), Err(Error::Inconsistent(_))));
+
+        // More facets than the queue has heaps: an error too, also after a new goal.
+        let many = Line {
+            n: 8,
+            c: 1 << 20,
+            facets: MAX_HEAPS + 1,
+        };
+        let mut d = DStarLite::new(&many, 0, 7);
+        d.compute_shortest_path(&many);
+        assert!(d.path(&many).is_err());
+        d.set_goal(&many, 6);
+        d.compute_shortest_path(&many);
+        assert!(d.path(&many).is_err());
     }
 
     /// Past `km_limit` the search restarts from the robot's cell (km back to 0) and its
