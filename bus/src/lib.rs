@@ -51,6 +51,7 @@ pub mod ffi;
 pub mod lcm;
 pub mod node;
 mod raw;
+pub mod rejects;
 pub mod stats;
 pub mod subscription;
 pub mod url;

@@ -23,6 +23,7 @@
 use std::collections::BTreeMap;
 
 use bus::node::{Node, Outbox};
+use bus::rejects::InputCounters;
 use lcm_types::shoal::{
     FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, RobotStatus, Setpoint,
 };
@@ -36,23 +37,11 @@ use crate::error::Result;
 /// Channel of the formation state.
 pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
 
-/// What the node has ignored, by reason.
+/// What the node has done and ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct NodeCounters {
-    /// Messages handled (all channels).
-    pub handled: u64,
-    /// Messages that failed to decode.
-    pub decode_errors: u64,
-    /// Messages with non-finite or out-of-range values.
-    pub invalid_values: u64,
-    /// Messages whose `robot_id` differs from the id in the channel name.
-    pub id_mismatches: u64,
-    /// Messages with a negative utime or one too far ahead of the clock.
-    pub bad_utimes: u64,
-    /// Out of order: older than the latest accepted message from the same source.
-    pub stale_messages: u64,
-    /// Messages on channels this node does not handle.
-    pub unknown_channels: u64,
+    /// Messages handled and ignored, by reason.
+    pub input: InputCounters,
     /// Steps run.
     pub steps: u64,
 }
@@ -60,19 +49,9 @@ pub struct NodeCounters {
 impl NodeCounters {
     /// Every counter by name, for reports (`counters.json`, `shoal formation --stats-out`).
     pub fn named(&self) -> Vec<(String, u64)> {
-        [
-            ("handled", self.handled),
-            ("decode_errors", self.decode_errors),
-            ("invalid_values", self.invalid_values),
-            ("id_mismatches", self.id_mismatches),
-            ("bad_utimes", self.bad_utimes),
-            ("stale_messages", self.stale_messages),
-            ("unknown_channels", self.unknown_channels),
-            ("steps", self.steps),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
+        let mut v = self.input.named();
+        v.push(("steps".to_string(), self.steps));
+        v
     }
 }
 
@@ -163,7 +142,7 @@ impl FormationNode {
         if ok {
             self.clock_utime = Some(self.clock_utime.map_or(utime, |c| c.max(utime)));
         } else {
-            self.counters.bad_utimes += 1;
+            self.counters.input.bad_utimes += 1;
         }
         ok
     }
@@ -175,7 +154,7 @@ impl FormationNode {
         }
         // An older utime never moves the clock, so checking the clock first is harmless.
         if self.latest.get(&source).is_some_and(|&t| utime < t) {
-            self.counters.stale_messages += 1;
+            self.counters.input.stale_messages += 1;
             return false;
         }
         self.latest.insert(source, utime);
@@ -189,7 +168,7 @@ impl FormationNode {
                 match <$t>::decode(data) {
                     Ok(m) => m,
                     Err(e) => {
-                        self.counters.decode_errors += 1;
+                        self.counters.input.decode_errors += 1;
                         tracing::debug!(channel, error = %e, "decode failed");
                         return false;
                     }
@@ -199,11 +178,11 @@ impl FormationNode {
         if let Some(id) = channel_id(channel, "SHOAL_POSE_") {
             let m = decode!(Pose);
             if m.robot_id != id {
-                self.counters.id_mismatches += 1;
+                self.counters.input.id_mismatches += 1;
                 return false;
             }
             if !finite(&m.position_in_world_m) || !m.heading_rad.is_finite() {
-                self.counters.invalid_values += 1;
+                self.counters.input.invalid_values += 1;
                 return false;
             }
             if self.accept_from(Source::Pose(id), m.utime) {
@@ -214,7 +193,7 @@ impl FormationNode {
         } else if let Some(id) = channel_id(channel, "SHOAL_STATUS_") {
             let m = decode!(RobotStatus);
             if m.robot_id != id {
-                self.counters.id_mismatches += 1;
+                self.counters.input.id_mismatches += 1;
                 return false;
             }
             if self.accept_from(Source::Status(id), m.utime) {
@@ -224,7 +203,7 @@ impl FormationNode {
         } else if let Some(id) = channel_id(channel, "SHOAL_OBSTACLE_") {
             let m = decode!(ObstacleReport);
             if m.robot_id != id {
-                self.counters.id_mismatches += 1;
+                self.counters.input.id_mismatches += 1;
                 return false;
             }
             if !self.obstacle_ok(&m)
@@ -248,7 +227,7 @@ impl FormationNode {
             let m = decode!(Path);
             let wp_ok = m.waypoints_in_world_m.iter().all(|w| finite(w));
             if !wp_ok || !(0..=5).contains(&m.status) || !finite(&[m.cost_m]) {
-                self.counters.invalid_values += 1;
+                self.counters.input.invalid_values += 1;
                 return false;
             }
             if !self.accept_from(Source::Path, m.utime) {
@@ -282,7 +261,7 @@ impl FormationNode {
                 && m.tolerance_m.is_finite()
                 && m.tolerance_m >= 0.0)
             {
-                self.counters.invalid_values += 1;
+                self.counters.input.invalid_values += 1;
                 return false;
             }
             if !self.accept_from(Source::Goal, m.utime) {
@@ -295,7 +274,7 @@ impl FormationNode {
             });
             true
         } else {
-            self.counters.unknown_channels += 1;
+            self.counters.input.unknown_channels += 1;
             false
         }
     }
@@ -305,7 +284,7 @@ impl FormationNode {
         let radius_ok = m.radius_m.is_finite() && (0.0..=1000.0).contains(&m.radius_m);
         let ok = finite(&m.position_in_world_m) && radius_ok;
         if !ok {
-            self.counters.invalid_values += 1;
+            self.counters.input.invalid_values += 1;
         }
         ok
     }
@@ -410,7 +389,7 @@ impl Node for FormationNode {
     }
 
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
-        self.counters.handled += 1;
+        self.counters.input.handled += 1;
         let urgent = self.ingest(channel, data);
         let Some(now) = self.clock_utime else { return };
         let due = now >= self.next_tick_utime;
@@ -456,10 +435,10 @@ mod tests {
         let c = n.counters();
         assert_eq!(
             (
-                c.decode_errors,
-                c.invalid_values,
-                c.id_mismatches,
-                c.unknown_channels
+                c.input.decode_errors,
+                c.input.invalid_values,
+                c.input.id_mismatches,
+                c.input.unknown_channels
             ),
             (1, 1, 1, 1)
         );
@@ -519,8 +498,15 @@ mod tests {
         // Equal utimes (duplicates) are taken.
         feed("SHOAL_POSE_0", pose(2_000_000, 1.0).encode().unwrap());
         let c = n.counters();
-        assert_eq!(c.stale_messages, 6);
-        assert_eq!((c.bad_utimes, c.invalid_values, c.decode_errors), (0, 0, 0));
+        assert_eq!(c.input.stale_messages, 6);
+        assert_eq!(
+            (
+                c.input.bad_utimes,
+                c.input.invalid_values,
+                c.input.decode_errors
+            ),
+            (0, 0, 0)
+        );
         assert_eq!(n.clock_utime(), Some(2_000_000));
     }
 }

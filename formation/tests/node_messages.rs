@@ -404,9 +404,9 @@ fn garbage_between_good_messages_is_ignored() {
     };
     sim.send("SHOAL_OBSTACLE_2", &bad_obstacle);
     let c = sim.node.counters();
-    assert_eq!(c.decode_errors, 1);
-    assert_eq!(c.invalid_values, 3);
-    assert_eq!(c.bad_utimes, 1);
+    assert_eq!(c.input.decode_errors, 1);
+    assert_eq!(c.input.invalid_values, 3);
+    assert_eq!(c.input.bad_utimes, 1);
     // The clock did not jump and the formation carries on.
     assert!(sim.node.clock_utime().unwrap() < before.utime + S);
     sim.run_s(2.0);

@@ -26,6 +26,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use bus::node::{Node, Outbox};
+use bus::rejects::InputCounters;
 use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, Setpoint};
 use lcm_types::Message;
 
@@ -45,17 +46,8 @@ const FAULTY_ROBOT_KEY: u64 = 1 << 40;
 /// What the node has done and ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct NodeCounters {
-    pub handled: u64,
-    pub decode_errors: u64,
-    /// NaN/infinite values, negative or huge radii, bad tolerances.
-    pub invalid_values: u64,
-    /// `robot_id` differs from the id in the channel name.
-    pub id_mismatches: u64,
-    /// Negative utimes or utimes too far ahead of the clock.
-    pub bad_utimes: u64,
-    /// Out of order: older than the latest accepted message from the same source.
-    pub stale_messages: u64,
-    pub unknown_channels: u64,
+    /// Messages handled and ignored, by reason.
+    pub input: InputCounters,
     pub replans: u64,
     /// Sum of D* Lite expansions over all replans.
     pub expansions: u64,
@@ -64,20 +56,10 @@ pub struct NodeCounters {
 impl NodeCounters {
     /// Every counter by name, for reports (`counters.json`, `shoal planner --stats-out`).
     pub fn named(&self) -> Vec<(String, u64)> {
-        [
-            ("handled", self.handled),
-            ("decode_errors", self.decode_errors),
-            ("invalid_values", self.invalid_values),
-            ("id_mismatches", self.id_mismatches),
-            ("bad_utimes", self.bad_utimes),
-            ("stale_messages", self.stale_messages),
-            ("unknown_channels", self.unknown_channels),
-            ("replans", self.replans),
-            ("expansions", self.expansions),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
+        let mut v = self.input.named();
+        v.push(("replans".to_string(), self.replans));
+        v.push(("expansions".to_string(), self.expansions));
+        v
     }
 }
 
@@ -170,7 +152,7 @@ impl PlannerNode {
                 .clock
                 .is_none_or(|c| utime <= c.saturating_add(max_jump));
         if !ok {
-            self.counters.bad_utimes += 1;
+            self.counters.input.bad_utimes += 1;
             return false;
         }
         self.clock = Some(self.clock.map_or(utime, |c| c.max(utime)));
@@ -202,7 +184,7 @@ impl PlannerNode {
                 match <$t>::decode(data) {
                     Ok(m) => m,
                     Err(e) => {
-                        self.counters.decode_errors += 1;
+                        self.counters.input.decode_errors += 1;
                         tracing::debug!(channel, error = %e, "undecodable message");
                         return false;
                     }
@@ -212,11 +194,11 @@ impl PlannerNode {
         if let Some(id) = Self::channel_id(channel, "SHOAL_POSE_") {
             let m = decode!(Pose);
             if m.robot_id != id {
-                self.counters.id_mismatches += 1;
+                self.counters.input.id_mismatches += 1;
                 return false;
             }
             if !finite(&m.position_in_world_m) || !finite(&[m.heading_rad]) {
-                self.counters.invalid_values += 1;
+                self.counters.input.invalid_values += 1;
                 return false;
             }
             // (An older utime never moves the clock, so the clock check may come first.)
@@ -224,7 +206,7 @@ impl PlannerNode {
                 return false;
             }
             if self.poses.get(&id).is_some_and(|p| m.utime < p.utime) {
-                self.counters.stale_messages += 1;
+                self.counters.input.stale_messages += 1;
                 return false;
             }
             self.poses.insert(
@@ -244,7 +226,7 @@ impl PlannerNode {
         if let Some(id) = Self::channel_id(channel, "SHOAL_OBSTACLE_") {
             let m = decode!(ObstacleReport);
             if m.robot_id != id {
-                self.counters.id_mismatches += 1;
+                self.counters.input.id_mismatches += 1;
                 return false;
             }
             return self.ingest_obstacle(m, out);
@@ -256,14 +238,14 @@ impl PlannerNode {
                     && m.tolerance_m.is_finite()
                     && m.tolerance_m >= 0.0)
                 {
-                    self.counters.invalid_values += 1;
+                    self.counters.input.invalid_values += 1;
                     return false;
                 }
                 if !self.accept_utime(m.utime) {
                     return false;
                 }
                 if self.goal.as_ref().is_some_and(|g| m.utime < g.utime) {
-                    self.counters.stale_messages += 1;
+                    self.counters.input.stale_messages += 1;
                     return false;
                 }
                 let changed = self.goal.as_ref().is_none_or(|g| {
@@ -280,21 +262,21 @@ impl PlannerNode {
             "SHOAL_FORMATION" => {
                 let m = decode!(FormationState);
                 if !finite(&m.virtual_leader_in_world_m) || m.ranks.len() != m.fault_flags.len() {
-                    self.counters.invalid_values += 1;
+                    self.counters.input.invalid_values += 1;
                     return false;
                 }
                 if !self.accept_utime(m.utime) {
                     return false;
                 }
                 if self.formation_utime.is_some_and(|t| m.utime < t) {
-                    self.counters.stale_messages += 1;
+                    self.counters.input.stale_messages += 1;
                     return false;
                 }
                 self.formation_utime = Some(m.utime);
                 self.ingest_formation(&m)
             }
             _ => {
-                self.counters.unknown_channels += 1;
+                self.counters.input.unknown_channels += 1;
                 false
             }
         }
@@ -307,7 +289,7 @@ impl PlannerNode {
             && r >= 0.0
             && r <= self.cfg.max_obstacle_radius_m)
         {
-            self.counters.invalid_values += 1;
+            self.counters.input.invalid_values += 1;
             return false;
         }
         if !self.accept_utime(m.utime) {
@@ -319,7 +301,7 @@ impl PlannerNode {
             .get(&source)
             .is_some_and(|&t| m.utime < t)
         {
-            self.counters.stale_messages += 1;
+            self.counters.input.stale_messages += 1;
             return false;
         }
         self.report_utimes.insert(source, m.utime);
@@ -336,7 +318,7 @@ impl PlannerNode {
             radius_m: r,
         };
         if self.planner.grid_mut().upsert_circle(key, circle).is_err() {
-            self.counters.invalid_values += 1;
+            self.counters.input.invalid_values += 1;
             return false;
         }
         self.obstacles.insert(m.obstacle_id, m);
@@ -392,7 +374,7 @@ impl PlannerNode {
         };
         let key = FAULTY_ROBOT_KEY + u64::from(id as u32);
         if self.planner.grid_mut().upsert_circle(key, c).is_err() {
-            self.counters.invalid_values += 1;
+            self.counters.input.invalid_values += 1;
         }
     }
 
@@ -615,7 +597,7 @@ impl Node for PlannerNode {
     }
 
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
-        self.counters.handled += 1;
+        self.counters.input.handled += 1;
         let replan = self.ingest(channel, data, out);
         let Some(now) = self.clock else { return };
         if replan && self.goal.is_some() {

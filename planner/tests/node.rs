@@ -317,10 +317,10 @@ fn garbage_is_counted_and_ignored() {
     send(&mut n, pose(0, i64::MAX, 1.0, 5.0));
     send(&mut n, ("SHOAL_FORMATION".into(), b"garbage".to_vec()));
     let c = n.counters();
-    assert_eq!(c.decode_errors - before.decode_errors, 2);
-    assert_eq!(c.invalid_values - before.invalid_values, 6);
-    assert_eq!(c.id_mismatches - before.id_mismatches, 1);
-    assert_eq!(c.bad_utimes - before.bad_utimes, 2);
+    assert_eq!(c.input.decode_errors - before.input.decode_errors, 2);
+    assert_eq!(c.input.invalid_values - before.input.invalid_values, 6);
+    assert_eq!(c.input.id_mismatches - before.input.id_mismatches, 1);
+    assert_eq!(c.input.bad_utimes - before.input.bad_utimes, 2);
     assert_eq!(c.replans, before.replans, "garbage caused a replan");
     assert_eq!(n.grid().num_blocked(), 0);
 }
@@ -399,8 +399,8 @@ fn older_messages_from_the_same_source_are_counted_and_ignored() {
     let o = send(&mut n, obstacle(1, 1_900_000, 7, 14.0, 5.0, 0.5));
     assert!(o.obstacles.is_empty(), "a stale report changed the map");
     let c = n.counters();
-    assert_eq!(c.stale_messages - before.stale_messages, 3);
-    assert_eq!(c.bad_utimes, before.bad_utimes);
+    assert_eq!(c.input.stale_messages - before.input.stale_messages, 3);
+    assert_eq!(c.input.bad_utimes, before.input.bad_utimes);
     assert_eq!(c.replans, before.replans);
     assert_eq!(
         n.leader_id(),
@@ -411,5 +411,5 @@ fn older_messages_from_the_same_source_are_counted_and_ignored() {
     // The same obstacle from another robot, and newer reports, are still taken.
     let o = send(&mut n, obstacle(0, 1_900_000, 7, 10.0, 5.5, 0.5));
     assert_eq!(o.obstacles.len(), 1);
-    assert_eq!(n.counters().stale_messages, c.stale_messages);
+    assert_eq!(n.counters().input.stale_messages, c.input.stale_messages);
 }

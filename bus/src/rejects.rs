@@ -1,0 +1,52 @@
+//! Counters of what a bus node accepted and rejected on input, shared by the planner and
+//! formation nodes: every malformed or out-of-place message is counted by reason and ignored.
+//!
+//! ```
+//! use bus::rejects::InputCounters;
+//! let mut c = InputCounters::default();
+//! c.handled += 2;
+//! c.stale_messages += 1;
+//! let named = c.named();
+//! assert_eq!(named[0], ("handled".to_string(), 2));
+//! assert_eq!(named.len(), 7);
+//! ```
+
+use crate::node::NamedCounters;
+
+/// Messages a node handled, and those it ignored, by reason.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct InputCounters {
+    /// Messages handled (all channels).
+    pub handled: u64,
+    /// Messages that failed to decode.
+    pub decode_errors: u64,
+    /// Messages with non-finite or out-of-range values (NaN, negative or huge radii, bad
+    /// tolerances).
+    pub invalid_values: u64,
+    /// Messages whose `robot_id` differs from the id in the channel name.
+    pub id_mismatches: u64,
+    /// Messages with a negative utime or one too far ahead of the clock.
+    pub bad_utimes: u64,
+    /// Out of order: older than the latest accepted message from the same source.
+    pub stale_messages: u64,
+    /// Messages on channels this node does not handle.
+    pub unknown_channels: u64,
+}
+
+impl InputCounters {
+    /// Every counter by name, in the order of the fields.
+    pub fn named(&self) -> NamedCounters {
+        [
+            ("handled", self.handled),
+            ("decode_errors", self.decode_errors),
+            ("invalid_values", self.invalid_values),
+            ("id_mismatches", self.id_mismatches),
+            ("bad_utimes", self.bad_utimes),
+            ("stale_messages", self.stale_messages),
+            ("unknown_channels", self.unknown_channels),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
+    }
+}
