@@ -176,14 +176,11 @@ impl<'a> Ctx<'a> {
         if depth > 0 {
             out.push_str(&allow_attr(true));
         }
+        // Each package file carries its allow list as an inner attribute; the same list on its
+        // `pub mod` line as well would be clippy::duplicated_attributes in a user's crate.
         for (seg, child) in &node.children {
             let name = self.module_name(seg, child)?;
-            let attr = if depth == 0 {
-                allow_attr(false)
-            } else {
-                String::new()
-            };
-            out.push_str(&format!("{attr}pub mod {name};\n"));
+            out.push_str(&format!("pub mod {name};\n"));
         }
         if let Some(pkg) = &node.package {
             self.check_children(node, pkg)?;

@@ -32,7 +32,7 @@ pub use ast::{ConstDef, ConstValue, Dim, Member, Pos, Primitive, StructDef, Type
 pub use emit_rust::{emit_files, emit_rust, EmitOptions, HEADER};
 pub use fingerprint::{base_hash, hash_string_update, hash_update};
 pub use naming::{rust_field_name, rust_module_path, rust_type_name};
-pub use typeset::{TypeInfo, TypeSet};
+pub use typeset::{TypeInfo, TypeSet, MAX_TYPE_DEPTH};
 
 use std::fmt;
 use std::path::Path;

@@ -20,6 +20,9 @@ struct Parser<'a> {
 }
 
 /// Parses a token stream (ending in `Tok::Eof`) into structs.
+/// Most dotted parts of a package or type name (`a.b.c` has 3).
+pub const MAX_NAME_PARTS: usize = 64;
+
 pub fn parse(file: &str, tokens: Vec<Token>) -> Result<Vec<StructDef>> {
     let mut p = Parser {
         file,
@@ -96,7 +99,17 @@ impl Parser<'_> {
     /// A possibly dotted name: `a`, `a.b.c`.
     fn qname(&mut self, what: &str) -> Result<(String, Pos)> {
         let (mut name, pos, _) = self.ident(what)?;
+        let mut parts = 1;
         while self.is_punct('.') {
+            // Packages become nested modules, emitted recursively: keep them shallow.
+            parts += 1;
+            if parts > MAX_NAME_PARTS {
+                return Err(Error::at(
+                    self.file,
+                    pos,
+                    format!("{what} has more than {MAX_NAME_PARTS} dotted parts"),
+                ));
+            }
             self.next();
             let (part, _, _) = self.ident("a name after `.`")?;
             name.push('.');

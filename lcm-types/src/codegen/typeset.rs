@@ -66,8 +66,10 @@ impl TypeSet {
                 }
             }
         }
-        check_infinite_recursion(&structs, &edges)?;
+        // First, iteratively: every later pass (and the dynamic codec) recurses along members.
         let scc = tarjan(&edges);
+        check_nesting_depth(&structs, &edges, &scc)?;
+        check_infinite_recursion(&structs, &edges)?;
         let mut set = Self {
             structs,
             index,
@@ -203,6 +205,68 @@ impl TypeSet {
     }
 }
 
+/// The deepest chain of struct members a schema may have. The resolver's passes, the
+/// generated code and the dynamic codec recurse once per level, so a deeper chain (a
+/// 30 000-type chain in a `--types` directory) would overflow the stack; lcm-gen has no such
+/// limit, but no real message nests anywhere near this deep.
+pub const MAX_TYPE_DEPTH: usize = 256;
+
+/// Fails when a chain of struct members may be longer than [`MAX_TYPE_DEPTH`] types. The bound
+/// is the longest path through the strongly connected components, each counted by its size:
+/// no simple path through the types (what every recursive pass follows) is longer. Iterative,
+/// so it cannot overflow itself.
+fn check_nesting_depth(
+    structs: &[StructDef],
+    edges: &[Vec<(usize, bool, Pos)>],
+    scc: &[usize],
+) -> Result<()> {
+    let ncomp = scc.iter().max().map_or(0, |&c| c + 1);
+    let mut size = vec![0usize; ncomp];
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); ncomp];
+    for (v, &c) in scc.iter().enumerate() {
+        size[c] += 1;
+        members[c].push(v);
+    }
+    // Tarjan numbers a component after every component it reaches: edges go to lower ids.
+    let mut depth = vec![0usize; ncomp];
+    // The component reached next on the deepest chain (for the message).
+    let mut via: Vec<Option<usize>> = vec![None; ncomp];
+    for c in 0..ncomp {
+        let mut best = 0;
+        for &v in &members[c] {
+            for &(w, _, _) in &edges[v] {
+                let d = scc[w];
+                if d != c && depth[d] > best {
+                    best = depth[d];
+                    via[c] = Some(d);
+                }
+            }
+        }
+        depth[c] = size[c].saturating_add(best);
+    }
+    let Some((c, &d)) = depth.iter().enumerate().max_by_key(|&(_, d)| *d) else {
+        return Ok(());
+    };
+    if d <= MAX_TYPE_DEPTH {
+        return Ok(());
+    }
+    let Some(s) = members.get(c).and_then(|m| m.first()).map(|&v| &structs[v]) else {
+        return Ok(());
+    };
+    let next = via[c]
+        .and_then(|n| members[n].first())
+        .map(|&v| format!(" (through {}, ...)", structs[v].full_name()))
+        .unwrap_or_default();
+    Err(Error::at(
+        &s.file,
+        s.pos,
+        format!(
+            "{} nests struct members {d} types deep{next}; at most {MAX_TYPE_DEPTH} levels are supported",
+            s.full_name()
+        ),
+    ))
+}
+
 /// A cycle made only of members without a variable dimension would have infinite size.
 fn check_infinite_recursion(
     structs: &[StructDef],
@@ -271,63 +335,63 @@ fn check_infinite_recursion(
     Ok(())
 }
 
-/// Strongly connected components (Tarjan); returns the component id of each node.
+/// Strongly connected components (Tarjan, with an explicit stack so that no schema can
+/// overflow the call stack); returns the component id of each node. A component gets its id
+/// after every component it reaches, so edges between components go to lower ids.
 fn tarjan(edges: &[Vec<(usize, bool, Pos)>]) -> Vec<usize> {
-    struct St<'a> {
-        edges: &'a [Vec<(usize, bool, Pos)>],
-        index: Vec<Option<usize>>,
-        low: Vec<usize>,
-        on: Vec<bool>,
-        stack: Vec<usize>,
-        next: usize,
-        comp: Vec<usize>,
-        ncomp: usize,
-    }
-    fn strong(st: &mut St<'_>, v: usize) {
-        st.index[v] = Some(st.next);
-        st.low[v] = st.next;
-        st.next += 1;
-        st.stack.push(v);
-        st.on[v] = true;
-        for k in 0..st.edges[v].len() {
-            let w = st.edges[v][k].0;
-            match st.index[w] {
-                None => {
-                    strong(st, w);
-                    st.low[v] = st.low[v].min(st.low[w]);
-                }
-                Some(iw) if st.on[w] => st.low[v] = st.low[v].min(iw),
-                Some(_) => {}
-            }
-        }
-        if Some(st.low[v]) == st.index[v] {
-            while let Some(w) = st.stack.pop() {
-                st.on[w] = false;
-                st.comp[w] = st.ncomp;
-                if w == v {
-                    break;
-                }
-            }
-            st.ncomp += 1;
-        }
-    }
+    const NONE: usize = usize::MAX;
     let n = edges.len();
-    let mut st = St {
-        edges,
-        index: vec![None; n],
-        low: vec![0; n],
-        on: vec![false; n],
-        stack: Vec::new(),
-        next: 0,
-        comp: vec![0; n],
-        ncomp: 0,
-    };
-    for v in 0..n {
-        if st.index[v].is_none() {
-            strong(&mut st, v);
+    let mut index = vec![NONE; n];
+    let mut low = vec![0usize; n];
+    let mut on = vec![false; n];
+    let mut stack: Vec<usize> = Vec::new();
+    let mut comp = vec![0usize; n];
+    let (mut next, mut ncomp) = (0usize, 0usize);
+    // The DFS path: (node, index of the next edge to follow).
+    let mut call: Vec<(usize, usize)> = Vec::new();
+    for root in 0..n {
+        if index[root] != NONE {
+            continue;
+        }
+        index[root] = next;
+        low[root] = next;
+        next += 1;
+        stack.push(root);
+        on[root] = true;
+        call.push((root, 0));
+        while let Some(top) = call.last_mut() {
+            let v = top.0;
+            if let Some(&(w, _, _)) = edges[v].get(top.1) {
+                top.1 += 1;
+                if index[w] == NONE {
+                    index[w] = next;
+                    low[w] = next;
+                    next += 1;
+                    stack.push(w);
+                    on[w] = true;
+                    call.push((w, 0));
+                } else if on[w] {
+                    low[v] = low[v].min(index[w]);
+                }
+                continue;
+            }
+            call.pop();
+            if low[v] == index[v] {
+                while let Some(w) = stack.pop() {
+                    on[w] = false;
+                    comp[w] = ncomp;
+                    if w == v {
+                        break;
+                    }
+                }
+                ncomp += 1;
+            }
+            if let Some(&(u, _)) = call.last() {
+                low[u] = low[u].min(low[v]);
+            }
         }
     }
-    st.comp
+    comp
 }
 
 #[cfg(test)]
