@@ -3,12 +3,17 @@
 //!
 //! # Loops and gains (defaults in [`ControlConfig`], tuned for the 0.4 m SUR: 33.5 kg plus
 //! 16.8 kg added mass, yaw inertia 0.536 kg m²)
-//! - **Position** (POSITION, HOLD, and depth in VELOCITY): a P loop turns the position error
-//!   into a desired velocity, `v_d = k_p e` with `k_p` = 0.5 1/s horizontally and 0.8 1/s
-//!   vertically; the horizontal `v_d` is capped at the setpoint's `max_speed_m_s` (its
-//!   direction kept), the vertical one at `max_vertical_speed_m_s` (0.2 m/s).
+//! - **Position** (POSITION, HOLD, and depth in VELOCITY): a P loop with velocity
+//!   feed-forward turns the position error into a desired velocity, `v_d = v_ff + k_p e` with
+//!   `k_p` = 2.5 1/s horizontally and 0.8 1/s vertically; `v_ff` is the POSITION setpoint's
+//!   `velocity_in_world_m_s`, the target's own velocity (zero for a fixed target and in
+//!   HOLD), so a moving target is tracked without the `v / k_p` lag. The horizontal `v_d` is
+//!   capped at the setpoint's `max_speed_m_s` (its direction kept), the vertical one at
+//!   `max_vertical_speed_m_s` (0.2 m/s).
+//! - **Shaping**: [`Controller::update_with`] hands the desired velocity to a function before
+//!   the velocity loop (the driver's safety layer limits it there).
 //! - **Velocity**: PI on the velocity error, `F = m (k_v (v_d - v) + k_i ∫(v_d - v))`, with
-//!   `k_v` = 1.5 1/s and `k_i` = 0.3 1/s². Anti-windup: the integral is clamped to
+//!   `k_v` = 4.0 1/s and `k_i` = 0.3 1/s². Anti-windup: the integral is clamped to
 //!   ±`integral_limit_m_s` (0.2 m/s of velocity error per axis) and is frozen while the
 //!   allocation reported saturation on the previous step ([`Controller::set_saturated`]).
 //!   The integral removes steady drag, current and trim errors.
@@ -17,6 +22,16 @@
 //! - **Depth hold** in VELOCITY mode: while the commanded vertical velocity is zero the depth
 //!   captured when it became zero is held by the vertical position loop.
 //! - **HOLD** captures position and heading when it begins; **STOP** outputs zero and resets.
+//!
+//! Why these horizontal gains: a POSITION setpoint that moves without feed-forward (a sender
+//! that leaves `velocity_in_world_m_s` at zero) is tracked `speed / k_p` behind, so
+//! `k_p` = 2.5 1/s keeps a target at the formation's 0.12-0.2 m/s within 5-8 cm even then
+//! (0.5 1/s left 24-40 cm, enough to put a follower on a pillar a leader passed at margin);
+//! with feed-forward the gain only has to reject disturbances and errors. The velocity loop must be faster than the position loop: with
+//! `k_v` = 4.0 1/s the pair is `s² + k_v s + k_v k_p` (natural frequency 3.2 rad/s, damping
+//! 0.63) before the integral, well inside what 100 Hz control and the thrusters' 0.1 s lag
+//! allow. Every shoal scenario ran these values as per-scenario overrides before they became
+//! the defaults (three-robots 100/100 with them, RELIABILITY.md).
 //!
 //! The controller never reads a clock: every update is given `dt_s`.
 //!
@@ -43,11 +58,11 @@ pub struct ControlConfig {
     pub mass_kg: f64,
     /// Yaw inertia, kg m². Default 0.536.
     pub yaw_inertia_kg_m2: f64,
-    /// Horizontal position gain, 1/s. Default 0.5.
+    /// Horizontal position gain, 1/s. Default 2.5 (module docs: why).
     pub position_gain_1_s: f64,
     /// Vertical position (depth) gain, 1/s. Default 0.8.
     pub depth_gain_1_s: f64,
-    /// Velocity gain, 1/s. Default 1.5.
+    /// Velocity gain, 1/s. Default 4.0.
     pub velocity_gain_1_s: f64,
     /// Velocity integral gain, 1/s². Default 0.3.
     pub velocity_integral_gain_1_s2: f64,
@@ -68,9 +83,9 @@ impl Default for ControlConfig {
         Self {
             mass_kg: 50.3,
             yaw_inertia_kg_m2: 0.536,
-            position_gain_1_s: 0.5,
+            position_gain_1_s: 2.5,
             depth_gain_1_s: 0.8,
-            velocity_gain_1_s: 1.5,
+            velocity_gain_1_s: 4.0,
             velocity_integral_gain_1_s2: 0.3,
             integral_limit_m_s: 0.2,
             max_vertical_speed_m_s: 0.2,
@@ -108,22 +123,28 @@ impl ControlConfig {
             ),
             ("control.heading_damping", self.heading_damping, true),
         ];
-        for (field, v, zero_ok) in fields {
-            let ok = v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0));
-            if !ok {
-                return Err(Error::Config {
-                    field,
-                    value: v.to_string(),
-                    reason: if zero_ok {
-                        "must be finite and >= 0".into()
-                    } else {
-                        "must be finite and > 0".into()
-                    },
-                });
-            }
-        }
-        Ok(())
+        check_fields(&fields)
     }
+}
+
+/// Checks configuration values: each `(field, value, zero_ok)` must be finite and positive
+/// (or zero where `zero_ok`); the first bad one is the error, naming its field.
+pub(crate) fn check_fields(fields: &[(&'static str, f64, bool)]) -> Result<()> {
+    for &(field, v, zero_ok) in fields {
+        let ok = v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0));
+        if !ok {
+            return Err(Error::Config {
+                field,
+                value: v.to_string(),
+                reason: if zero_ok {
+                    "must be finite and >= 0".into()
+                } else {
+                    "must be finite and > 0".into()
+                },
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The robot's state as the controller sees it.
@@ -215,6 +236,33 @@ impl Controller {
         pose: &PoseEstimate,
         dt_s: f64,
     ) -> Result<ControlOutput> {
+        self.update_with(setpoint, pose, dt_s, |v| v)
+    }
+
+    /// One control step whose desired velocity (world frame, m/s) passes through `shape`
+    /// before the velocity loop: the hook of the driver's safety layer. `shape` is not called
+    /// when the output is zero (no setpoint, STOP).
+    ///
+    /// ```
+    /// use hal::control::{ControlConfig, Controller, PoseEstimate};
+    /// use hal::setpoint::{SetpointLimits, SetpointRequest, SetpointValidator};
+    /// let sp = SetpointValidator::new(0, SetpointLimits::default()).validate(&SetpointRequest {
+    ///     mode: 0, position_in_world_m: [1.0, 0.0, 0.0], max_speed_m_s: 0.3, ..Default::default()
+    /// }).unwrap();
+    /// let mut ctl = Controller::new(ControlConfig::default()).unwrap();
+    /// // A shaping function that forbids moving east: the force points west (braking), not east.
+    /// let out = ctl.update_with(Some(&sp), &PoseEstimate::default(), 0.02, |v| {
+    ///     nalgebra::Vector3::new(v.x.min(0.0), v.y, v.z)
+    /// }).unwrap();
+    /// assert!(out.force_in_world_n.x <= 0.0);
+    /// ```
+    pub fn update_with(
+        &mut self,
+        setpoint: Option<&ValidSetpoint>,
+        pose: &PoseEstimate,
+        dt_s: f64,
+        shape: impl FnOnce(Vector3<f64>) -> Vector3<f64>,
+    ) -> Result<ControlOutput> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(Error::NonFinite { what: "control dt" });
         }
@@ -243,7 +291,11 @@ impl Controller {
                 return Ok(ControlOutput::default());
             }
             Mode::Position => (
-                self.position_loop(sp.position_in_world_m() - p, sp.max_speed_m_s()),
+                self.position_loop(
+                    sp.position_in_world_m() - p,
+                    sp.velocity_in_world_m_s(),
+                    sp.max_speed_m_s(),
+                ),
                 sp.heading_rad(),
             ),
             Mode::Hold => {
@@ -252,7 +304,11 @@ impl Controller {
                     heading_rad: pose.heading_rad,
                 });
                 (
-                    self.position_loop(hold.position_in_world_m - p, c.hold_max_speed_m_s),
+                    self.position_loop(
+                        hold.position_in_world_m - p,
+                        Vector3::zeros(),
+                        c.hold_max_speed_m_s,
+                    ),
                     hold.heading_rad,
                 )
             }
@@ -269,6 +325,7 @@ impl Controller {
                 (Vector3::new(v.x, v.y, vz), sp.heading_rad())
             }
         };
+        let v_desired = shape(v_desired);
         let c = &self.config;
         let v_error = v_desired - pose.velocity_in_world_m_s;
         if !self.saturated {
@@ -286,16 +343,22 @@ impl Controller {
         })
     }
 
-    /// Desired velocity from a position error: horizontal capped at `max_speed` keeping its
-    /// direction, vertical capped separately.
-    fn position_loop(&self, error_m: Vector3<f64>, max_speed_m_s: f64) -> Vector3<f64> {
+    /// Desired velocity from a position error and the target's own velocity (feed-forward):
+    /// horizontal capped at `max_speed` keeping its direction, vertical capped separately.
+    fn position_loop(
+        &self,
+        error_m: Vector3<f64>,
+        feed_forward_m_s: Vector3<f64>,
+        max_speed_m_s: f64,
+    ) -> Vector3<f64> {
         let c = &self.config;
-        let mut horizontal = Vector3::new(error_m.x, error_m.y, 0.0) * c.position_gain_1_s;
+        let mut horizontal = Vector3::new(feed_forward_m_s.x, feed_forward_m_s.y, 0.0)
+            + Vector3::new(error_m.x, error_m.y, 0.0) * c.position_gain_1_s;
         let speed = horizontal.norm();
         if speed > max_speed_m_s {
             horizontal *= max_speed_m_s / speed;
         }
-        let vz = (error_m.z * c.depth_gain_1_s)
+        let vz = (feed_forward_m_s.z + error_m.z * c.depth_gain_1_s)
             .clamp(-c.max_vertical_speed_m_s, c.max_vertical_speed_m_s);
         Vector3::new(horizontal.x, horizontal.y, vz)
     }
@@ -379,6 +442,85 @@ mod tests {
         let out = c.update(Some(&v), &sunk, 0.02).unwrap();
         assert!(out.force_in_world_n.z > 0.0);
         assert!(out.force_in_world_n.x > 0.0);
+    }
+
+    /// A point mass under the controller, following a target that moves east at `v`, with
+    /// or without the target's velocity as feed-forward; returns the steady lag, m.
+    fn steady_lag_m(v: f64, feed_forward: bool) -> f64 {
+        let cfg = ControlConfig::default();
+        let mut c = Controller::new(cfg.clone()).unwrap();
+        let (mut x, mut vx) = (0.0_f64, v);
+        let dt = 0.02;
+        let mut lag = 0.0;
+        for k in 0..3000 {
+            let target = v * f64::from(k) * dt;
+            let ff = if feed_forward { v } else { 0.0 };
+            let s = sp(0, [target, 0.0, 0.0], [ff, 0.0, 0.0]);
+            let pose = PoseEstimate {
+                position_in_world_m: Vector3::new(x, 0.0, 0.0),
+                velocity_in_world_m_s: Vector3::new(vx, 0.0, 0.0),
+                ..Default::default()
+            };
+            let out = c.update(Some(&s), &pose, dt).unwrap();
+            vx += out.force_in_world_n.x / cfg.mass_kg * dt;
+            x += vx * dt;
+            lag = target - x;
+        }
+        lag
+    }
+
+    #[test]
+    fn feed_forward_removes_the_lag_behind_a_moving_target() {
+        let v = 0.15;
+        let without = steady_lag_m(v, false);
+        let with = steady_lag_m(v, true);
+        // Without feed-forward the lag is v / k_p (the integral only removes velocity error).
+        let k_p = ControlConfig::default().position_gain_1_s;
+        assert!(
+            (without - v / k_p).abs() < 0.01,
+            "lag {without} m, v/k_p {}",
+            v / k_p
+        );
+        assert!(with.abs() < 0.005, "lag with feed-forward {with} m");
+    }
+
+    #[test]
+    fn feed_forward_is_capped_with_the_error_at_the_setpoint_speed() {
+        let mut c = Controller::new(ControlConfig::default()).unwrap();
+        // Robot at rest, target 1 m north moving east at 0.3 m/s, speed limit 0.3 m/s: the
+        // desired velocity is capped at 0.3 m/s and points north-east, both terms kept.
+        let s = sp(0, [0.0, 1.0, 0.0], [0.3, 0.0, 0.0]);
+        let mut seen = Vector3::zeros();
+        c.update_with(Some(&s), &PoseEstimate::default(), 0.02, |v| {
+            seen = v;
+            v
+        })
+        .unwrap();
+        assert!((seen.norm() - 0.3).abs() < 1e-12, "{seen}");
+        assert!(seen.x > 0.0 && seen.y > seen.x, "{seen}");
+        // A feed-forward faster than the robot's limit is refused by validation.
+        let fast =
+            SetpointValidator::new(0, SetpointLimits::default()).validate(&SetpointRequest {
+                mode: 0,
+                velocity_in_world_m_s: [5.0, 0.0, 0.0],
+                max_speed_m_s: 0.3,
+                ..Default::default()
+            });
+        assert!(fast.is_err());
+    }
+
+    #[test]
+    fn the_shaping_hook_is_what_the_velocity_loop_tracks() {
+        let mut a = Controller::new(ControlConfig::default()).unwrap();
+        let mut b = Controller::new(ControlConfig::default()).unwrap();
+        let s = sp(0, [2.0, 0.0, 0.0], [0.0; 3]);
+        let pose = PoseEstimate::default();
+        let plain = a.update(Some(&s), &pose, 0.02).unwrap();
+        let stopped = b
+            .update_with(Some(&s), &pose, 0.02, |_| Vector3::zeros())
+            .unwrap();
+        assert!(plain.force_in_world_n.x > 0.0);
+        assert_eq!(stopped.force_in_world_n, Vector3::zeros());
     }
 
     #[test]

@@ -26,6 +26,7 @@ pub mod imu;
 pub mod obstacles;
 pub mod pose;
 pub mod replay;
+pub mod safety;
 pub mod serial;
 pub mod servos;
 pub mod setpoint;

@@ -42,6 +42,22 @@ pub struct ReplayStats {
     pub other_events: u64,
 }
 
+impl std::fmt::Display for ReplayStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} IMU samples, {} obstacle reports, {} unusable events of the robot, {} garbage \
+             bytes skipped, {} bytes of a cut-off last event, {} events of other channels",
+            self.imu_samples,
+            self.obstacle_reports,
+            self.corrupt_events,
+            self.skipped_bytes,
+            self.truncated_tail_bytes,
+            self.other_events
+        )
+    }
+}
+
 /// Recorded IMU samples, handed out as log time passes.
 #[derive(Debug, Clone, Default)]
 pub struct ReplayImu {
@@ -240,7 +256,7 @@ impl ReplayBackend {
         stats.skipped_bytes = log_stats.skipped_bytes;
         stats.truncated_tail_bytes = log_stats.truncated_tail_bytes;
         if stats.corrupt_events > 0 || !log_stats.is_clean() {
-            tracing::warn!(path = %path.display(), ?stats, "replay log had corrupt events (skipped)");
+            tracing::warn!(path = %path.display(), %stats, "replay log had corrupt events (skipped)");
         }
         // Logs are written in receive order; sort (stably) in case they are not.
         samples.sort_by_key(|(t, _)| *t);

@@ -229,6 +229,10 @@ impl SetpointValidator {
                 if !(req.max_speed_m_s > 0.0 && req.max_speed_m_s <= max) {
                     return Err(Rejection::BadMaxSpeed);
                 }
+                // The feed-forward (the target's own velocity) is bounded like a VELOCITY.
+                if velocity.norm() > max {
+                    return Err(Rejection::SpeedTooHigh);
+                }
             }
             Mode::Velocity => {
                 if velocity.norm() > max {

@@ -31,7 +31,13 @@ fn clock_driven_node_publishes_on_robot_channels() {
     let mut node = DriverNode::new(driver, TimeSource::BusClock);
     assert_eq!(
         node.subscriptions(),
-        vec!["SHOAL_SETPOINT_3", "SHOAL_FORMATION", "SHOAL_CLOCK"]
+        vec![
+            "SHOAL_SETPOINT_3",
+            "SHOAL_FORMATION",
+            "SHOAL_OBSTACLES",
+            "SHOAL_POSE_([0-9]{2,}|[0-24-9])",
+            "SHOAL_CLOCK"
+        ]
     );
     let mut out = Outbox::new();
     let formation = FormationState {
@@ -89,7 +95,12 @@ fn external_time_node_ignores_clock_and_publishes_imu_and_pose() {
     let mut node = DriverNode::new(driver, TimeSource::External);
     assert_eq!(
         node.subscriptions(),
-        vec!["SHOAL_SETPOINT_0", "SHOAL_FORMATION"]
+        vec![
+            "SHOAL_SETPOINT_0",
+            "SHOAL_FORMATION",
+            "SHOAL_OBSTACLES",
+            "SHOAL_POSE_([0-9]{2,}|[1-9])"
+        ]
     );
     let mut out = Outbox::new();
     node.on_message("SHOAL_CLOCK", &clock(0), &mut out);
@@ -157,4 +168,49 @@ fn invalid_and_out_of_order_formation_states_keep_the_role() {
     );
     assert_eq!(role(&node), RobotStatus::ROLE_FOLLOWER);
     assert!(out.is_empty());
+}
+
+#[test]
+fn teammate_poses_and_fused_obstacles_reach_the_safety_layer_and_bad_ones_are_counted() {
+    use lcm_types::shoal::{ObstacleList, ObstacleReport, Pose};
+    let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::BusClock);
+    let mut out = Outbox::new();
+    node.on_message("SHOAL_CLOCK", &clock(1_000_000), &mut out);
+    let pose = |id: i32| Pose {
+        utime: 1_000_000,
+        robot_id: id,
+        position_in_world_m: [0.5, 0.0, -1.0],
+        ..Pose::default()
+    };
+    node.on_message("SHOAL_POSE_4", &pose(4).encode().unwrap(), &mut out);
+    // A pose whose id disagrees with its channel, and garbage.
+    node.on_message("SHOAL_POSE_5", &pose(4).encode().unwrap(), &mut out);
+    node.on_message("SHOAL_POSE_6", b"garbage", &mut out);
+    let list = ObstacleList {
+        utime: 1_000_000,
+        num_obstacles: 1,
+        obstacles: vec![ObstacleReport {
+            utime: 1_000_000,
+            robot_id: 4,
+            obstacle_id: 9,
+            position_in_world_m: [0.0, 0.9],
+            radius_m: 0.5,
+        }],
+    };
+    node.on_message("SHOAL_OBSTACLES", &list.encode().unwrap(), &mut out);
+    node.on_message("SHOAL_OBSTACLES", b"\x00\x01", &mut out);
+    let c = node.driver().counters();
+    assert_eq!((c.pose_invalid, c.pose_decode_errors), (1, 1));
+    assert_eq!(c.obstacle_list_decode_errors, 1);
+    // The layer now knows teammate 4 (0.5 m east: 0.1 m of water) and pillar 9 (0.2 m of
+    // water to the north): a wish to go north-east is cut on both sides.
+    let mut safety = node.driver().safety().clone();
+    let v = safety.filter(
+        1_000_000,
+        nalgebra::Vector2::zeros(),
+        nalgebra::Vector3::new(0.2, 0.2, 0.0),
+    );
+    assert!(v.x < 0.05 && v.y < 0.2, "{v}");
+    assert!(safety.counters().obstacle_limited + safety.counters().teammate_limited > 0);
 }

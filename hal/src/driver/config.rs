@@ -3,6 +3,7 @@
 use crate::allocation::Geometry;
 use crate::control::ControlConfig;
 use crate::error::{Error, Result};
+use crate::safety::SafetyConfig;
 use crate::setpoint::SetpointLimits;
 
 /// Rates, timeouts and the parts' configurations. Times in microseconds of message time.
@@ -28,6 +29,8 @@ pub struct DriverConfig {
     pub geometry: Geometry,
     pub control: ControlConfig,
     pub limits: SetpointLimits,
+    /// The safety layer ([`crate::safety`]): pillars and teammates.
+    pub safety: SafetyConfig,
 }
 
 impl DriverConfig {
@@ -45,6 +48,7 @@ impl DriverConfig {
             geometry: Geometry::default(),
             control: ControlConfig::default(),
             limits: SetpointLimits::default(),
+            safety: SafetyConfig::default(),
         }
     }
 
@@ -106,6 +110,7 @@ impl DriverConfig {
             });
         }
         self.geometry.validate()?;
+        self.safety.validate()?;
         self.control.validate()
     }
 }

@@ -26,6 +26,19 @@ pub struct Counters {
     pub formation_invalid: u64,
     /// Formation states older than the latest one taken, ignored.
     pub formation_stale: u64,
+    /// Teammates' poses that did not decode, or whose id disagrees with the channel.
+    pub pose_decode_errors: u64,
+    /// ... with non-finite values, or whose id disagrees with the channel.
+    pub pose_invalid: u64,
+    /// ... older than the last one from that teammate.
+    pub pose_stale: u64,
+    /// ... stamped further ahead of this driver's clock than the safety layer's pose timeout.
+    pub pose_bad_utimes: u64,
+    /// Fused obstacle lists that did not decode, held invalid entries, or were older than the
+    /// last one taken.
+    pub obstacle_list_decode_errors: u64,
+    pub obstacle_list_invalid: u64,
+    pub obstacle_list_stale: u64,
 }
 
 impl Counters {
@@ -53,6 +66,16 @@ impl Counters {
             ("formation_decode_errors", self.formation_decode_errors),
             ("formation_invalid", self.formation_invalid),
             ("formation_stale", self.formation_stale),
+            ("pose_decode_errors", self.pose_decode_errors),
+            ("pose_invalid", self.pose_invalid),
+            ("pose_stale", self.pose_stale),
+            ("pose_bad_utimes", self.pose_bad_utimes),
+            ("obstacle_list_invalid", self.obstacle_list_invalid),
+            ("obstacle_list_stale", self.obstacle_list_stale),
+            (
+                "obstacle_list_decode_errors",
+                self.obstacle_list_decode_errors,
+            ),
         ]
     }
 }

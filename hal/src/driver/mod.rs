@@ -16,6 +16,12 @@
 //! and the status reports `failsafe = true` with `FAULT_SETPOINT_TIMEOUT`; the first fresh
 //! setpoint resumes control on the next tick. Thrust is also zero while the IMU is stale.
 //!
+//! **Safety layer** ([`crate::safety`]): the desired velocity of every control tick passes
+//! the robot's own pillar and teammate barriers before the velocity loop. It knows the pillars
+//! from its own feed and the planner's fused `SHOAL_OBSTACLES` ([`RobotDriver::handle_obstacles`]),
+//! the teammates from their `SHOAL_POSE_<id>` ([`RobotDriver::handle_pose`]) and which of them
+//! are faulty from `SHOAL_FORMATION`.
+//!
 //! **Dead thrusters**: with a backend that reports thruster feedback
 //! ([`Backend::thruster_feedback`]), a thruster commanded a real thrust that reads neither
 //! thrust nor current for half a second sets `FAULT_THRUSTER` ([`thruster_watch`]).
@@ -38,15 +44,16 @@ use crate::error::{DeviceError, Result};
 use crate::imu::Imu;
 use crate::obstacles::ObstacleFeed;
 use crate::pose::{PoseFilter, SampleUse};
+use crate::safety::SafetyLayer;
 use crate::servos::{Servos, NUM_SERVOS};
 use crate::setpoint::{Rejection, SetpointValidator, ValidSetpoint};
 use crate::thrusters::{Thrusters, NUM_THRUSTERS};
 use lcm_types::shoal::{
-    FormationState, ImuSample, ObstacleReport, Pose, RobotStatus, ServoCommand, Setpoint,
-    ThrusterCommand,
+    FormationState, ImuSample, ObstacleList, ObstacleReport, Pose, RobotStatus, ServoCommand,
+    Setpoint, ThrusterCommand,
 };
 use lcm_types::{EncodeError, Message};
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector2};
 use std::collections::HashMap;
 
 /// Transient faults (bad setpoint, device errors) stay flagged this long after the last one.
@@ -110,6 +117,7 @@ pub struct RobotDriver<B: Backend> {
     config: DriverConfig,
     validator: SetpointValidator,
     controller: Controller,
+    safety: SafetyLayer,
     allocator: Allocator,
     pose: PoseFilter,
     orientation: UnitQuaternion<f64>,
@@ -129,6 +137,8 @@ pub struct RobotDriver<B: Backend> {
     seq: i64,
     role: i8,
     last_obstacle_pub: HashMap<i32, i64>,
+    /// utime of the latest fused obstacle list taken.
+    obstacle_list_utime: Option<i64>,
     last_thrust_n: [f64; NUM_THRUSTERS],
     last_angle_rad: [f64; NUM_SERVOS],
     thruster_watch: thruster_watch::ThrusterWatch,
@@ -142,7 +152,9 @@ impl<B: Backend> RobotDriver<B> {
         config.validate()?;
         let allocator = Allocator::new(config.geometry.clone())?;
         let controller = Controller::new(config.control.clone())?;
+        let safety = SafetyLayer::new(config.robot_id, config.safety.clone());
         Ok(Self {
+            safety,
             validator: SetpointValidator::new(config.robot_id, config.limits.clone()),
             pose: PoseFilter::new(config.velocity_time_constant_s),
             backend,
@@ -164,6 +176,7 @@ impl<B: Backend> RobotDriver<B> {
             seq: 0,
             role: RobotStatus::ROLE_IDLE,
             last_obstacle_pub: HashMap::new(),
+            obstacle_list_utime: None,
             last_thrust_n: [0.0; NUM_THRUSTERS],
             last_angle_rad: [0.0; NUM_SERVOS],
             thruster_watch: thruster_watch::ThrusterWatch::default(),
@@ -253,8 +266,89 @@ impl<B: Backend> RobotDriver<B> {
         }
     }
 
-    /// Takes this robot's role from the formation state.
+    /// The safety layer (what it knows and counted).
+    pub fn safety(&self) -> &SafetyLayer {
+        &self.safety
+    }
+
+    /// A teammate's pose, for the safety layer (this robot's own is ignored). A pose stamped
+    /// further ahead of this driver's clock than the layer's pose timeout is ignored (it
+    /// would hold off the staleness rule), as is any pose before the first step.
+    pub fn handle_pose(&mut self, p: &Pose) {
+        if p.robot_id == self.config.robot_id {
+            return;
+        }
+        let finite = p
+            .position_in_world_m
+            .iter()
+            .chain(&p.velocity_in_world_m_s)
+            .chain([&p.heading_rad, &p.yaw_rate_rad_s])
+            .all(|v| v.is_finite());
+        if !finite {
+            self.counters.pose_invalid += 1;
+            return;
+        }
+        let tolerance_us = (self.config.safety.pose_timeout_s * 1e6) as i64;
+        let ahead = self
+            .now_utime
+            .is_none_or(|now| p.utime > now.saturating_add(tolerance_us));
+        if ahead {
+            self.counters.pose_bad_utimes += 1;
+            return;
+        }
+        if self
+            .safety
+            .last_pose_utime(p.robot_id)
+            .is_some_and(|t| p.utime < t)
+        {
+            self.counters.pose_stale += 1;
+            return;
+        }
+        self.safety.observe_teammate(
+            p.robot_id,
+            p.utime,
+            Vector2::new(p.position_in_world_m[0], p.position_in_world_m[1]),
+            Vector2::new(p.velocity_in_world_m_s[0], p.velocity_in_world_m_s[1]),
+        );
+    }
+
+    /// The planner's fused obstacles, for the safety layer. A list older than the last one
+    /// taken is counted stale and ignored; entries with non-finite values or a negative
+    /// radius are skipped (the list counted invalid once).
+    pub fn handle_obstacles(&mut self, list: &ObstacleList) {
+        if self.obstacle_list_utime.is_some_and(|t| list.utime < t) {
+            self.counters.obstacle_list_stale += 1;
+            return;
+        }
+        self.obstacle_list_utime = Some(list.utime);
+        let valid = |o: &ObstacleReport| {
+            o.position_in_world_m.iter().all(|v| v.is_finite())
+                && o.radius_m.is_finite()
+                && o.radius_m >= 0.0
+        };
+        if !list.obstacles.iter().all(valid) {
+            self.counters.obstacle_list_invalid += 1;
+        }
+        for o in list.obstacles.iter().filter(|o| valid(o)) {
+            self.safety.observe_obstacle(
+                o.obstacle_id,
+                Vector2::from(o.position_in_world_m),
+                o.radius_m,
+                o.utime,
+            );
+        }
+    }
+
+    /// Takes this robot's role from the formation state, and the faulty robots for the
+    /// safety layer.
     pub fn handle_formation(&mut self, f: &FormationState) {
+        self.safety.set_faulty(
+            f.ranks
+                .iter()
+                .zip(&f.fault_flags)
+                .filter(|(_, flags)| **flags != 0)
+                .map(|(r, _)| *r),
+        );
         let id = self.config.robot_id;
         self.role = match f.ranks.iter().position(|r| *r == id) {
             None => RobotStatus::ROLE_IDLE,
@@ -380,6 +474,10 @@ impl<B: Backend> RobotDriver<B> {
             }
             self.last_obstacle_pub.insert(r.obstacle_id, now);
             self.counters.obstacle_reports += 1;
+            // The safety layer acts on what the driver publishes, so a replay of its log
+            // gives its safety layer the same pillars.
+            self.safety
+                .observe_obstacle(r.obstacle_id, r.position_in_world_m, r.radius_m, r.utime);
             self.outbox
                 .push(Outgoing::Obstacle(convert::obstacle_to_msg(
                     self.config.robot_id,
@@ -423,7 +521,7 @@ impl<B: Backend> RobotDriver<B> {
         let mut thrust_n = [0.0; NUM_THRUSTERS];
         let mut angle_rad = self.allocator.angles_rad();
         match (active, pose) {
-            (Some(sp), Some(pose)) => match self.controller.update(Some(&sp), &pose, dt_s) {
+            (Some(sp), Some(pose)) => match self.controlled(now, &sp, &pose, dt_s) {
                 Ok(out) => {
                     let force_in_body_n = self.orientation.inverse() * out.force_in_world_n;
                     let wrench = Wrench::new(force_in_body_n, out.yaw_torque_nm);
@@ -461,6 +559,20 @@ impl<B: Backend> RobotDriver<B> {
         }
         self.watch_thrusters(now);
         self.command(now, thrust_n, angle_rad);
+    }
+
+    /// The controller's output for `sp`, its desired velocity made safe by the safety layer.
+    fn controlled(
+        &mut self,
+        now: i64,
+        sp: &ValidSetpoint,
+        pose: &PoseEstimate,
+        dt_s: f64,
+    ) -> Result<crate::control::ControlOutput> {
+        let safety = &mut self.safety;
+        let at = Vector2::new(pose.position_in_world_m.x, pose.position_in_world_m.y);
+        self.controller
+            .update_with(Some(sp), pose, dt_s, |v| safety.filter(now, at, v))
     }
 
     /// Compares the thrust commanded last tick with the feedback (see [`thruster_watch`]).

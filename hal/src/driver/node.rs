@@ -1,6 +1,7 @@
 //! The driver as a [`bus::node::Node`].
 //!
-//! [`DriverNode`] subscribes to `SHOAL_SETPOINT_<id>` and `SHOAL_FORMATION`, and — with
+//! [`DriverNode`] subscribes to `SHOAL_SETPOINT_<id>`, `SHOAL_FORMATION`, the teammates'
+//! `SHOAL_POSE_<id>` and the fused `SHOAL_OBSTACLES` (for the safety layer), and — with
 //! [`TimeSource::BusClock`] — to `SHOAL_CLOCK`, stepping the driver at every clock message
 //! (lockstep and simulated runs). With [`TimeSource::External`] the owner calls
 //! [`DriverNode::step`] with its own (injected) clock, e.g. the wall clock of `shoal robot`.
@@ -8,13 +9,17 @@
 use super::{Outgoing, RobotDriver};
 use crate::backend::Backend;
 use bus::node::{Node, Outbox};
-use lcm_types::shoal::{FormationState, SimClock};
+use lcm_types::shoal::{FormationState, ObstacleList, Pose, SimClock};
 use lcm_types::Message;
 
 /// Channel of the simulator clock.
 pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
 /// Channel of the formation state.
 pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
+/// Channel of the planner's fused obstacle list.
+pub const OBSTACLES_CHANNEL: &str = "SHOAL_OBSTACLES";
+/// Prefix of the robots' pose channels.
+pub const POSE_PREFIX: &str = "SHOAL_POSE_";
 
 /// Where the driver's time comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,6 +84,64 @@ impl<B: Backend> DriverNode<B> {
     }
 }
 
+/// A regular expression (no look-around: liblcm's and the lockstep runner's engines both
+/// take it) matching every decimal id but `id`: the teammates' channels without this
+/// robot's own.
+///
+/// ```
+/// use hal::driver::node::other_ids_pattern;
+/// assert_eq!(other_ids_pattern(5), "([0-9]{2,}|[0-46-9])");
+/// ```
+pub fn other_ids_pattern(id: i32) -> String {
+    let digits: Vec<u32> = id
+        .to_string()
+        .chars()
+        .filter_map(|c| c.to_digit(10))
+        .collect();
+    let k = digits.len();
+    let mut alternatives = Vec::new();
+    if k > 1 {
+        alternatives.push(format!("[0-9]{{1,{}}}", k - 1));
+    }
+    alternatives.push(format!("[0-9]{{{},}}", k + 1));
+    for (i, &d) in digits.iter().enumerate() {
+        let prefix: String = digits[..i].iter().map(|x| x.to_string()).collect();
+        let others: String = (0..10u32)
+            .filter(|x| *x != d)
+            .map(|x| x.to_string())
+            .collect::<String>();
+        let class = compress_class(&others);
+        let rest = k - i - 1;
+        let tail = if rest == 0 {
+            String::new()
+        } else {
+            format!("[0-9]{{{rest}}}")
+        };
+        alternatives.push(format!("{prefix}[{class}]{tail}"));
+    }
+    format!("({})", alternatives.join("|"))
+}
+
+/// `"012346789"` -> `"0-46-9"`: runs of consecutive digits as ranges.
+fn compress_class(digits: &str) -> String {
+    let v: Vec<u32> = digits.chars().filter_map(|c| c.to_digit(10)).collect();
+    let mut out = String::new();
+    let mut i = 0;
+    while i < v.len() {
+        let mut j = i;
+        while j + 1 < v.len() && v[j + 1] == v[j] + 1 {
+            j += 1;
+        }
+        if j > i {
+            out += &format!("{}-{}", v[i], v[j]);
+        } else {
+            out += &v[i].to_string();
+        }
+        i = j + 1;
+    }
+    out
+}
+
 /// Queues `msgs` of robot `robot_id` into `out` on their channels.
 pub fn publish_all(robot_id: i32, msgs: &[Outgoing], out: &mut Outbox) {
     for m in msgs {
@@ -110,7 +173,12 @@ impl<B: Backend> Node for DriverNode<B> {
     }
 
     fn subscriptions(&self) -> Vec<String> {
-        let mut subs = vec![self.setpoint_channel.clone(), FORMATION_CHANNEL.to_string()];
+        let mut subs = vec![
+            self.setpoint_channel.clone(),
+            FORMATION_CHANNEL.to_string(),
+            OBSTACLES_CHANNEL.to_string(),
+            format!("{POSE_PREFIX}{}", other_ids_pattern(self.driver.robot_id())),
+        ];
         if self.time == TimeSource::BusClock {
             subs.push(CLOCK_CHANNEL.to_string());
         }
@@ -125,11 +193,44 @@ impl<B: Backend> Node for DriverNode<B> {
                 Ok(f) => self.handle_formation(&f),
                 Err(_) => self.driver.counters.formation_decode_errors += 1,
             }
+        } else if channel == OBSTACLES_CHANNEL {
+            match ObstacleList::decode(data) {
+                Ok(l) => self.driver.handle_obstacles(&l),
+                Err(_) => self.driver.counters.obstacle_list_decode_errors += 1,
+            }
+        } else if let Some(id) = channel.strip_prefix(POSE_PREFIX) {
+            match Pose::decode(data) {
+                // A pose whose id disagrees with its channel is not trusted.
+                Ok(p) if id == p.robot_id.to_string() => self.driver.handle_pose(&p),
+                Ok(_) => self.driver.counters.pose_invalid += 1,
+                Err(_) => self.driver.counters.pose_decode_errors += 1,
+            }
         } else if channel == CLOCK_CHANNEL && self.time == TimeSource::BusClock {
             match SimClock::decode(data) {
                 Ok(c) => self.step(c.utime, out),
                 Err(_) => self.driver.counters.clock_decode_errors += 1,
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::other_ids_pattern;
+
+    #[test]
+    fn the_teammate_pattern_matches_every_id_but_its_own() {
+        for id in [0, 1, 5, 9, 10, 12, 99, 100, 120, 4095] {
+            let re = regex::Regex::new(&format!("^{}$", other_ids_pattern(id))).unwrap();
+            for other in 0..2000 {
+                assert_eq!(
+                    re.is_match(&other.to_string()),
+                    other != id,
+                    "{id} vs {other}"
+                );
+            }
+            assert!(re.is_match("123456"));
+            assert!(!re.is_match(""));
         }
     }
 }

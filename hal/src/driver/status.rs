@@ -48,6 +48,7 @@ impl<B: Backend> RobotDriver<B> {
             .named()
             .into_iter()
             .chain(self.validator.counters())
+            .chain(self.safety.counters().named())
         {
             names.push(name.to_string());
             values.push(i64::try_from(value).unwrap_or(i64::MAX));
