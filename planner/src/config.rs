@@ -54,6 +54,27 @@ fn d_jump() -> f64 {
 fn d_true() -> bool {
     true
 }
+fn d_obstacle_pos_std() -> f64 {
+    0.03
+}
+fn d_obstacle_radius_std() -> f64 {
+    0.01
+}
+fn d_gate() -> f64 {
+    5.0
+}
+fn d_update_cells() -> f64 {
+    0.25
+}
+fn d_gain_fraction() -> f64 {
+    0.05
+}
+fn d_gain_m() -> f64 {
+    0.3
+}
+fn d_lead() -> f64 {
+    1.0
+}
 
 /// Everything the planner node needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -68,9 +89,15 @@ pub struct PlannerConfig {
     pub command_leader_before_formation: bool,
     /// Grid bounds, resolution and inflation.
     pub grid: GridConfig,
-    /// Setpoints aim this far ahead along the path (arc length), m.
+    /// The leader's POSITION target (a carrot) sits this far ahead of its projection on the
+    /// path, m; default 1.0 (see [`crate::tracking`] for why). A small tank wants a shorter one.
     #[serde(default = "d_lookahead")]
     pub lookahead_m: f64,
+    /// The leader's velocity feed-forward slows down linearly over this last stretch of the
+    /// path (to zero at the goal), m; default 1.0 (0.3 m/s ramps down at 0.3 1/s, gentler
+    /// than the position loop).
+    #[serde(default = "d_lead")]
+    pub goal_slow_down_m: f64,
     /// Replan when the leader is farther than this from its path, m.
     #[serde(default = "d_tol")]
     pub off_path_tolerance_m: f64,
@@ -92,6 +119,27 @@ pub struct PlannerConfig {
     /// Messages whose utime is more than this ahead of the clock are rejected, s.
     #[serde(default = "d_jump")]
     pub max_clock_jump_s: f64,
+    /// Assumed noise of a reported obstacle centre, per axis (fusion), m.
+    #[serde(default = "d_obstacle_pos_std")]
+    pub obstacle_position_std_m: f64,
+    /// Assumed noise of a reported obstacle radius (fusion), m.
+    #[serde(default = "d_obstacle_radius_std")]
+    pub obstacle_radius_std_m: f64,
+    /// A report farther than this many standard deviations from the fused estimate is an
+    /// outlier; two agreeing outliers are a move.
+    #[serde(default = "d_gate")]
+    pub obstacle_gate_sigma: f64,
+    /// The grid takes a fused obstacle (or a faulty robot) again only when it sticks out of
+    /// the circle in the grid by more than this fraction of a cell (twice that to shrink).
+    #[serde(default = "d_update_cells")]
+    pub obstacle_update_cells: f64,
+    /// A new path replaces a valid, unblocked current one only if it is shorter than the
+    /// current path's remaining length by this fraction of it...
+    #[serde(default = "d_gain_fraction")]
+    pub replace_min_gain_fraction: f64,
+    /// ...plus this, m.
+    #[serde(default = "d_gain_m")]
+    pub replace_min_gain_m: f64,
 }
 
 impl PlannerConfig {
@@ -102,6 +150,7 @@ impl PlannerConfig {
             command_leader_before_formation: true,
             grid,
             lookahead_m: d_lookahead(),
+            goal_slow_down_m: d_lead(),
             off_path_tolerance_m: d_tol(),
             max_speed_m_s: d_speed(),
             max_obstacle_radius_m: d_max_radius(),
@@ -109,6 +158,12 @@ impl PlannerConfig {
             path_repeat_s: d_repeat(),
             setpoint_period_s: d_setpoint(),
             max_clock_jump_s: d_jump(),
+            obstacle_position_std_m: d_obstacle_pos_std(),
+            obstacle_radius_std_m: d_obstacle_radius_std(),
+            obstacle_gate_sigma: d_gate(),
+            obstacle_update_cells: d_update_cells(),
+            replace_min_gain_fraction: d_gain_fraction(),
+            replace_min_gain_m: d_gain_m(),
         }
     }
 
@@ -141,6 +196,7 @@ impl PlannerConfig {
             ("path_repeat_s", self.path_repeat_s),
             ("setpoint_period_s", self.setpoint_period_s),
             ("max_clock_jump_s", self.max_clock_jump_s),
+            ("obstacle_gate_sigma", self.obstacle_gate_sigma),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -149,10 +205,26 @@ impl PlannerConfig {
                 )));
             }
         }
-        if !(self.faulty_robot_radius_m.is_finite() && self.faulty_robot_radius_m >= 0.0) {
-            return Err(Error::InvalidConfig(
-                "faulty_robot_radius_m must be >= 0".into(),
-            ));
+        let non_negative = [
+            ("faulty_robot_radius_m", self.faulty_robot_radius_m),
+            ("obstacle_position_std_m", self.obstacle_position_std_m),
+            ("obstacle_radius_std_m", self.obstacle_radius_std_m),
+            ("obstacle_update_cells", self.obstacle_update_cells),
+            ("replace_min_gain_m", self.replace_min_gain_m),
+            ("goal_slow_down_m", self.goal_slow_down_m),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::InvalidConfig(format!(
+                    "{name} must be >= 0, got {v}"
+                )));
+            }
+        }
+        let f = self.replace_min_gain_fraction;
+        if !(f.is_finite() && (0.0..1.0).contains(&f)) {
+            return Err(Error::InvalidConfig(format!(
+                "replace_min_gain_fraction must be in [0, 1), got {f}"
+            )));
         }
         Ok(())
     }

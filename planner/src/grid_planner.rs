@@ -227,3 +227,30 @@ impl GridPlanner {
         cost as f64 / ORTHO as f64
     }
 }
+
+/// `s` if free, else the nearest free cell whose centre is at most `reach_m` away (rounded
+/// up to whole cells; first in scan order on ties), else `s`. A robot pushed into the safety
+/// margin plans from there instead of holding (START_BLOCKED).
+pub fn escape_cell(grid: &Grid, s: NodeId, reach_m: f64) -> NodeId {
+    if grid.is_free(s) {
+        return s;
+    }
+    let reach = (reach_m / grid.resolution_m()).ceil() as i64;
+    let (cx, cy) = grid.cell(s);
+    let (w, h) = (i64::from(grid.width()), i64::from(grid.height()));
+    let mut best: Option<(i64, NodeId)> = None;
+    for dy in -reach..=reach {
+        for dx in -reach..=reach {
+            let (x, y) = (i64::from(cx) + dx, i64::from(cy) + dy);
+            let d2 = dx * dx + dy * dy;
+            if x < 0 || y < 0 || x >= w || y >= h || d2 > reach * reach {
+                continue;
+            }
+            let id = grid.index(x as u32, y as u32);
+            if grid.is_free(id) && best.is_none_or(|(bd, _)| d2 < bd) {
+                best = Some((d2, id));
+            }
+        }
+    }
+    best.map_or(s, |(_, id)| id)
+}

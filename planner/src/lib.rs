@@ -12,12 +12,18 @@
 //! - [`movingai`]: the Moving AI `.map` / `.scen` benchmark formats;
 //! - [`world`]: the small world TOML used by `shoal plan --scenario`;
 //! - [`mapgen`]: seeded map generators; [`nav`]: navigation in unknown terrain;
+//! - [`fusion`]: per-obstacle fusion of noisy reports (recursive mean with variance);
+//! - [`obstacle_map`]: the node's fused obstacle reports;
+//! - [`path_choice`]: plan hysteresis (keep the current path unless blocked, invalid or
+//!   clearly longer), path flips;
+//! - [`tracking`]: the leader's setpoint on its path (velocity feed-forward);
 //! - [`node`]: the planner bus node ([`config`]: its TOML configuration).
 
 pub mod astar;
 pub mod config;
 pub mod cost;
 pub mod dstar;
+pub mod fusion;
 pub mod graph;
 pub mod grid;
 pub mod grid_planner;
@@ -27,8 +33,11 @@ pub mod mapgen;
 pub mod movingai;
 pub mod nav;
 pub mod node;
+pub mod obstacle_map;
+pub mod path_choice;
 pub mod polyline;
 pub mod potentials;
+pub mod tracking;
 pub mod world;
 
 #[cfg(doctest)]

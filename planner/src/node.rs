@@ -5,7 +5,9 @@
 //! - Plans for the leader: `formation_state_t.leader_id`, or the configured `leader_id`
 //!   until a formation state arrives. With `leader_id == -1` (virtual leader, FORMING / V
 //!   mode) it plans from the virtual leader's position and publishes no setpoints.
-//! - Replans only when reported obstacles change grid cells, the leader leaves its path
+//! - Obstacle reports are fused per obstacle id ([`crate::fusion`]); the grid takes an
+//!   estimate only when it moved or grew by more than `obstacle_update_cells`.
+//! - Replans only when the grid changes cells, the leader leaves its path
 //!   (farther than `off_path_tolerance_m`), the goal or the leader changes, the leader
 //!   comes within the goal tolerance (status AT_GOAL), or (without an OK plan) the leader
 //!   reaches another cell. A new leader is planned for with the
@@ -14,8 +16,10 @@
 //!   circular obstacles of radius `faulty_robot_radius_m` at their latest pose.
 //! - Publishes `SHOAL_PATH` on every replan and every `path_repeat_s`, `SHOAL_OBSTACLES`
 //!   when the fused obstacle set changes, and `SHOAL_SETPOINT_<leader>` every
-//!   `setpoint_period_s` (POSITION towards the point `lookahead_m` ahead on the path,
-//!   heading along the path; HOLD without a path; nothing before the first goal).
+//!   `setpoint_period_s` (POSITION just ahead of the leader's projection on the path with
+//!   the path's velocity as feed-forward, [`crate::tracking`]; HOLD without a path; nothing
+//!   before the first goal).
+//! - A replan publishes its path only if it replaces the current one ([`crate::path_choice`]).
 //! - Time is the largest accepted message `utime`; nothing reads the wall clock.
 //! - Garbage (undecodable bytes, NaN or infinite values, negative or huge radii, channel/id
 //!   mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored; so is a message
@@ -27,14 +31,18 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use bus::node::{Node, Outbox};
 use bus::rejects::InputCounters;
-use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, Setpoint};
+use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Path, Pose, Setpoint};
 use lcm_types::Message;
 
 use crate::config::PlannerConfig;
+use crate::fusion::FusionConfig;
 use crate::grid::Grid;
-use crate::grid_planner::{GridPlanner, PlanStatus};
+use crate::grid_planner::{escape_cell, GridPlanner, PlanStatus};
 use crate::inflation::Circle;
+use crate::obstacle_map::{Observed, ObstacleMap};
+use crate::path_choice::{self, Decision, HysteresisConfig, Route};
 use crate::polyline::{self, P2};
+use crate::tracking;
 use crate::Result;
 
 pub const PATH_CHANNEL: &str = "SHOAL_PATH";
@@ -51,6 +59,16 @@ pub struct NodeCounters {
     pub replans: u64,
     /// Sum of D* Lite expansions over all replans.
     pub expansions: u64,
+    /// Obstacle reports not fused (beyond the gate and unconfirmed).
+    pub obstacle_outliers: u64,
+    /// Circles (fused obstacles, faulty robots) put into the grid.
+    pub map_updates: u64,
+    /// Replans whose path was kept back (hysteresis) or published.
+    pub paths_kept: u64,
+    pub paths_replaced: u64,
+    /// Published paths whose route differs substantially from the previous one
+    /// ([`path_choice::is_flip`]).
+    pub path_flips: u64,
 }
 
 impl NodeCounters {
@@ -59,6 +77,11 @@ impl NodeCounters {
         let mut v = self.input.named();
         v.push(("replans".to_string(), self.replans));
         v.push(("expansions".to_string(), self.expansions));
+        v.push(("obstacle_outliers".to_string(), self.obstacle_outliers));
+        v.push(("map_updates".to_string(), self.map_updates));
+        v.push(("paths_kept".to_string(), self.paths_kept));
+        v.push(("paths_replaced".to_string(), self.paths_replaced));
+        v.push(("path_flips".to_string(), self.path_flips));
         v
     }
 }
@@ -69,31 +92,20 @@ struct RobotPose {
     position_m: [f64; 3],
 }
 
-/// The current plan in world coordinates.
-#[derive(Debug, Clone)]
-struct CurrentPlan {
-    status: PlanStatus,
-    robot_id: i32,
-    waypoints_m: Vec<P2>,
-    cost_m: f64,
-    expansions: u64,
-}
-
 /// The planner node (see the module docs).
 pub struct PlannerNode {
     cfg: PlannerConfig,
     planner: GridPlanner,
     poses: BTreeMap<i32, RobotPose>,
-    obstacles: BTreeMap<i32, ObstacleReport>,
-    /// Latest accepted report utime by (reporting robot, obstacle id).
-    report_utimes: BTreeMap<(i32, i32), i64>,
+    /// Reported obstacles, fused.
+    obstacles: ObstacleMap,
     formation_utime: Option<i64>,
     faulty: BTreeSet<i32>,
     leader_id: i32,
     formation_seen: bool,
     virtual_leader_m: Option<P2>,
     goal: Option<Goal>,
-    plan: Option<CurrentPlan>,
+    plan: Option<Route>,
     plan_seq: i32,
     clock: Option<i64>,
     next_path_utime: i64,
@@ -110,13 +122,17 @@ impl PlannerNode {
     pub fn new(cfg: PlannerConfig) -> Result<Self> {
         cfg.validate()?;
         let grid = Grid::new(&cfg.grid)?;
+        let fusion = FusionConfig {
+            position_std_m: cfg.obstacle_position_std_m,
+            radius_std_m: cfg.obstacle_radius_std_m,
+            gate_sigma: cfg.obstacle_gate_sigma,
+        };
         Ok(Self {
             leader_id: cfg.leader_id,
             cfg,
             planner: GridPlanner::new(grid),
             poses: BTreeMap::new(),
-            obstacles: BTreeMap::new(),
-            report_utimes: BTreeMap::new(),
+            obstacles: ObstacleMap::new(fusion),
             formation_utime: None,
             faulty: BTreeSet::new(),
             formation_seen: false,
@@ -295,35 +311,38 @@ impl PlannerNode {
         if !self.accept_utime(m.utime) {
             return false;
         }
-        let source = (m.robot_id, m.obstacle_id);
-        if self
-            .report_utimes
-            .get(&source)
-            .is_some_and(|&t| m.utime < t)
-        {
-            self.counters.input.stale_messages += 1;
-            return false;
-        }
-        self.report_utimes.insert(source, m.utime);
-        let same = self.obstacles.get(&m.obstacle_id).is_some_and(|o| {
-            o.position_in_world_m == m.position_in_world_m && o.radius_m == m.radius_m
-        });
-        if same {
-            return false;
-        }
-        let key = u64::from(m.obstacle_id as u32);
-        let circle = Circle {
-            x_m: m.position_in_world_m[0],
-            y_m: m.position_in_world_m[1],
-            radius_m: r,
+        let circle = match self.obstacles.observe(&m) {
+            Observed::Stale => {
+                self.counters.input.stale_messages += 1;
+                return false;
+            }
+            Observed::Outlier => {
+                self.counters.obstacle_outliers += 1;
+                return false;
+            }
+            Observed::Estimate(c) => c,
         };
-        if self.planner.grid_mut().upsert_circle(key, circle).is_err() {
+        if !self.apply_circle(u64::from(m.obstacle_id as u32), circle) {
+            return false;
+        }
+        self.publish_obstacles(out);
+        self.planner.grid().pending_change_count() > 0
+    }
+
+    /// Puts `c` in the grid under `key` unless the circle already there is close enough
+    /// (see [`crate::fusion::needs_update`]); returns whether the grid took it.
+    fn apply_circle(&mut self, key: u64, c: Circle) -> bool {
+        let threshold_m = self.cfg.obstacle_update_cells * self.planner.grid().resolution_m();
+        let old = self.planner.grid().circle(key).copied();
+        if !crate::fusion::needs_update(old.as_ref(), &c, threshold_m) {
+            return false;
+        }
+        if self.planner.grid_mut().upsert_circle(key, c).is_err() {
             self.counters.input.invalid_values += 1;
             return false;
         }
-        self.obstacles.insert(m.obstacle_id, m);
-        self.publish_obstacles(out);
-        self.planner.grid().pending_change_count() > 0
+        self.counters.map_updates += 1;
+        true
     }
 
     fn ingest_formation(&mut self, m: &FormationState) -> bool {
@@ -372,10 +391,7 @@ impl PlannerNode {
             y_m: p.position_m[1],
             radius_m: self.cfg.faulty_robot_radius_m,
         };
-        let key = FAULTY_ROBOT_KEY + u64::from(id as u32);
-        if self.planner.grid_mut().upsert_circle(key, c).is_err() {
-            self.counters.input.invalid_values += 1;
-        }
+        self.apply_circle(FAULTY_ROBOT_KEY + u64::from(id as u32), c);
     }
 
     /// Whether the leader left its plan: off the path, or (without an OK plan) in a new cell.
@@ -399,39 +415,13 @@ impl PlannerNode {
         }
     }
 
-    /// `s` if free, else the nearest free cell at most `safety_margin_m` away (first in scan
-    /// order on ties), else `s`.
-    fn escape_cell(&self, s: crate::graph::NodeId) -> crate::graph::NodeId {
-        let grid = self.planner.grid();
-        if grid.is_free(s) {
-            return s;
-        }
-        let reach = (self.cfg.grid.safety_margin_m / grid.resolution_m()).ceil() as i64;
-        let (cx, cy) = grid.cell(s);
-        let (w, h) = (i64::from(grid.width()), i64::from(grid.height()));
-        let mut best: Option<(i64, crate::graph::NodeId)> = None;
-        for dy in -reach..=reach {
-            for dx in -reach..=reach {
-                let (x, y) = (i64::from(cx) + dx, i64::from(cy) + dy);
-                let d2 = dx * dx + dy * dy;
-                if x < 0 || y < 0 || x >= w || y >= h || d2 > reach * reach {
-                    continue;
-                }
-                let id = grid.index(x as u32, y as u32);
-                if grid.is_free(id) && best.is_none_or(|(bd, _)| d2 < bd) {
-                    best = Some((d2, id));
-                }
-            }
-        }
-        best.map_or(s, |(_, id)| id)
-    }
-
     fn replan(&mut self, now: i64, out: &mut Outbox) {
         let pos = self.leader_position();
         let start = pos.and_then(|p| self.planner.grid().cell_at(p[0], p[1]));
         // A robot pushed into the safety margin (sensing noise, a drifting neighbour) plans
         // from the nearest free cell within the margin instead of holding (START_BLOCKED).
-        let start = start.map(|s| self.escape_cell(s));
+        let reach_m = self.cfg.grid.safety_margin_m;
+        let start = start.map(|s| escape_cell(self.planner.grid(), s, reach_m));
         self.planner.set_start(start);
         let plan = match self.planner.plan() {
             Ok(p) => p,
@@ -442,49 +432,48 @@ impl PlannerNode {
         };
         self.counters.replans += 1;
         self.counters.expansions += plan.expansions;
-        let mut status = plan.status;
-        if status == PlanStatus::NoGoal && self.goal.is_some() {
-            // A goal outside the grid.
-            status = PlanStatus::GoalBlocked;
-        }
-        let mut waypoints: Vec<P2> = plan
-            .cells
-            .iter()
-            .map(|&c| self.planner.grid().center_m(c).into())
-            .collect();
-        let mut cost_m = plan.length_cells * self.planner.grid().resolution_m();
-        if let (Some(g), Some(p)) = (&self.goal, pos) {
-            let goal = [g.position_in_world_m[0], g.position_in_world_m[1]];
-            let d = (goal[0] - p[0]).hypot(goal[1] - p[1]);
-            if d <= g.tolerance_m || status == PlanStatus::AtGoal {
-                status = PlanStatus::AtGoal;
-                waypoints = vec![p, goal];
-                cost_m = d;
-            } else if status == PlanStatus::Ok {
-                if let Some(last) = waypoints.last_mut() {
-                    *last = goal;
-                }
-                waypoints = polyline::simplify(&waypoints);
+        let goal = self
+            .goal
+            .as_ref()
+            .map(|g| (g.position_in_world_m, g.tolerance_m));
+        let grid = self.planner.grid();
+        let new = Route::from_plan(&plan, grid, goal, pos, self.leader_id);
+        let hysteresis = HysteresisConfig {
+            min_gain_fraction: self.cfg.replace_min_gain_fraction,
+            min_gain_m: self.cfg.replace_min_gain_m,
+            off_path_tolerance_m: self.cfg.off_path_tolerance_m,
+        };
+        let reason = match path_choice::decide(self.plan.as_ref(), &new, pos, grid, &hysteresis) {
+            Decision::Keep => {
+                self.counters.paths_kept += 1;
+                return;
+            }
+            Decision::Replace(r) => r,
+        };
+        self.counters.paths_replaced += 1;
+        if let Some(cur) = self.plan.as_ref().filter(|c| {
+            c.status == PlanStatus::Ok
+                && new.status == PlanStatus::Ok
+                && (c.robot_id, c.goal) == (new.robot_id, new.goal)
+        }) {
+            let old = pos.map_or_else(
+                || cur.waypoints_m.clone(),
+                |p| path_choice::remaining_part(&cur.waypoints_m, p),
+            );
+            let step_m = grid.resolution_m() / 2.0;
+            if path_choice::is_flip(
+                &old,
+                &new.waypoints_m,
+                hysteresis.off_path_tolerance_m,
+                step_m,
+            ) {
+                self.counters.path_flips += 1;
             }
         }
-        if status != PlanStatus::Ok && status != PlanStatus::AtGoal {
-            waypoints.clear();
-            cost_m = 0.0;
-        }
         self.plan_seq = self.plan_seq.wrapping_add(1);
-        self.plan = Some(CurrentPlan {
-            status,
-            robot_id: self.leader_id,
-            waypoints_m: waypoints,
-            cost_m,
-            expansions: plan.expansions,
-        });
-        tracing::debug!(
-            seq = self.plan_seq,
-            status = status.name(),
-            expansions = plan.expansions,
-            "replanned"
-        );
+        let (seq, status) = (self.plan_seq, new.status.name());
+        tracing::debug!(seq, status, ?reason, "replanned");
+        self.plan = Some(new);
         self.publish_path(now, out);
     }
 
@@ -514,12 +503,7 @@ impl PlannerNode {
     }
 
     fn publish_obstacles(&mut self, out: &mut Outbox) {
-        let obstacles: Vec<ObstacleReport> = self.obstacles.values().cloned().collect();
-        let msg = ObstacleList {
-            utime: self.clock.unwrap_or(0),
-            num_obstacles: obstacles.len() as i32,
-            obstacles,
-        };
+        let msg = self.obstacles.list(self.clock.unwrap_or(0));
         out.publish(OBSTACLES_CHANNEL, &msg);
     }
 
@@ -543,28 +527,32 @@ impl PlannerNode {
             max_speed_m_s: self.cfg.max_speed_m_s,
             ..Setpoint::default()
         };
+        let cfg = &self.cfg;
         let target = self
             .plan
             .as_ref()
             .filter(|p| p.robot_id == self.leader_id)
             .and_then(|p| match p.status {
-                PlanStatus::Ok => {
-                    let (_, s) = polyline::closest(&p.waypoints_m, pos)?;
-                    polyline::point_at(&p.waypoints_m, s + self.cfg.lookahead_m)
-                }
-                PlanStatus::AtGoal => p.waypoints_m.last().map(|&g| (g, f64::NAN)),
+                PlanStatus::Ok => tracking::follow(
+                    &p.waypoints_m,
+                    pos,
+                    cfg.max_speed_m_s,
+                    cfg.goal_slow_down_m,
+                    cfg.lookahead_m,
+                ),
+                PlanStatus::AtGoal => p.waypoints_m.last().map(|&g| tracking::Target {
+                    position_m: g,
+                    velocity_m_s: [0.0, 0.0],
+                    heading_rad: (g[1] - pos[1]).atan2(g[0] - pos[0]),
+                }),
                 _ => None,
             });
         match target {
-            Some((t, heading)) => {
+            Some(t) => {
                 sp.mode = Setpoint::POSITION;
-                sp.position_in_world_m = [t[0], t[1], z];
-                let d = [t[0] - pos[0], t[1] - pos[1]];
-                sp.heading_rad = if heading.is_finite() {
-                    heading
-                } else {
-                    d[1].atan2(d[0])
-                };
+                sp.position_in_world_m = [t.position_m[0], t.position_m[1], z];
+                sp.velocity_in_world_m_s = [t.velocity_m_s[0], t.velocity_m_s[1], 0.0];
+                sp.heading_rad = t.heading_rad;
             }
             None => {
                 sp.mode = Setpoint::HOLD;

@@ -124,7 +124,19 @@ fn plans_to_the_goal_and_steers_the_leader() {
     let (ch, sp) = &o.setpoints[0];
     assert_eq!(ch, "SHOAL_SETPOINT_0");
     assert_eq!(sp.mode, Setpoint::POSITION);
-    assert!(sp.position_in_world_m[0] > 1.5 && (sp.position_in_world_m[1] - 5.25).abs() < 0.3);
+    // The target is the carrot 1 m along the path from the leader's projection (the path's
+    // first point here), and the feed-forward points along the chord to it.
+    let (tx, ty) = (
+        sp.position_in_world_m[0] - 1.25,
+        sp.position_in_world_m[1] - 5.25,
+    );
+    assert!((tx.hypot(ty) - 1.0).abs() < 0.01, "carrot {tx}, {ty}");
+    let v = sp.velocity_in_world_m_s;
+    assert!(v[0] > 0.0 && v[0].hypot(v[1]) <= 0.3 + 1e-12, "{v:?}");
+    assert!(
+        (v[1] * tx - v[0] * ty).abs() < 1e-9,
+        "feed-forward along the chord: {v:?}"
+    );
     assert_eq!(sp.position_in_world_m[2], -1.5);
     assert!(
         sp.heading_rad.abs() < 0.2,
@@ -160,13 +172,20 @@ fn replans_only_when_obstacles_change_cells() {
     // The same report again (another robot, later): nothing changes, nothing republished.
     let o = send(&mut n, obstacle(2, 1_400_000, 7, 10.0, 5.2, 1.0));
     assert!(o.paths.is_empty() && o.obstacles.is_empty());
-    // Moved by 1 cm: new fused list, but no cell changed, so no replan.
+    // Moved by 1 cm: fused, far below a quarter cell, so neither the grid nor the
+    // published map changes and nothing is replanned.
     let o = send(&mut n, obstacle(2, 1_500_000, 7, 10.0, 5.21, 1.0));
-    assert_eq!(o.obstacles.len(), 1);
+    assert!(
+        o.obstacles.is_empty(),
+        "a sub-threshold report republished the map"
+    );
     assert!(o.paths.is_empty(), "replanned although no cell changed");
     // Far outside the grid: no cell changes.
     let o = send(&mut n, obstacle(2, 1_600_000, 8, 100.0, 100.0, 1.0));
     assert_eq!(o.obstacles[0].num_obstacles, 2);
+    // The published map holds the fused estimate (mean of 5.2, 5.2, 5.21).
+    let fused = &o.obstacles[0].obstacles[0];
+    assert!((fused.position_in_world_m[1] - 15.61 / 3.0).abs() < 1e-9);
     assert!(o.paths.is_empty());
     assert_eq!(n.counters().replans, 2);
 }
@@ -227,12 +246,28 @@ fn faulty_robot_is_an_obstacle() {
     assert_eq!(p.plan_seq, 2);
     assert!(p.cost_m > p0.cost_m);
     assert!(dist_to_path(p, 10.0, 5.25) > 0.15 + 0.3 - 0.36);
-    // The faulty robot drifts: the obstacle moves with it and the path straightens again.
+    // The faulty robot drifts away: the obstacle moves with it. The straight route is now
+    // free but only marginally shorter than the detour, so the detour is kept (hysteresis).
+    let kept = n.counters().paths_kept;
     let o = send(&mut n, pose(2, 1_250_000, 10.0, 2.0));
     assert!(!n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
     assert!(n.grid().is_free(n.grid().cell_at(10.0, 5.25).unwrap()));
+    assert!(
+        o.paths.is_empty(),
+        "a marginally shorter path replaced a valid one"
+    );
+    assert_eq!(n.counters().paths_kept, kept + 1);
+    // It drifts onto the detour: the detour is blocked and replaced at once.
+    let wps = p.waypoints_in_world_m.clone();
+    let (_, s) = planner::polyline::closest(&wps, [10.0, 5.25]).unwrap();
+    let (q, _) = planner::polyline::point_at(&wps, s).unwrap();
+    let o = send(&mut n, pose(2, 1_255_000, q[0], q[1]));
     assert_eq!(o.paths[0].plan_seq, 3);
-    assert!((o.paths[0].cost_m - p0.cost_m).abs() < 1e-9);
+    assert!(dist_to_path(&o.paths[0], q[0], q[1]) > 0.15 + 0.3 - 0.36);
+    assert_eq!(n.counters().paths_replaced, 3);
+    // Back at (10, 2): the new route is kept again (not blocked, no shorter by the margin).
+    let o = send(&mut n, pose(2, 1_258_000, 10.0, 2.0));
+    assert!(o.paths.is_empty());
     // A few millimetres: same cells, no replan.
     let o = send(&mut n, pose(2, 1_260_000, 10.001, 2.0));
     assert!(o.paths.is_empty());
@@ -245,9 +280,10 @@ fn faulty_robot_is_an_obstacle() {
 fn statuses_no_path_start_blocked_at_goal() {
     let (mut n, _) = started();
     // A wall of obstacles across the grid at x = 10.
+    // (An unchanged NO_PATH is not republished at once: keep the last published path.)
     let mut last = Out::default();
     for (i, y) in (0..=10).enumerate() {
-        last = send(
+        let o = send(
             &mut n,
             obstacle(
                 1,
@@ -258,21 +294,33 @@ fn statuses_no_path_start_blocked_at_goal() {
                 0.6,
             ),
         );
+        if !o.paths.is_empty() {
+            last = o;
+        }
     }
     assert_eq!(last.paths[0].status, Path::NO_PATH);
     assert!(last.paths[0].waypoints_in_world_m.is_empty());
     assert_eq!(last.setpoints.first().map(|s| s.1.mode), None);
     let o = send(&mut n, pose(0, 1_400_000, 1.0, 5.0));
     assert_eq!(o.setpoints[0].1.mode, Setpoint::HOLD);
-    // Move three obstacles away: a gap opens and the path reappears.
-    send(&mut n, obstacle(1, 1_500_000, 104, 50.0, 50.0, 0.6));
-    send(&mut n, obstacle(1, 1_500_001, 105, 50.0, 50.0, 0.6));
-    let o = send(&mut n, obstacle(1, 1_500_002, 106, 50.0, 50.0, 0.6));
-    assert_eq!(o.paths[0].status, Path::OK);
+    // Move three obstacles away: a gap opens and the path reappears. (A move is taken on
+    // the second agreeing report: one far report alone is an outlier.)
+    let o = send(&mut n, obstacle(1, 1_500_000, 106, 50.0, 50.0, 0.6));
+    assert!(o.paths.is_empty(), "one far report moved obstacle 106");
+    let mut published = Vec::new();
+    for t in [1_550_000, 1_560_000] {
+        for id in [104, 105, 106] {
+            let o = send(&mut n, obstacle(2, t + i64::from(id), id, 50.0, 50.0, 0.6));
+            published.extend(o.paths.iter().map(|p| p.status));
+        }
+    }
+    // (Once OK, a path through the widening gap is kept: one OK, published at once.)
+    assert_eq!(published, vec![Path::OK]);
     // An obstacle on the robot: START_BLOCKED.
     let o = send(&mut n, obstacle(1, 1_600_000, 200, 1.0, 5.0, 0.5));
     assert_eq!(o.paths[0].status, Path::START_BLOCKED);
     send(&mut n, obstacle(1, 1_700_000, 200, 50.0, 40.0, 0.5));
+    send(&mut n, obstacle(1, 1_700_001, 200, 50.0, 40.0, 0.5));
     // Near the goal: AT_GOAL.
     let o = send(&mut n, pose(0, 1_800_000, 18.9, 5.1));
     assert_eq!(o.paths[0].status, Path::AT_GOAL);
@@ -408,8 +456,112 @@ fn older_messages_from_the_same_source_are_counted_and_ignored() {
         "an old formation state brought back the old leader"
     );
     assert_eq!(n.grid().num_blocked(), blocked);
-    // The same obstacle from another robot, and newer reports, are still taken.
+    // The same obstacle from another robot, and newer reports, are still taken (not stale):
+    // 0.5 m away, the first is an outlier of the fusion, the second confirms the move.
     let o = send(&mut n, obstacle(0, 1_900_000, 7, 10.0, 5.5, 0.5));
+    assert!(o.obstacles.is_empty());
+    assert_eq!(n.counters().obstacle_outliers, c.obstacle_outliers + 1);
+    let o = send(&mut n, obstacle(0, 1_950_000, 7, 10.0, 5.5, 0.5));
     assert_eq!(o.obstacles.len(), 1);
     assert_eq!(n.counters().input.stale_messages, c.input.stale_messages);
+}
+
+/// Deterministic noise in [-1, 1] (a small LCG), so the test needs no RNG crate.
+fn jitter(state: &mut u64) -> f64 {
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+}
+
+#[test]
+fn noisy_reports_are_fused_and_leave_the_grid_alone() {
+    let (mut n, _) = started();
+    send(&mut n, obstacle(1, 1_100_000, 7, 10.0, 5.2, 1.0));
+    let replans = n.counters().replans;
+    let mut st = 7;
+    let mut published = 0;
+    // 300 reports from three robots with +-3 cm of noise on the centre and +-1 cm on the radius.
+    for i in 0..300 {
+        let (x, y) = (10.0 + 0.03 * jitter(&mut st), 5.2 + 0.03 * jitter(&mut st));
+        let r = 1.0 + 0.01 * jitter(&mut st);
+        let o = send(
+            &mut n,
+            obstacle(i % 3, 1_200_000 + i64::from(i) * 1000, 7, x, y, r),
+        );
+        assert!(o.paths.is_empty(), "report {i} replanned");
+        published += o.obstacles.len();
+    }
+    assert_eq!(n.counters().replans, replans);
+    assert_eq!(published, 0, "sub-threshold jitter republished the map");
+    assert_eq!(n.counters().obstacle_outliers, 0);
+    // The fused estimate is close to the truth.
+    let o = send(&mut n, obstacle(1, 1_600_000, 8, 100.0, 100.0, 1.0));
+    let e = &o.obstacles[0].obstacles[0];
+    assert!((e.position_in_world_m[0] - 10.0).abs() < 0.01, "{e:?}");
+    assert!((e.position_in_world_m[1] - 5.2).abs() < 0.01, "{e:?}");
+    assert!((e.radius_m - 1.0).abs() < 0.005, "{e:?}");
+}
+
+#[test]
+fn a_real_move_updates_the_grid() {
+    let (mut n, _) = started();
+    send(&mut n, obstacle(1, 1_100_000, 7, 10.0, 5.2, 1.0));
+    for i in 0..20 {
+        send(&mut n, obstacle(1, 1_110_000 + i * 1000, 7, 10.0, 5.2, 1.0));
+    }
+    assert!(!n.grid().is_free(n.grid().cell_at(10.0, 5.2).unwrap()));
+    // The pillar is really 2 m further south: two agreeing reports move it.
+    let o = send(&mut n, obstacle(2, 1_200_000, 7, 10.0, 3.2, 1.0));
+    assert!(o.obstacles.is_empty() && o.paths.is_empty());
+    let o = send(&mut n, obstacle(1, 1_200_001, 7, 10.0, 3.21, 1.0));
+    assert_eq!(o.obstacles.len(), 1);
+    assert!(n.grid().is_free(n.grid().cell_at(10.0, 5.75).unwrap()));
+    assert!(!n.grid().is_free(n.grid().cell_at(10.0, 3.2).unwrap()));
+    // Growth by more than a quarter cell (0.125 m here) is taken at once.
+    let before = n.counters().map_updates;
+    for i in 0..5 {
+        send(&mut n, obstacle(1, 1_300_000 + i, 7, 10.0, 3.2, 1.0));
+    }
+    assert_eq!(n.counters().map_updates, before);
+    send(&mut n, obstacle(1, 1_400_000, 7, 10.0, 3.2, 1.5));
+    send(&mut n, obstacle(2, 1_400_001, 7, 10.0, 3.2, 1.5));
+    assert_eq!(n.counters().map_updates, before + 1);
+    assert!(!n.grid().is_free(n.grid().cell_at(10.0, 4.9).unwrap()));
+}
+
+#[test]
+fn setpoint_feed_forward_follows_the_chord_and_stops_at_the_goal() {
+    let (mut n, _) = started();
+    // A pillar on the straight route: the path bends round it.
+    let o = send(&mut n, obstacle(1, 1_100_000, 7, 10.0, 5.2, 1.0));
+    let p = o.paths[0].clone();
+    let wps = &p.waypoints_in_world_m;
+    for (i, w) in wps.windows(2).enumerate().skip(1).take(3) {
+        // Midway along segment i, 0.1 m to its side.
+        let (a, b) = (w[0], w[1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let (tx, ty) = ((b[0] - a[0]) / len, (b[1] - a[1]) / len);
+        let m = [
+            (a[0] + b[0]) / 2.0 - 0.1 * ty,
+            (a[1] + b[1]) / 2.0 + 0.1 * tx,
+        ];
+        let o = send(&mut n, pose(0, 1_200_000 + 200_000 * i as i64, m[0], m[1]));
+        let sp = &o.setpoints[0].1;
+        let v = sp.velocity_in_world_m_s;
+        // The feed-forward goes forward along the path (never back, never faster than cruise).
+        assert!(v[0] * tx + v[1] * ty > 0.0, "{i}: {v:?} against the path");
+        assert!(v[0].hypot(v[1]) <= 0.3 + 1e-9, "{i}: {v:?}");
+        // The target is on the path, about the carrot's 1 m from the leader.
+        assert!(dist_to_path(&p, sp.position_in_world_m[0], sp.position_in_world_m[1]) < 1e-9);
+        let d = (sp.position_in_world_m[0] - m[0]).hypot(sp.position_in_world_m[1] - m[1]);
+        assert!(d < 1.1, "{i}: target {d} m away");
+    }
+    // Slower near the goal (lookahead_m = 1 m of slow-down), zero at AT_GOAL.
+    let o = send(&mut n, pose(0, 2_500_000, 18.5, 5.0));
+    let v = o.setpoints[0].1.velocity_in_world_m_s;
+    assert!(v[0].hypot(v[1]) < 0.3 * 0.6, "{v:?}");
+    let o = send(&mut n, pose(0, 2_700_000, 18.9, 5.0));
+    assert_eq!(o.paths[0].status, Path::AT_GOAL);
+    assert_eq!(o.setpoints[0].1.velocity_in_world_m_s, [0.0, 0.0, 0.0]);
 }
