@@ -12,7 +12,7 @@
 //! "#).unwrap();
 //! assert_eq!(cfg.robot_ids, vec![0, 1, 2]);
 //! assert_eq!(cfg.faults.stall_time_s, 4.0);
-//! assert_eq!(cfg.faults.stall_distance_m, 0.05); // default
+//! assert_eq!(cfg.faults.stall_distance_m, 0.4); // default
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -42,7 +42,10 @@ pub struct FormationConfig {
     /// Slowest the virtual leader goes while moving, as a fraction of its cruise speed (never 0,
     /// so a stopped robot's target keeps moving away and the stop is detected).
     pub vl_min_speed_fraction: f64,
-    /// Minimum virtual-leader displacement before its heading is updated, m.
+    /// Minimum virtual-leader displacement before its heading is updated, m. Default 0.5: the
+    /// first lateral move of the virtual leader onto the path is a few cm, and a short
+    /// baseline turns the whole shape toward it (and back); half a metre is a third of the
+    /// paper triangle's size, so only real turns of the track rotate the formation.
     pub heading_min_displacement_m: f64,
     /// Speed limit sent with follower setpoints, m/s.
     pub follower_max_speed_m_s: f64,
@@ -76,7 +79,7 @@ impl Default for FormationConfig {
             vl_slowdown_error_m: 0.2,
             vl_crawl_error_m: 0.6,
             vl_min_speed_fraction: 0.25,
-            heading_min_displacement_m: 0.05,
+            heading_min_displacement_m: 0.5,
             follower_max_speed_m_s: 0.4,
             line_spacing_m: 1.0,
             min_separation_m: 0.6,
@@ -186,7 +189,10 @@ impl FormationConfig {
             let n = self.shape.slots()?.len();
             if !self.robot_ids.is_empty() && n < self.robot_ids.len() {
                 return Err(Error::InvalidConfig(format!(
-                    "shape has {n} slots for {} robots",
+                    "shape: the {} shape has {n} slots but robot_ids lists {} robots; give it a \
+                     slot per robot (e.g. kind = \"v\" with count = {})",
+                    shape_name(&self.shape),
+                    self.robot_ids.len(),
                     self.robot_ids.len()
                 )));
             }
@@ -195,8 +201,33 @@ impl FormationConfig {
     }
 }
 
+/// The shape's `kind` as the configuration writes it.
+fn shape_name(s: &Shape) -> &'static str {
+    match s {
+        Shape::PaperTriangle => "paper_triangle",
+        Shape::Triangle { .. } => "triangle",
+        Shape::V { .. } => "v",
+        Shape::Line { .. } => "line",
+        Shape::InitialPositions => "initial_positions",
+        Shape::Custom { .. } => "custom",
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn too_few_slots_names_the_shape_and_the_fix() {
+        let cfg = FormationConfig {
+            robot_ids: vec![0, 1, 2, 3],
+            ..FormationConfig::default()
+        };
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("the paper_triangle shape has 3 slots but robot_ids lists 4 robots"),
+            "{err}"
+        );
+        assert!(err.contains("kind = \"v\" with count = 4"), "{err}");
+    }
     use super::*;
 
     #[test]

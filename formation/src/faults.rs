@@ -40,7 +40,11 @@ pub const FAULT_HEARTBEAT: i32 = 2;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FaultConfig {
-    /// Epsilon: a robot that stays within this distance counts as not moving, m.
+    /// Epsilon: a robot that stays within this distance counts as not moving, m. Default 0.4:
+    /// a robot whose propulsion stopped still glides (little drag at low speed) and drifts
+    /// with the current, a few cm/s, so a smaller ball never contains a dead robot for `T`
+    /// (at 0.05 m no propulsion stop was detected on the team missions); 0.4 m in 5 s is
+    /// 8 cm/s, above that drift and below the team's 0.12-0.2 m/s cruise.
     pub stall_distance_m: f64,
     /// T: a robot that does not move for this long (and has no excuse) is faulty, s.
     pub stall_time_s: f64,
@@ -53,7 +57,7 @@ pub struct FaultConfig {
 impl Default for FaultConfig {
     fn default() -> Self {
         FaultConfig {
-            stall_distance_m: 0.05,
+            stall_distance_m: 0.4,
             stall_time_s: 5.0,
             target_tolerance_m: 0.3,
             heartbeat_timeout_s: 1.0,
@@ -315,7 +319,11 @@ mod tests {
 
     #[test]
     fn leader_that_stops_is_faulty_after_t() {
-        let cfg = FaultConfig::default();
+        // The timing below is worked out for a 5 cm ball (the default is 0.4 m).
+        let cfg = FaultConfig {
+            stall_distance_m: 0.05,
+            ..FaultConfig::default()
+        };
         let mut m = MotionMonitor::default();
         let duty = Duty::Leader { excuse: None };
         // Moves 0.1 m per 0.05 s pose (faster than epsilon per pose) until t = 2 s, then stops.
@@ -371,7 +379,11 @@ mod tests {
 
     #[test]
     fn follower_whose_target_moves_away_is_faulty() {
-        let cfg = FaultConfig::default();
+        // The timing below is worked out for a 5 cm ball (the default is 0.4 m).
+        let cfg = FaultConfig {
+            stall_distance_m: 0.05,
+            ..FaultConfig::default()
+        };
         let mut m = MotionMonitor::default();
         let mut declared = None;
         for k in 0..200 {

@@ -207,7 +207,7 @@ fn leader_fault_with_default_epsilon_is_not_early() {
     let rest = sim.pos[&0];
     // Replay of the leader's track: earliest pose within epsilon of the rest position.
     let speed = sim.planner_speed_m_s;
-    let eps = 0.05;
+    let eps = formation::faults::FaultConfig::default().stall_distance_m;
     let poses_inside = (eps / (speed * 0.05)).floor() as i64; // poses before the stop within eps
     let t_enter = t_stop - poses_inside * S / 20;
     assert!(sim.run_until(10.0, |s| s.flags_of(0) & FS != 0));

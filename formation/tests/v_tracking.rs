@@ -125,3 +125,32 @@ fn switch_back_to_v_after_clear_time() {
     assert!(out.snapshot.fault_flags.iter().all(|&f| f == 0));
     assert!(sim.min_pair_m > 0.4, "min pair {}", sim.min_pair_m);
 }
+
+#[test]
+fn v_commands_carry_the_virtual_leaders_velocity_as_feed_forward() {
+    use formation::engine::Command;
+    let cfg = FormationConfig {
+        robot_ids: vec![0, 1, 2],
+        ..FormationConfig::default()
+    };
+    let cruise = cfg.vl_speed_m_s;
+    let start = on_slots(&cfg, (0.0, 0.0), 0.0);
+    let mut sim = Sim::new(cfg, &start);
+    // A straight path east: once cruising, every slot moves like the virtual leader.
+    sim.vl_path = vec![Vector2::new(-2.0, 0.0), Vector2::new(60.0, 0.0)];
+    sim.goal(60.0, 0.0, 0.5);
+    sim.run_s(30.0);
+    assert_eq!(sim.mode(), Mode::V);
+    let mut checked = 0;
+    for (id, cmd) in &sim.commands {
+        let Command::Position { velocity_m_s, .. } = cmd else {
+            panic!("robot {id}: {cmd:?}");
+        };
+        assert!(
+            (velocity_m_s - Vector2::new(cruise, 0.0)).norm() < 0.02,
+            "robot {id}: feed-forward {velocity_m_s:?}, cruise {cruise}"
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, 3);
+}

@@ -122,6 +122,7 @@ impl FormationEngine {
                     target_m: sp,
                     heading_rad,
                     max_speed_m_s: self.cfg.follower_max_speed_m_s,
+                    velocity_m_s: Vector2::zeros(),
                 },
             );
         }

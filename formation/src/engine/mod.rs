@@ -24,6 +24,7 @@ use crate::polyline;
 
 mod commands;
 mod fault_handling;
+pub mod feed_forward;
 mod types;
 
 pub use types::{Command, GoalInfo, PlanInfo, PlanStatus, Snapshot, StepOutput};
@@ -68,6 +69,8 @@ pub struct FormationEngine {
     /// Formation targets of the last step (where each robot should be, before the
     /// separation filters shorten the setpoint).
     last_targets: BTreeMap<i32, Vector2<f64>>,
+    /// Each robot's target over time, for the feed-forward ([`feed_forward`]).
+    target_tracks: BTreeMap<i32, feed_forward::TargetTrack>,
     metrics: BTreeMap<i32, RobotMetrics>,
     last_step_utime: Option<i64>,
     last_key: Option<(i8, i32, Vec<i32>, Vec<i32>)>,
@@ -99,6 +102,7 @@ impl FormationEngine {
             holds: BTreeMap::new(),
             last_commands: BTreeMap::new(),
             last_targets: BTreeMap::new(),
+            target_tracks: BTreeMap::new(),
             metrics: BTreeMap::new(),
             last_step_utime: None,
             last_key: None,
@@ -318,11 +322,12 @@ impl FormationEngine {
             self.update_mode(now_utime);
             self.advance_virtual_leader(now_utime, dt_s);
         }
-        let (targets, commands) = if self.machine.is_some() {
+        let (targets, mut commands) = if self.machine.is_some() {
             self.compute_commands()
         } else {
             (BTreeMap::new(), BTreeMap::new())
         };
+        self.feed_forward(dt_s, &targets, &mut commands);
         self.record_metrics(&targets);
         self.last_commands = commands.clone();
         let snapshot = self.snapshot(now_utime, &targets);

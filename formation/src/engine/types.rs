@@ -48,6 +48,8 @@ pub enum Command {
         heading_rad: f64,
         /// Speed limit, m/s.
         max_speed_m_s: f64,
+        /// The target's own velocity (feed-forward), m/s; zero for a fixed target.
+        velocity_m_s: Vector2<f64>,
     },
     /// Hold position at `at_m`.
     Hold {
