@@ -94,6 +94,15 @@ impl LogWriter {
         })
     }
 
+    /// Writes into `file`, already open (e.g. created with `O_EXCL`); `path` names it in errors.
+    pub fn from_file(file: File, path: impl Into<PathBuf>) -> Self {
+        Self {
+            out: BufWriter::with_capacity(READ_CHUNK, file),
+            path: path.into(),
+            next_eventnum: 0,
+        }
+    }
+
     /// Appends an event and returns its event number.
     pub fn write_event(&mut self, utime: i64, channel: &str, data: &[u8]) -> Result<i64> {
         let bad = |reason: String| Error::BadEvent {

@@ -49,7 +49,11 @@ pub struct ImuConfig {
     pub heading_error_time_constant_s: f64,
     /// Random-walk intensity of the dead-reckoning velocity error, m/s per sqrt(s).
     pub velocity_walk_m_s_sqrt_s: f64,
-    /// Interval between position fixes, s (0 = never: the drift is unbounded).
+    /// Interval between position fixes, s (0 = never: the drift is unbounded). Default 5 s,
+    /// with [`Self::position_fix_std_m`] 0.02 m: an acoustic positioning fix (USBL/LBL, or
+    /// the tank's camera) as every shoal scenario assumes. With 60 s between fixes the
+    /// dead-reckoning error reaches 0.3-0.7 m before each fix, more than any margin a 0.4 m
+    /// robot can keep from a pillar in a single-file passage.
     pub position_fix_interval_s: f64,
     /// Position error right after a fix, m (per horizontal axis).
     pub position_fix_std_m: f64,
@@ -72,8 +76,8 @@ impl Default for ImuConfig {
             heading_error_std_rad: 0.02,
             heading_error_time_constant_s: 60.0,
             velocity_walk_m_s_sqrt_s: 0.002,
-            position_fix_interval_s: 60.0,
-            position_fix_std_m: 0.05,
+            position_fix_interval_s: 5.0,
+            position_fix_std_m: 0.02,
             position_noise_std_m: 0.005,
             vertical_noise_std_m: 0.01,
         }
