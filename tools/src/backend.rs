@@ -47,7 +47,12 @@ pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
         BackendUrl::Replay { path, robot_id } => {
             let replay = hal::replay::ReplayBackend::open(path, *robot_id)?;
             let stats = replay.stats();
-            tracing::info!(url, ?stats, "replay log loaded");
+            anyhow::ensure!(
+                stats.imu_samples > 0,
+                "{url}: the log holds no IMU samples for robot {robot_id} (channel \
+                 SHOAL_IMU_{robot_id}; {stats}): a driver on it would sit idle for the whole run"
+            );
+            tracing::info!(url, %stats, "replay log loaded");
             let origin = replay.time_span().map_or(0, |(first, _)| first);
             Ok(Opened {
                 backend: boxed(replay),
@@ -106,6 +111,25 @@ mod tests {
             err.contains("/dev/shoal-no-such-tty does not exist"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_replay_log_without_the_robots_imu_is_refused_with_the_reason() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("other.lcmlog");
+        let mut w = bus::eventlog::LogWriter::create(&path).unwrap();
+        w.write_event(0, "SHOAL_GOAL", b"not this robot's").unwrap();
+        drop(w);
+        let err = open(&format!("replay://{}?robot=2", path.display()))
+            .err()
+            .map(|e| format!("{e:#}"))
+            .unwrap_or_default();
+        assert!(err.contains("no IMU samples for robot 2"), "{err}");
+        assert!(
+            err.contains("SHOAL_IMU_2") && err.contains("sit idle"),
+            "{err}"
+        );
+        assert!(!err.contains("ReplayStats"), "{err}");
     }
 
     #[test]

@@ -4,10 +4,31 @@
 //! (`src/main.rs`) is only the clap front end; the library exists so that the fuzz targets in
 //! `fuzz/` can reach the scenario loader.
 
+/// `println!` that returns the error (`?`) instead of panicking, e.g. on a closed pipe
+/// (`shoal log info --json LOG | head -c 10`); `main` ends quietly on a broken pipe.
+#[macro_export]
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($t)*)?
+    }};
+}
+
+/// `print!` that returns the error instead of panicking (see [`outln!`]).
+#[macro_export]
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($t)*)?
+    }};
+}
+
 pub mod backend;
 pub mod cmd;
 pub mod firmware;
+pub mod interrupt;
 pub mod mission;
 pub mod node_run;
 pub mod spyjar;
+pub mod term;
 pub mod types;

@@ -1,7 +1,10 @@
 //! `shoal`: the command-line front end of the shoal runtime.
 
 use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
 use shoal_tools::cmd;
+use shoal_tools::interrupt::{Interrupted, EXIT_INTERRUPTED};
 
 #[derive(Parser)]
 #[command(
@@ -30,6 +33,8 @@ enum Command {
     Run(cmd::run::Args),
     /// Run a scenario over many seeds and aggregate the results (eval.json).
     Eval(cmd::eval::Args),
+    /// Write a generated mission scenario, drawn from a seed (docs/generate.md).
+    Gen(cmd::gen::Args),
     /// Run a scenario's simulator for robot processes on a udpm bus (multi-process missions).
     Sim(cmd::sim::Args),
     /// Run one robot's driver node on a live bus.
@@ -46,7 +51,7 @@ enum Command {
     FirmwareEmu(cmd::firmware_emu::Args),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
@@ -55,7 +60,7 @@ fn main() -> anyhow::Result<()> {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    match cli.command {
+    let result = match cli.command {
         Command::LcmGen(a) => cmd::lcm_gen::run(a),
         Command::Spy(a) => cmd::spy::run(a),
         Command::Echo(a) => cmd::echo::run(a),
@@ -66,9 +71,34 @@ fn main() -> anyhow::Result<()> {
         Command::Formation(a) => cmd::formation::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Gen(a) => cmd::gen::run(a),
         Command::Plan(a) => cmd::plan::run(a),
         Command::Planner(a) => cmd::planner::run(a),
         Command::FirmwareEmu(a) => cmd::firmware_emu::run(a),
         Command::Replay(a) => cmd::replay::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        // stdout closed under us (`shoal log info --json LOG | head -c 10`): a quiet end.
+        Err(e) if broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => match e.downcast_ref::<Interrupted>() {
+            // Stopped by SIGINT/SIGTERM/SIGHUP after writing what it had: 130, never 0.
+            Some(i) => {
+                eprintln!("{i}");
+                ExitCode::from(EXIT_INTERRUPTED)
+            }
+            None => {
+                eprintln!("Error: {e:?}");
+                ExitCode::FAILURE
+            }
+        },
     }
+}
+
+/// Whether `e` comes from writing to a closed pipe.
+fn broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }

@@ -54,13 +54,9 @@ impl NodeReport {
     }
 }
 
-/// A flag set by Ctrl-C (SIGINT/SIGTERM via the `ctrlc` crate).
+/// A flag set by SIGINT, SIGTERM or SIGHUP ([`crate::interrupt::stop_flag`]).
 pub fn stop_flag() -> anyhow::Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = Arc::clone(&stop);
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
-    Ok(stop)
+    crate::interrupt::stop_flag()
 }
 
 /// Spawns `node` on `lcm` and runs it until Ctrl-C, `deadline` or the end of its thread; then

@@ -120,6 +120,33 @@ fn generates_compilable_rust_for_a_good_schema() {
         "generated code does not compile:\n{}",
         String::from_utf8_lossy(&compiled.stderr)
     );
+
+    // And it is clippy-clean in a user's crate (`-D warnings`), as clippy sees it there.
+    let clippy = Command::new("clippy-driver")
+        .args([
+            "--edition",
+            "2021",
+            "--crate-type",
+            "lib",
+            "--crate-name",
+            "gen_clippy",
+            "-D",
+            "warnings",
+        ])
+        .arg("-L")
+        .arg(format!("dependency={}", deps.display()))
+        .arg("--extern")
+        .arg(format!("lcm_types={}", lcm_types_rlib(&deps).display()))
+        .arg("--out-dir")
+        .arg(dir.path().join("clippy"))
+        .arg(out.join("mod.rs"))
+        .output()
+        .expect("clippy-driver (the toolchain's clippy) runs");
+    assert!(
+        clippy.status.success(),
+        "generated code has clippy warnings:\n{}",
+        String::from_utf8_lossy(&clippy.stderr)
+    );
 }
 
 #[test]

@@ -82,18 +82,23 @@ fn scenario_errors_name_the_key() {
         ),
         // Start inside an inflated obstacle.
         (
-            tank.replace("start_m = [0.6, 0.2]", "start_m = [0.45, 0.85]"),
+            tank.replace("start_m = [0.6, 0.25]", "start_m = [0.45, 0.85]"),
             vec!["robots[0].start_m", "inside obstacle 1"],
         ),
         // Goal outside the map.
         (
-            tank.replace("position_m = [0.2, 2.3]", "position_m = [0.2, 3.3]"),
+            tank.replace("position_m = [0.25, 2.25]", "position_m = [0.25, 3.3]"),
             vec!["goal.position_m", "outside the map"],
         ),
         // Non-positive duration.
         (
             with_duration(&tank, 0.0),
             vec!["run.duration_s", "positive"],
+        ),
+        // A single robot with an id other than 0.
+        (
+            tank.replace("[[robots]]\nid = 0", "[[robots]]\nid = 1"),
+            vec!["robots[0].id", "the only robot must have id 0, got 1"],
         ),
         // Duplicate robot ids.
         (
@@ -102,6 +107,7 @@ fn scenario_errors_name_the_key() {
         ),
     ];
     for (i, (text, needles)) in cases.iter().enumerate() {
+        assert_ne!(text, &tank, "case {i} changes nothing in the tank scenario");
         let p = write(dir.path(), &format!("bad{i}.toml"), text);
         let o = run(&p, &dir.path().join(format!("out{i}")), &[]);
         assert!(!o.status.success(), "case {i} accepted");
@@ -322,7 +328,12 @@ fn ctrl_c_ends_the_run_cleanly_and_keeps_the_log() {
         .unwrap();
     assert!(status.success());
     let out = child.wait_with_output().unwrap();
-    ok(&out);
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "an interrupted run exits 130: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s = summary(dir.path());
     assert_eq!(s["end_reason"], "interrupted");
     assert_eq!(s["success"], false);

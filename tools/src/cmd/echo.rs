@@ -16,7 +16,7 @@ pub struct Args {
     #[arg(long)]
     count: Option<u64>,
     /// Exit after this many seconds (with an error if `--count` was not reached).
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = super::num::parse_seconds)]
     timeout: Option<f64>,
     #[command(flatten)]
     url: UrlArgs,
@@ -45,7 +45,7 @@ pub fn run(a: Args) -> Result<()> {
             continue;
         };
         let (ty, msg) = decode_packet(&reg, &rx.msg);
-        let line = event_json(rx.recv_utime, &rx.channel, ty.as_deref(), msg);
+        let line = crate::term::json(&event_json(rx.recv_utime, &rx.channel, ty.as_deref(), msg));
         if writeln!(out, "{line}").and_then(|_| out.flush()).is_err() {
             return Ok(());
         }

@@ -75,13 +75,13 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Print::Path)]
     pub print: Print,
     /// Probability per byte of one flipped bit.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = super::num::parse_probability)]
     pub bit_flip_rate: f64,
     /// Probability per byte of losing it.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = super::num::parse_probability)]
     pub drop_rate: f64,
     /// Probability per byte of sending it twice.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = super::num::parse_probability)]
     pub dup_rate: f64,
     /// Which direction the byte faults hit.
     #[arg(long, value_enum, default_value_t = Direction::Both)]
@@ -102,10 +102,10 @@ pub struct Args {
     #[arg(long)]
     pub no_pace: bool,
     /// Log each robot's counters to stderr this often, s (0: only at exit).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = super::num::parse_seconds_or_zero)]
     pub status_every_s: f64,
     /// Stop after this many seconds (default: until killed).
-    #[arg(long)]
+    #[arg(long, value_parser = super::num::parse_seconds_or_zero)]
     pub duration_s: Option<f64>,
     /// At exit (Ctrl-C / SIGINT or --duration-s), write the world's ground truth here as JSON
     /// (robot positions, for comparing a run over serial with one on sim://).

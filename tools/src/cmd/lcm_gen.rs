@@ -57,7 +57,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("cannot create {}", dir.display()))?;
         }
         std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
-        println!("{}", path.display());
+        crate::outln!("{}", path.display());
     }
     Ok(())
 }

@@ -9,6 +9,7 @@ use bus::eventlog::LogReader;
 use regex::Regex;
 use serde_json::json;
 
+use crate::term;
 use crate::types::{decode_packet, event_json, TypesArgs};
 
 #[derive(clap::Args)]
@@ -116,11 +117,11 @@ fn info(file: PathBuf, as_json: bool, types: TypesArgs) -> Result<()> {
             "truncated_tail_bytes": stats.truncated_tail_bytes,
             "channels": chans,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        crate::outln!("{}", term::json_pretty(&v));
         return Ok(());
     }
     let mut out = std::io::stdout().lock();
-    writeln!(out, "file:     {}", file.display())?;
+    writeln!(out, "file:     {}", term::text(&file.display().to_string()))?;
     writeln!(out, "events:   {total}")?;
     if total > 0 {
         writeln!(out, "span:     {span_s:.3} s (utime {first} .. {last})")?;
@@ -133,7 +134,13 @@ fn info(file: PathBuf, as_json: bool, types: TypesArgs) -> Result<()> {
         )?;
     }
     writeln!(out)?;
-    let w = channels.keys().map(|k| k.len()).max().unwrap_or(7).max(7);
+    // Channel names come from the log: escaped, so a name cannot drive the terminal.
+    let w = channels
+        .keys()
+        .map(|k| term::text(k).chars().count())
+        .max()
+        .unwrap_or(7)
+        .max(7);
     writeln!(
         out,
         "{:<w$}  {:>8}  {:>10}  {:>8}  type",
@@ -146,7 +153,8 @@ fn info(file: PathBuf, as_json: bool, types: TypesArgs) -> Result<()> {
         } else {
             0.0
         };
-        let mut ty: Vec<String> = c.types.keys().cloned().collect();
+        let name = term::text(name);
+        let mut ty: Vec<String> = c.types.keys().map(|t| term::text(t).into_owned()).collect();
         if c.undecodable > 0 {
             ty.push(format!("({} undecodable)", c.undecodable));
         }
@@ -172,7 +180,7 @@ fn dump(file: PathBuf, channel: Option<String>, types: TypesArgs) -> Result<()> 
             continue;
         }
         let (ty, msg) = decode_packet(&reg, &ev.data);
-        let line = event_json(ev.utime, &ev.channel, ty.as_deref(), msg);
+        let line = term::json(&event_json(ev.utime, &ev.channel, ty.as_deref(), msg));
         if writeln!(out, "{line}").is_err() {
             // Reader went away (e.g. `| head`): stop quietly.
             return Ok(());

@@ -29,8 +29,9 @@ pub struct Args {
     /// scenario, as `shoal run` does.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
-    /// Stop after this many seconds (default: until Ctrl-C).
-    #[arg(long)]
+    /// Stop after this many seconds, 0 ..= 1e9 (0: right after starting; default: until
+    /// SIGINT/SIGTERM/SIGHUP).
+    #[arg(long, value_parser = super::num::parse_seconds_or_zero)]
     pub duration_s: Option<f64>,
     /// When stopped, write what the node handled, dropped and rejected here (JSON).
     #[arg(long)]

@@ -17,7 +17,7 @@ pub struct Args {
     /// The message as JSON (every field; floats may be "NaN", "Infinity", "-Infinity").
     json: String,
     /// Publish repeatedly at this rate, Hz.
-    #[arg(long, value_name = "HZ")]
+    #[arg(long, value_name = "HZ", value_parser = super::num::parse_rate)]
     rate: Option<f64>,
     /// Number of messages to publish (default 1, or unlimited with --rate).
     #[arg(long)]

@@ -67,11 +67,13 @@ fn check(args: &Args) -> anyhow::Result<bool> {
         let v = resim::resim(&source, &events, inject)?;
         return Ok(match v {
             resim::ResimVerdict::Identical { events, channels } => {
-                println!("identical: {events} events on {channels} channels (re-run of {what})");
+                crate::outln!(
+                    "identical: {events} events on {channels} channels (re-run of {what})"
+                );
                 true
             }
             _ => {
-                print!("{}", resim::render_difference(&reg, &v));
+                crate::out!("{}", resim::render_difference(&reg, &v));
                 false
             }
         });
@@ -80,7 +82,7 @@ fn check(args: &Args) -> anyhow::Result<bool> {
     Ok(match replay::replay_module(module, &source, &events)? {
         Verdict::Identical(a) => {
             let note = a.note.map(|n| format!("; {n}")).unwrap_or_default();
-            println!(
+            crate::outln!(
                 "identical: {} messages on {} channels ({} replay: {} recorded inputs from {what}{note})",
                 a.messages,
                 a.channels.len(),
@@ -90,7 +92,7 @@ fn check(args: &Args) -> anyhow::Result<bool> {
             true
         }
         Verdict::Different(d) => {
-            print!("{}", replay_report::module_difference(&reg, &events, &d));
+            crate::out!("{}", replay_report::module_difference(&reg, &events, &d));
             false
         }
     })

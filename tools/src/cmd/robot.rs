@@ -41,7 +41,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = ClockArg::Wall)]
     pub clock: ClockArg,
     /// Loop rate with --clock wall, Hz (the controller runs at 50 Hz within it).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, value_parser = super::num::parse_rate)]
     pub step_hz: f64,
     /// Failsafe timeout: thrusters to zero without a fresh setpoint for this long, ms
     /// (default 300, or the scenario's).
@@ -51,8 +51,9 @@ pub struct Args {
     /// does for robot --id.
     #[arg(long)]
     pub scenario: Option<std::path::PathBuf>,
-    /// Stop after this many seconds (default: until Ctrl-C).
-    #[arg(long)]
+    /// Stop after this many seconds, 0 ..= 1e9 (0: right after starting; default: until
+    /// SIGINT/SIGTERM/SIGHUP).
+    #[arg(long, value_parser = super::num::parse_seconds_or_zero)]
     pub duration_s: Option<f64>,
     /// When stopped (`--clock bus`), write what the driver handled, dropped and rejected
     /// here (JSON).

@@ -1,11 +1,11 @@
 //! `shoal run SCENARIO.toml`: a whole mission on the sim backend, in one process, lockstep.
 
 use std::path::PathBuf;
-use std::sync::atomic::Ordering;
 
 use anyhow::Context;
 use clap::Args as ClapArgs;
 
+use crate::interrupt::Interrupted;
 use crate::mission::runner::{self, RunOptions};
 use crate::mission::scenario::Scenario;
 
@@ -16,6 +16,10 @@ pub struct Args {
     /// Run directory (default: runs/<scenario-name>-seed<N>).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Replace a non-empty run directory whole (the new run is written beside it and renamed
+    /// into place at the end); without it a non-empty --out is refused.
+    #[arg(long)]
+    pub force: bool,
     /// Seed (default: the scenario's).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -66,31 +70,31 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .unwrap_or_else(|| runner::default_out_dir(&scenario, seed));
     let mut opts = RunOptions::new(out_dir);
     opts.seed = Some(seed);
+    opts.force = args.force;
     opts.lcm_url = args.lcm_url.clone();
     opts.realtime = args.realtime;
     opts.progress = true;
     opts.plot = !args.no_plot;
     opts.inject = inject;
-    let stop = opts.stop.clone();
-    ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
+    opts.stop = crate::interrupt::stop_flag()?;
     let out = runner::run(&scenario, &opts)?;
-    println!("{}", out.summary.table());
-    println!("run:     {}", out.dir.display());
-    println!("log:     {}", out.log_path.display());
-    println!("summary: {}", out.summary_path.display());
-    println!("counters: {}", out.counters_path.display());
+    crate::outln!("{}", out.summary.table());
+    crate::outln!("run:     {}", out.dir.display());
+    crate::outln!("log:     {}", out.log_path.display());
+    crate::outln!("summary: {}", out.summary_path.display());
+    crate::outln!("counters: {}", out.counters_path.display());
     if let Some(p) = &out.plot_svg {
-        println!("plot:    {}", p.display());
+        crate::outln!("plot:    {}", p.display());
     }
     if let Some(p) = &out.plot_png {
-        println!("plot:    {}", p.display());
+        crate::outln!("plot:    {}", p.display());
     }
     if out.summary.end_reason == "interrupted" {
-        eprintln!(
-            "interrupted: the log and summary cover the first {:.1} s",
+        return Err(Interrupted(format!(
+            "the log and summary cover the first {:.1} s",
             out.summary.sim_time_s
-        );
+        ))
+        .into());
     }
     Ok(())
 }

@@ -52,7 +52,7 @@ pub struct Args {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Sim time per wall time (1 = real time).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::num::parse_speed)]
     pub speed: f64,
     /// Write run.lcmlog (everything heard on the bus), summary.json and the plot here.
     #[arg(long)]
@@ -65,10 +65,10 @@ pub struct Args {
     #[arg(long)]
     pub stats_out: Option<PathBuf>,
     /// Wall seconds to wait for every robot's link before giving up.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = super::num::parse_seconds)]
     pub wait_s: f64,
     /// A robot whose commands stop for this long (sim time) gets zero thrust, ms.
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 500, value_parser = super::num::parse_millis)]
     pub command_timeout_ms: i64,
     /// Do not run: analyse LOG (e.g. lcm-logger's recording of a run) and write
     /// summary.json into --out.
@@ -101,7 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(log) = &args.analyze {
         let out = args.out.as_deref().context("--analyze needs --out")?;
         let summary = analyze(&scenario, seed, log, out, !args.no_plot)?;
-        println!("{}", summary.table());
+        crate::outln!("{}", summary.table());
         return Ok(());
     }
     ensure!(
@@ -122,19 +122,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.backend
         );
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
+    let stop = crate::interrupt::stop_flag()?;
     let mut sim = LiveSim::new(&scenario, seed, &args)?;
     let started = Instant::now();
     let linked = sim.wait_for_robots(Duration::from_secs_f64(args.wait_s), &stop)?;
     if stop.load(Ordering::Relaxed) {
-        eprintln!(
-            "interrupted before the run started (linked: {:?})",
+        return Err(crate::interrupt::Interrupted(format!(
+            "before the run started (linked: {:?})",
             sim.host.linked_ids()
-        );
-        return Ok(());
+        ))
+        .into());
     }
     if !linked {
         bail!(
@@ -182,9 +179,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         write_outputs(&scenario, &sim.recorder, &summary, dir, !args.no_plot)?;
     }
-    println!("{}", summary.table());
+    crate::outln!("{}", summary.table());
     if let Some(dir) = &args.out {
-        println!("run:     {}", dir.display());
+        crate::outln!("run:     {}", dir.display());
+    }
+    if end_reason == "interrupted" {
+        return Err(crate::interrupt::Interrupted(format!(
+            "the summary covers the first {sim_s:.1} s"
+        ))
+        .into());
     }
     Ok(())
 }

@@ -10,12 +10,13 @@ use bus::Lcm;
 use serde_json::{json, Value};
 
 use crate::spyjar;
+use crate::term::text;
 use crate::types::{decode_packet, TypesArgs, UrlArgs};
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Print one snapshot after SECS seconds (default 2) and exit.
-    #[arg(long, value_name = "SECS", num_args = 0..=1, default_missing_value = "2")]
+    #[arg(long, value_name = "SECS", num_args = 0..=1, default_missing_value = "2", value_parser = super::num::parse_seconds_or_zero)]
     once: Option<f64>,
     /// With --once: print the snapshot as one JSON object.
     #[arg(long)]
@@ -133,11 +134,8 @@ pub fn run(a: Args) -> Result<()> {
                 })
             })
             .collect();
-        writeln!(
-            out,
-            "{}",
-            json!({ "lcm_url": a.url.lcm_url, "seconds": now.duration_since(start).as_secs_f64(), "channels": list })
-        )?;
+        let v = json!({ "lcm_url": a.url.lcm_url, "seconds": now.duration_since(start).as_secs_f64(), "channels": list });
+        writeln!(out, "{}", crate::term::json(&v))?;
     } else {
         draw(&mut out, &chans, &lcm, now, &a.url.lcm_url)?;
     }
@@ -152,8 +150,14 @@ fn draw(
     url: &str,
 ) -> Result<()> {
     let stats = lcm.stats();
-    writeln!(out, "shoal spy on {url}: {} channels", chans.len())?;
-    let w = chans.keys().map(|k| k.len()).max().unwrap_or(7).max(7);
+    writeln!(out, "shoal spy on {}: {} channels", text(url), chans.len())?;
+    // Channel names and messages come from the bus: escaped, so they cannot drive the terminal.
+    let w = chans
+        .keys()
+        .map(|k| text(k).chars().count())
+        .max()
+        .unwrap_or(7)
+        .max(7);
     writeln!(
         out,
         "{:<w$}  {:<26}  {:>8}  {:>8}  {:>10}  {:>6}  {:>6}",
@@ -161,10 +165,11 @@ fn draw(
     )?;
     for (name, c) in chans {
         let (hz, bps) = c.rate(now);
+        let shown = text(name);
         writeln!(
             out,
-            "{name:<w$}  {:<26}  {:>8}  {hz:>8.1}  {:>10.2}  {:>6}  {:>6}",
-            c.ty.as_deref().unwrap_or("?"),
+            "{shown:<w$}  {:<26}  {:>8}  {hz:>8.1}  {:>10.2}  {:>6}  {:>6}",
+            text(c.ty.as_deref().unwrap_or("?")),
             c.count,
             bps / 1000.0,
             stats.channel(name).dropped,
@@ -173,7 +178,7 @@ fn draw(
     }
     writeln!(out)?;
     for (name, c) in chans {
-        let mut s = c.last.to_string();
+        let mut s = crate::term::json(&c.last);
         if s.len() > 400 {
             let mut cut = 400;
             while !s.is_char_boundary(cut) {
@@ -182,7 +187,7 @@ fn draw(
             s.truncate(cut);
             s.push_str(" ...");
         }
-        writeln!(out, "{name}: {s}")?;
+        writeln!(out, "{}: {s}", text(name))?;
     }
     Ok(())
 }
@@ -194,7 +199,7 @@ fn gui(a: &Args) -> Result<()> {
         tracing::info!(jar = %jar.path.display(), "built the lcm-spy types jar");
     }
     if a.print_jar {
-        println!("{}", jar.path.display());
+        crate::outln!("{}", jar.path.display());
         return Ok(());
     }
     if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {

@@ -115,6 +115,7 @@ pub struct Recorder {
     pub(super) min_clearance: Option<f64>,
     pub(super) min_separation: Option<f64>,
     pub(super) min_wall: Option<f64>,
+    pub(super) safety: super::safety_measures::SafetyMeasures,
     pub(super) collisions: CollisionSummary,
     pub(super) mode_switches: Vec<ModeSwitch>,
     pub(super) leader_changes: Vec<LeaderChange>,
@@ -190,6 +191,7 @@ impl Recorder {
             tracking: Accum::default(),
             v_error: Accum::default(),
             line_error: Accum::default(),
+            safety: Default::default(),
             min_clearance: None,
             min_separation: None,
             min_wall: None,
@@ -246,6 +248,7 @@ impl Recorder {
             }
             c if c.starts_with("SHOAL_STATUS_") => {
                 if let Ok(m) = RobotStatus::decode(data) {
+                    self.safety.on_status(&m);
                     self.on_status(utime, &m);
                 }
             }
@@ -455,6 +458,7 @@ impl Recorder {
     fn on_truth(&mut self, m: &SimTruth) {
         let utime = m.utime;
         let radius = self.scenario.robot.radius_m;
+        self.safety.on_truth(m, radius);
         let goal = self.scenario.goal.position_m;
         let done = self.complete_us.is_some();
         for r in &m.robots {

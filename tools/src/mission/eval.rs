@@ -1,6 +1,8 @@
 //! `shoal eval SCENARIO --seeds N [--jobs J]`: runs seeds `first..first+N` of one scenario
 //! (each its own lockstep run on its own `memq://` bus), keeps every run's summary and
-//! aggregates them into `eval.json`.
+//! aggregates them into `eval.json`. `shoal eval --generated N` does the same over generated
+//! missions ([`super::generate`], one per seed), with a breakdown by family and, for every
+//! failing seed, the command that reproduces it.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -10,6 +12,7 @@ use std::time::Instant;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
+use super::generate::{self, Family};
 use super::recovery::{self, Role};
 use super::runner::{self, RunOptions};
 use super::scenario::Scenario;
@@ -67,12 +70,64 @@ impl Stats {
 pub struct Failure {
     pub seed: u64,
     pub reason: String,
+    /// Generated missions: the seed's family.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<String>,
+    /// Generated missions: the command that reproduces the run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reproduce: Option<String>,
+}
+
+/// Where an evaluation's runs come from.
+#[derive(Debug, Clone, Copy)]
+pub enum Missions<'a> {
+    /// One scenario, run at every seed.
+    Scenario(&'a Scenario),
+    /// A generated mission per seed (`shoal gen --seed K`), of one family or of the mix.
+    Generated { family: Option<Family> },
+}
+
+impl Missions<'_> {
+    /// The name of the evaluation (`scenario` in `eval.json`).
+    pub fn name(&self) -> String {
+        match self {
+            Missions::Scenario(s) => s.name.clone(),
+            Missions::Generated { family: None } => "generated".into(),
+            Missions::Generated { family: Some(f) } => format!("generated-{f}"),
+        }
+    }
+
+    /// The command that reproduces the run of `seed` (generated missions).
+    pub fn reproduce(&self, seed: u64) -> Option<String> {
+        match self {
+            Missions::Scenario(_) => None,
+            Missions::Generated { family } => {
+                let fam = family.map(|f| format!(" --family {f}")).unwrap_or_default();
+                Some(format!(
+                    "shoal gen --seed {seed}{fam} --out gen-{seed}.toml && shoal run gen-{seed}.toml"
+                ))
+            }
+        }
+    }
+}
+
+/// One family's share of a generated evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FamilyReport {
+    pub family: String,
+    pub report: EvalReport,
 }
 
 /// The aggregate written to `eval.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
     pub scenario: String,
+    /// Interrupted (SIGINT/SIGTERM/SIGHUP): the figures cover only the runs that finished.
+    #[serde(default)]
+    pub partial: bool,
+    /// Seeds asked for but not run to their end (interrupted or never started).
+    #[serde(default)]
+    pub seeds_not_run: usize,
     pub first_seed: u64,
     pub runs: usize,
     pub jobs: usize,
@@ -86,6 +141,20 @@ pub struct EvalReport {
     pub planned_over_optimal: Stats,
     pub tracking_rms_m: Stats,
     pub min_obstacle_clearance_m: Stats,
+    /// Per run: the smallest pillar clearance of a robot with propulsion, and the smallest
+    /// gap of a pair with at least one, m.
+    #[serde(default)]
+    pub min_powered_obstacle_clearance_m: Stats,
+    #[serde(default)]
+    pub min_powered_robot_separation_m: Stats,
+    /// Per run: control ticks where a driver's safety layer changed the velocity (all robots).
+    #[serde(default)]
+    pub safety_interventions: Stats,
+    /// Per run: plans per simulated second, and the planner's path flips.
+    #[serde(default)]
+    pub plans_per_s: Stats,
+    #[serde(default)]
+    pub path_flips: Stats,
     pub formation_v_rms_m: Stats,
     pub formation_v_max_m: Stats,
     pub line_spacing_rms_m: Stats,
@@ -120,6 +189,9 @@ pub struct EvalReport {
     pub failures: Vec<Failure>,
     /// Runs that errored or were interrupted (not in the numbers above).
     pub errors: Vec<Failure>,
+    /// Generated missions: the same figures per family (by family name).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub by_family: Vec<FamilyReport>,
 }
 
 fn failure_reason(s: &Summary) -> String {
@@ -175,6 +247,8 @@ pub fn aggregate(
     };
     EvalReport {
         scenario: scenario.to_string(),
+        partial: false,
+        seeds_not_run: 0,
         first_seed: opts.first_seed,
         runs: runs.len(),
         jobs: opts.jobs,
@@ -192,6 +266,15 @@ pub fn aggregate(
             (s.tracking_error.samples > 0).then_some(s.tracking_error.rms_m)
         })),
         min_obstacle_clearance_m: Stats::of(&col(&|s| s.min_obstacle_clearance_m)),
+        min_powered_obstacle_clearance_m: Stats::of(&col(&|s| {
+            s.safety.min_powered_obstacle_clearance_m
+        })),
+        min_powered_robot_separation_m: Stats::of(&col(&|s| {
+            s.safety.min_powered_robot_separation_m
+        })),
+        safety_interventions: Stats::of(&col(&|s| Some(s.safety.interventions() as f64))),
+        plans_per_s: Stats::of(&col(&|s| s.plans_per_s)),
+        path_flips: Stats::of(&col(&|s| s.planner.map(|p| p.path_flips as f64))),
         formation_v_rms_m: Stats::of(&form(&|f| {
             (f.v_error.samples > 0).then_some(f.v_error.rms_m)
         })),
@@ -239,9 +322,12 @@ pub fn aggregate(
             .map(|(seed, s)| Failure {
                 seed: *seed,
                 reason: failure_reason(s),
+                family: None,
+                reproduce: None,
             })
             .collect(),
         errors,
+        by_family: Vec::new(),
     }
 }
 
@@ -275,6 +361,14 @@ impl EvalReport {
 
     /// This evaluation as one row of [`Self::markdown_header`]'s table.
     pub fn markdown_row(&self) -> String {
+        let (scenario, n) = if self.partial {
+            (
+                format!("{} (PARTIAL: interrupted)", self.scenario),
+                format!("{} of {}", self.runs, self.runs + self.seeds_not_run),
+            )
+        } else {
+            (self.scenario.clone(), self.runs.to_string())
+        };
         let l = &self.detection_latency_s;
         let latency = if l.n == 0 {
             "-".into()
@@ -291,8 +385,8 @@ impl EvalReport {
         };
         format!(
             "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} ({}) | {} | {:.0} |",
-            self.scenario,
-            self.runs,
+            scenario,
+            n,
             pct(self.successes, self.runs),
             self.runs_with_powered_collisions,
             self.collisions_unpowered,
@@ -311,6 +405,14 @@ impl EvalReport {
     /// The human-readable table.
     pub fn table(&self) -> String {
         let mut t = String::new();
+        if self.partial {
+            t += &format!(
+                "  PARTIAL (interrupted): {} of {} seeds not run; the figures cover {} runs\n",
+                self.seeds_not_run,
+                self.runs + self.seeds_not_run,
+                self.runs
+            );
+        }
         t += &format!(
             "  {:<30} {} seeds {}..{} ({} jobs)\n",
             "scenario",
@@ -320,11 +422,16 @@ impl EvalReport {
             self.jobs
         );
         t += &format!(
-            "  {:<30} {}/{} = {:.1}%\n",
+            "  {:<30} {}/{} = {:.1}%{}\n",
             "success",
             self.successes,
             self.runs,
-            100.0 * self.success_rate
+            100.0 * self.success_rate,
+            if self.partial {
+                format!(" (PARTIAL: {} seeds not run)", self.seeds_not_run)
+            } else {
+                String::new()
+            }
         );
         t += &format!(
             "  {:<30} {} in {} runs (unpowered {}; runs with a powered collision {})\n",
@@ -341,6 +448,23 @@ impl EvalReport {
             &self.min_obstacle_clearance_m,
             " m",
         );
+        t += &stats_row(
+            "min powered obstacle clearance",
+            &self.min_powered_obstacle_clearance_m,
+            " m",
+        );
+        t += &stats_row(
+            "min powered robot separation",
+            &self.min_powered_robot_separation_m,
+            " m",
+        );
+        t += &stats_row(
+            "safety interventions (ticks)",
+            &self.safety_interventions,
+            "",
+        );
+        t += &stats_row("plans per second", &self.plans_per_s, "");
+        t += &stats_row("path flips", &self.path_flips, "");
         t += &stats_row("formation V error RMS", &self.formation_v_rms_m, " m");
         t += &stats_row("line spacing error RMS", &self.line_spacing_rms_m, " m");
         t += &format!(
@@ -381,7 +505,32 @@ impl EvalReport {
     }
 }
 
-fn run_one(scenario: &Scenario, opts: &EvalOptions, seed: u64) -> anyhow::Result<Summary> {
+/// The scenario of `seed` (generated missions are also written to `scenarios/seed-K.toml`).
+fn mission_of(
+    missions: Missions<'_>,
+    opts: &EvalOptions,
+    seed: u64,
+) -> anyhow::Result<(Scenario, Option<Family>)> {
+    match missions {
+        Missions::Scenario(s) => Ok((s.clone(), None)),
+        Missions::Generated { family } => {
+            let g = generate::generate(seed, family)?;
+            let path = opts
+                .out_dir
+                .join("scenarios")
+                .join(format!("seed-{seed}.toml"));
+            super::rundir::write_file(&path, g.text.as_bytes())?;
+            Ok((g.scenario, Some(g.mission.family)))
+        }
+    }
+}
+
+fn run_one(
+    missions: Missions<'_>,
+    opts: &EvalOptions,
+    seed: u64,
+) -> anyhow::Result<(Summary, Option<Family>, i32)> {
+    let (scenario, family) = mission_of(missions, opts, seed)?;
     let keep = opts.out_dir.join("runs").join(format!("seed-{seed}"));
     let tmp;
     let dir: &Path = if opts.keep_runs {
@@ -394,7 +543,7 @@ fn run_one(scenario: &Scenario, opts: &EvalOptions, seed: u64) -> anyhow::Result
     ro.seed = Some(seed);
     ro.plot = opts.keep_runs;
     ro.stop = opts.stop.clone();
-    let out = runner::run(scenario, &ro)?;
+    let out = runner::run(&scenario, &ro)?;
     runner::write_json(
         &opts
             .out_dir
@@ -402,16 +551,28 @@ fn run_one(scenario: &Scenario, opts: &EvalOptions, seed: u64) -> anyhow::Result
             .join(format!("seed-{seed}.json")),
         &out.summary,
     )?;
-    Ok(out.summary)
+    Ok((out.summary, family, scenario.first_leader()))
 }
 
-/// Runs the seeds on `opts.jobs` threads and writes `eval.json`.
+/// Runs the seeds of one scenario on `opts.jobs` threads and writes `eval.json`.
 pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalReport> {
+    evaluate_missions(Missions::Scenario(scenario), opts)
+}
+
+/// One finished run: seed, summary, family (generated), first leader.
+type Finished = (u64, Summary, Option<Family>, i32);
+
+/// Runs the seeds of `missions` on `opts.jobs` threads and writes `eval.json` and `eval.md`.
+pub fn evaluate_missions(missions: Missions<'_>, opts: &EvalOptions) -> anyhow::Result<EvalReport> {
     std::fs::create_dir_all(opts.out_dir.join("summaries"))
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
+    if matches!(missions, Missions::Generated { .. }) {
+        std::fs::create_dir_all(opts.out_dir.join("scenarios"))
+            .with_context(|| format!("creating {}", opts.out_dir.display()))?;
+    }
     let n = usize::try_from(opts.seeds).context("too many seeds")?;
-    let results: Mutex<Vec<Option<anyhow::Result<Summary>>>> =
-        Mutex::new((0..n).map(|_| None).collect());
+    type Slot = Option<anyhow::Result<(Summary, Option<Family>, i32)>>;
+    let results: Mutex<Vec<Slot>> = Mutex::new((0..n).map(|_| None).collect());
     let next = AtomicUsize::new(0);
     let bar = progress(opts.progress, opts.seeds);
     let started = Instant::now();
@@ -426,7 +587,7 @@ pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalR
                     return;
                 }
                 let seed = opts.first_seed + i as u64;
-                let r = run_one(scenario, opts, seed);
+                let r = run_one(missions, opts, seed);
                 if let Ok(mut g) = results.lock() {
                     if let Some(slot) = g.get_mut(i) {
                         *slot = Some(r);
@@ -445,46 +606,103 @@ pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalR
     let results = results
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a run thread panicked"))?;
-    let mut runs = Vec::new();
+    let mut runs: Vec<Finished> = Vec::new();
     let mut errors = Vec::new();
+    let mut not_run = 0;
     for (i, r) in results.into_iter().enumerate() {
         let seed = opts.first_seed + i as u64;
+        let error = |reason: String| Failure {
+            seed,
+            reason,
+            family: None,
+            reproduce: missions.reproduce(seed),
+        };
         match r {
-            Some(Ok(s)) if s.end_reason != "interrupted" => runs.push((seed, s)),
-            Some(Ok(_)) => errors.push(Failure {
-                seed,
-                reason: "interrupted".into(),
-            }),
-            Some(Err(e)) => errors.push(Failure {
-                seed,
-                reason: format!("{e:#}"),
-            }),
-            None => errors.push(Failure {
-                seed,
-                reason: "not run (interrupted)".into(),
-            }),
+            Some(Ok((s, fam, leader))) if s.end_reason != "interrupted" => {
+                runs.push((seed, s, fam, leader));
+            }
+            Some(Ok(_)) => {
+                not_run += 1;
+                errors.push(error("interrupted".into()));
+            }
+            Some(Err(e)) => errors.push(error(format!("{e:#}"))),
+            None => {
+                not_run += 1;
+                errors.push(error("not run (interrupted)".into()));
+            }
         }
     }
-    let report = aggregate(
-        &scenario.name,
-        scenario.first_leader(),
+    let mut report = report_of(missions, opts, &runs, errors, total_wall_s);
+    report.partial = not_run > 0 || opts.stop.load(Ordering::Relaxed);
+    report.seeds_not_run = not_run;
+    runner::write_json(&opts.out_dir.join("eval.json"), &report)?;
+    let md = opts.out_dir.join("eval.md");
+    super::rundir::write_file(&md, report.markdown().as_bytes())?;
+    Ok(report)
+}
+
+/// The report of finished runs: the whole, and for generated missions each family.
+fn report_of(
+    missions: Missions<'_>,
+    opts: &EvalOptions,
+    runs: &[Finished],
+    errors: Vec<Failure>,
+    total_wall_s: f64,
+) -> EvalReport {
+    let first_leader = match missions {
+        Missions::Scenario(s) => s.first_leader(),
+        // Generated missions rank robot 0 first.
+        Missions::Generated { .. } => runs.first().map_or(0, |r| r.3),
+    };
+    let label = |runs: &[Finished]| -> Vec<(u64, Summary)> {
+        runs.iter().map(|(k, s, _, _)| (*k, s.clone())).collect()
+    };
+    let annotate = |r: &mut EvalReport, runs: &[Finished]| {
+        for f in &mut r.failures {
+            f.family = runs
+                .iter()
+                .find(|x| x.0 == f.seed)
+                .and_then(|x| x.2)
+                .map(|x| x.name().to_string());
+            f.reproduce = missions.reproduce(f.seed);
+        }
+    };
+    let mut report = aggregate(
+        &missions.name(),
+        first_leader,
         opts,
-        &runs,
+        &label(runs),
         errors,
         total_wall_s,
     );
-    runner::write_json(&opts.out_dir.join("eval.json"), &report)?;
-    let md = opts.out_dir.join("eval.md");
-    std::fs::write(
-        &md,
-        format!(
-            "{}\n{}\n",
-            EvalReport::markdown_header(),
-            report.markdown_row()
-        ),
-    )
-    .with_context(|| format!("writing {}", md.display()))?;
-    Ok(report)
+    annotate(&mut report, runs);
+    if matches!(missions, Missions::Generated { .. }) {
+        for (family, _) in Family::MIX {
+            let of: Vec<Finished> = runs
+                .iter()
+                .filter(|r| r.2 == Some(family))
+                .cloned()
+                .collect();
+            if of.is_empty() {
+                continue;
+            }
+            let wall: f64 = of.iter().filter_map(|r| r.1.timing.map(|t| t.wall_s)).sum();
+            let mut r = aggregate(
+                family.name(),
+                first_leader,
+                opts,
+                &label(&of),
+                Vec::new(),
+                wall,
+            );
+            annotate(&mut r, &of);
+            report.by_family.push(FamilyReport {
+                family: family.name().into(),
+                report: r,
+            });
+        }
+    }
+    report
 }
 
 fn progress(enabled: bool, n: u64) -> Option<indicatif::ProgressBar> {
@@ -556,5 +774,22 @@ mod tests {
             cols(&row),
             cols(EvalReport::markdown_header().lines().next().unwrap())
         );
+        // An interrupted evaluation says so in its row and table, never a bare "2/2".
+        let mut p = r.clone();
+        p.partial = true;
+        p.seeds_not_run = 18;
+        let row = p.markdown_row();
+        assert!(
+            row.starts_with("| x (PARTIAL: interrupted) | 2 of 20 |"),
+            "{row}"
+        );
+        assert_eq!(cols(&row), cols(&r.markdown_row()));
+        let t = p.table();
+        assert!(
+            t.contains("PARTIAL (interrupted): 18 of 20 seeds not run"),
+            "{t}"
+        );
+        assert!(t.contains("(PARTIAL: 18 seeds not run)"), "{t}");
+        assert!(!r.table().contains("PARTIAL"));
     }
 }

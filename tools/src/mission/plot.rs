@@ -579,9 +579,16 @@ fn fmt_num(x: f64) -> String {
     }
 }
 
-/// Renders `svg` to a PNG file with resvg (system fonts for the labels).
-#[cfg(feature = "png")]
+/// Renders `svg` to a PNG file with resvg (system fonts for the labels); never writes
+/// through a symlink at `png`.
 pub fn rasterize(svg: &str, png: &Path) -> anyhow::Result<()> {
+    let bytes = rasterize_png(svg)?;
+    super::rundir::write_file(png, &bytes)
+}
+
+/// Renders `svg` to PNG bytes with resvg (system fonts for the labels).
+#[cfg(feature = "png")]
+pub fn rasterize_png(svg: &str) -> anyhow::Result<Vec<u8>> {
     use anyhow::Context;
     let mut opt = resvg::usvg::Options::default();
     opt.fontdb_mut().load_system_fonts();
@@ -594,17 +601,11 @@ pub fn rasterize(svg: &str, png: &Path) -> anyhow::Result<()> {
         resvg::tiny_skia::Transform::default(),
         &mut pixmap.as_mut(),
     );
-    pixmap
-        .save_png(png)
-        .with_context(|| format!("writing {}", png.display()))?;
-    Ok(())
+    pixmap.encode_png().context("encoding plot.png")
 }
 
 /// Without the `png` feature there is no rasterizer: an error the callers report.
 #[cfg(not(feature = "png"))]
-pub fn rasterize(_svg: &str, png: &Path) -> anyhow::Result<()> {
-    anyhow::bail!(
-        "{} not written: shoal was built without the `png` feature",
-        png.display()
-    )
+pub fn rasterize_png(_svg: &str) -> anyhow::Result<Vec<u8>> {
+    anyhow::bail!("plot.png not written: shoal was built without the `png` feature")
 }

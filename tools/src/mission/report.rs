@@ -220,6 +220,10 @@ impl Recorder {
             min_robot_separation_m: self.min_separation,
             min_wall_clearance_m: self.min_wall,
             collisions: self.collisions.clone(),
+            safety: self.safety.summary(),
+            plans_per_s: (self.last_utime > 0)
+                .then(|| self.plot.plans.len() as f64 / (self.last_utime as f64 * 1e-6)),
+            planner: None,
             formation,
             faults,
             messages: self.counts.clone(),

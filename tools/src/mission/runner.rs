@@ -40,6 +40,7 @@ use sim_backend::{messages, SharedWorld, SimRobot, World};
 use super::analysis::Recorder;
 use super::counters::{self, RunCounters};
 use super::run_info;
+use super::rundir::RunDir;
 use super::scenario::Scenario;
 use super::setup;
 use super::summary::{Summary, Timing};
@@ -51,8 +52,10 @@ const MAX_ROUNDS: usize = 64;
 /// How to run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// Run directory (created).
+    /// Run directory (created; refused if it holds anything, see [`super::rundir`]).
     pub out_dir: PathBuf,
+    /// Replace a non-empty `out_dir` whole (written into a temporary sibling, renamed at the end).
+    pub force: bool,
     /// Overrides the scenario's seed.
     pub seed: Option<u64>,
     /// `memq://` or `udpm://...?ttl=0`.
@@ -75,6 +78,7 @@ impl RunOptions {
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
         Self {
             out_dir: out_dir.into(),
+            force: false,
             seed: None,
             lcm_url: "memq://".into(),
             realtime: false,
@@ -272,9 +276,8 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let resolved = scenario.for_seed(seed);
     let scenario = &resolved;
     setup::check(scenario)?;
-    std::fs::create_dir_all(&opts.out_dir)
-        .with_context(|| format!("creating run directory {}", opts.out_dir.display()))?;
-    let log_path = opts.out_dir.join("run.lcmlog");
+    let dir = RunDir::create(&opts.out_dir, opts.force)?;
+    let log_path = dir.target().join("run.lcmlog");
     let world = sim_backend::shared(
         World::new(setup::sim_config(scenario, seed)).context("building the world")?,
     );
@@ -300,7 +303,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     inject.reverse();
     let mut m = Mission {
         transport: Transport::open(&opts.lcm_url)?,
-        log: LogWriter::create(&log_path)?,
+        log: LogWriter::from_file(dir.create_file("run.lcmlog")?, &log_path),
         recorder: Recorder::new(scenario),
         world,
         planner,
@@ -376,8 +379,19 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             f64::INFINITY
         },
     });
-    let summary_path = opts.out_dir.join("summary.json");
-    write_json(&summary_path, &summary)?;
+    let planner_counts = m.planner.node.named_counters();
+    let count = |name: &str| {
+        planner_counts
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(0, |(_, v)| *v)
+    };
+    summary.planner = Some(super::summary::PlannerCounts {
+        paths_replaced: count("paths_replaced"),
+        paths_kept: count("paths_kept"),
+        path_flips: count("path_flips"),
+    });
+    let summary_path = dir.write("summary.json", &json_bytes(&summary)?)?;
     let run_counters = RunCounters {
         injected: m.injected,
         planner: counters::planner(&m.planner.node),
@@ -392,24 +406,20 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             .chain(m.drivers.iter().map(|d| counters::subscriptions(&d.node)))
             .collect(),
     };
-    let counters_path = opts.out_dir.join("counters.json");
-    write_json(&counters_path, &run_counters)?;
+    let counters_path = dir.write("counters.json", &json_bytes(&run_counters)?)?;
     let (mut plot_svg, mut plot_png) = (None, None);
     if opts.plot {
         let svg = super::plot::render_svg(scenario, &m.recorder.plot_data(), &summary);
-        let svg_path = opts.out_dir.join("plot.svg");
-        std::fs::write(&svg_path, &svg)
-            .with_context(|| format!("writing {}", svg_path.display()))?;
-        plot_svg = Some(svg_path);
-        let png_path = opts.out_dir.join("plot.png");
-        match super::plot::rasterize(&svg, &png_path) {
-            Ok(()) => plot_png = Some(png_path),
+        plot_svg = Some(dir.write("plot.svg", svg.as_bytes())?);
+        match super::plot::rasterize_png(&svg) {
+            Ok(png) => plot_png = Some(dir.write("plot.png", &png)?),
             Err(e) => tracing::warn!(error = %e, "plot.png not written"),
         }
     }
+    let dir = dir.finish()?;
     Ok(RunOutput {
         summary,
-        dir: opts.out_dir.clone(),
+        dir,
         log_path,
         summary_path,
         counters_path,
@@ -418,10 +428,16 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     })
 }
 
-/// Writes pretty JSON.
+/// Pretty JSON and a newline.
+fn json_bytes<T: serde::Serialize>(value: &T) -> anyhow::Result<Vec<u8>> {
+    let mut text = serde_json::to_vec_pretty(value)?;
+    text.push(b'\n');
+    Ok(text)
+}
+
+/// Writes pretty JSON to `path` (created or truncated; never through a symlink).
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(value)?;
-    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+    super::rundir::write_file(path, &json_bytes(value)?)
 }
 
 fn progress_bar(enabled: bool, duration_us: i64) -> Option<indicatif::ProgressBar> {
@@ -481,6 +497,7 @@ mod tests {
             analyze_log(&scenario, &out.log_path, scenario.seed, "duration reached").unwrap();
         let mut expected = out.summary.clone();
         expected.timing = None;
+        expected.planner = None;
         assert_eq!(again, expected);
         assert!(plot.trajectories.get(&0).is_some_and(|t| t.len() > 50));
         assert!(!plot.plans.is_empty());

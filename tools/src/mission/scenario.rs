@@ -335,6 +335,25 @@ impl FaultSpec {
     }
 }
 
+/// A scenario name names its run directory (`runs/<name>-seed<N>`), so it must be one plain
+/// file name: letters, digits, `-`, `_` and `.`, not starting with `.`, at most 128 bytes.
+pub fn check_name(name: &str) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= 128
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "{name:?} is not a safe run directory name (letters, digits, '-', '_' and '.', \
+             not starting with '.', at most 128 characters)"
+        ))
+    }
+}
+
 impl Scenario {
     /// Parses TOML text; `file` names the source in errors and gives the default name.
     pub fn from_toml_str(file: &str, text: &str) -> anyhow::Result<Self> {
@@ -359,6 +378,9 @@ impl Scenario {
                 anyhow::anyhow!("{file}: {path}: {msg}{at}")
             }
         })?;
+        if !s.name.is_empty() {
+            check_name(&s.name).map_err(|e| anyhow::anyhow!("{file}: name: {e}"))?;
+        }
         if s.name.is_empty() {
             s.name = Path::new(file)
                 .file_stem()

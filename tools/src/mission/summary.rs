@@ -142,6 +142,17 @@ pub struct Timing {
     pub sim_over_wall: f64,
 }
 
+/// What the planner counted about its paths.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlannerCounts {
+    /// New paths that replaced the current one.
+    pub paths_replaced: u64,
+    /// Replans whose result was not taken (the current path was kept: hysteresis).
+    pub paths_kept: u64,
+    /// Replacements whose route strays far from the previous one (docs/planner.md).
+    pub path_flips: u64,
+}
+
 /// The whole summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
@@ -166,6 +177,16 @@ pub struct Summary {
     /// Smallest gap between a hull and a tank wall, m.
     pub min_wall_clearance_m: Option<f64>,
     pub collisions: CollisionSummary,
+    /// Clearances of robots with propulsion and the drivers' safety-layer interventions.
+    #[serde(default)]
+    pub safety: super::safety_measures::SafetySummary,
+    /// Plans published per simulated second.
+    #[serde(default)]
+    pub plans_per_s: Option<f64>,
+    /// The planner's own account of its paths (from its counters at the end of the run; not
+    /// in the log, so absent when a summary is re-made from a log).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<PlannerCounts>,
     pub formation: Option<FormationSummary>,
     pub faults: Vec<FaultSummary>,
     pub messages: BTreeMap<String, u64>,
@@ -234,7 +255,17 @@ impl Summary {
         );
         row(
             "plans (without path)",
-            format!("{} ({})", p.plans, p.plans_without_path),
+            format!(
+                "{} ({}), {} per s{}",
+                p.plans,
+                p.plans_without_path,
+                self.plans_per_s
+                    .map_or_else(|| "-".to_string(), |x| format!("{x:.3}")),
+                self.planner.map_or_else(String::new, |c| format!(
+                    "; paths replaced {}, kept {}, flips {}",
+                    c.paths_replaced, c.paths_kept, c.path_flips
+                ))
+            ),
         );
         row(
             "tracking error RMS / max",
@@ -253,6 +284,25 @@ impl Summary {
                 "{} / {}",
                 opt(self.min_wall_clearance_m, " m"),
                 opt(self.min_robot_separation_m, " m")
+            ),
+        );
+        let s = &self.safety;
+        row(
+            "powered clearance pillar / robot",
+            format!(
+                "{} / {}",
+                opt(s.min_powered_obstacle_clearance_m, " m"),
+                opt(s.min_powered_robot_separation_m, " m")
+            ),
+        );
+        row(
+            "safety layer (control ticks)",
+            format!(
+                "pillar {}, teammate {}, boxed in {}, monitor stops {}",
+                s.obstacle_limited_ticks,
+                s.teammate_limited_ticks,
+                s.boxed_in_ticks,
+                s.monitor_stop_ticks
             ),
         );
         let c = &self.collisions;

@@ -176,8 +176,11 @@ impl Scenario {
                 bail!("{at}.id: duplicate robot id {} (also robots[{j}].id)", r.id);
             }
             if r.id < 0 || r.id as usize >= n {
+                if n == 1 {
+                    bail!("{at}.id: the only robot must have id 0, got {}", r.id);
+                }
                 bail!(
-                    "{at}.id: robot ids must be 0..{} (one per robot), got {}",
+                    "{at}.id: robot ids must be 0 to {} (one per robot: the scenario has {n}), got {}",
                     n - 1,
                     r.id
                 );
