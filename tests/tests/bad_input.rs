@@ -42,6 +42,13 @@ const ERROR_COUNTERS: &[&str] = &[
     "formation_decode_errors",
     "formation_invalid",
     "formation_stale",
+    "pose_decode_errors",
+    "pose_invalid",
+    "pose_stale",
+    "pose_bad_utimes",
+    "obstacle_list_decode_errors",
+    "obstacle_list_invalid",
+    "obstacle_list_stale",
     "actuator_guard_trips",
 ];
 
@@ -119,21 +126,36 @@ impl Run {
     }
 }
 
-/// The channels a subscription regex matches for robot ids `ids`: either a literal channel or
-/// `PREFIX[0-9]+`. Anything else fails the test (extend this, and the fixture, for it).
+/// The channels a subscription regex matches for robot ids `ids`: a literal channel, or a
+/// prefix of capitals and `_` followed by a pattern over the robot id (`PREFIX[0-9]+`, or the
+/// drivers' "every id but mine"), matched in full with a real regex engine against
+/// `PREFIX<id>` for each id. Anything else fails the test (extend this, and the fixture).
 fn expand(regex: &str, ids: &[i32]) -> Vec<String> {
-    if let Some(prefix) = regex.strip_suffix("[0-9]+") {
-        assert!(prefix.chars().all(|c| c.is_ascii_uppercase() || c == '_'));
-        ids.iter().map(|i| format!("{prefix}{i}")).collect()
-    } else {
-        assert!(
-            regex
-                .chars()
-                .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_'),
-            "unsupported subscription regex {regex}"
-        );
-        vec![regex.to_string()]
+    let literal = regex
+        .chars()
+        .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_');
+    if literal {
+        return vec![regex.to_string()];
     }
+    let prefix: String = regex
+        .chars()
+        .take_while(|c| c.is_ascii_uppercase() || *c == '_')
+        .collect();
+    assert!(
+        prefix.ends_with('_'),
+        "unsupported subscription regex {regex}"
+    );
+    let re = regex::Regex::new(&format!("^(?:{regex})$")).unwrap();
+    let chans: Vec<String> = ids
+        .iter()
+        .map(|i| format!("{prefix}{i}"))
+        .filter(|c| re.is_match(c))
+        .collect();
+    assert!(
+        !chans.is_empty() || ids.len() <= 1,
+        "{regex} matches no robot channel"
+    );
+    chans
 }
 
 fn shoal(args: &[&str]) -> Output {
@@ -330,6 +352,10 @@ fn stale_counter(module: &str, channel: &str) -> &'static str {
     if module.starts_with("robot-") {
         if channel.starts_with("SHOAL_SETPOINT_") {
             "setpoint_rejected_out_of_order"
+        } else if channel.starts_with("SHOAL_POSE_") {
+            "pose_stale"
+        } else if channel == "SHOAL_OBSTACLES" {
+            "obstacle_list_stale"
         } else {
             "formation_stale"
         }

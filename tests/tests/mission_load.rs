@@ -37,24 +37,14 @@ fn read_json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()))
 }
 
-/// Whether `channel` matches one of a process's subscription regexes, which are either a
-/// literal channel or `PREFIX[0-9]+` (anything else fails the test: extend this for it).
+/// Whether `channel` matches one of a process's subscription regexes in full (LCM's rule),
+/// with a real regex engine.
 fn listens(subscriptions: &[Value], channel: &str) -> bool {
     subscriptions.iter().any(|r| {
         let r = r.as_str().expect("regex strings");
-        match r.strip_suffix("[0-9]+") {
-            Some(prefix) => channel
-                .strip_prefix(prefix)
-                .is_some_and(|rest| !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit())),
-            None => {
-                assert!(
-                    r.bytes()
-                        .all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_'),
-                    "unsupported subscription regex {r}"
-                );
-                r == channel
-            }
-        }
+        regex::Regex::new(&format!("^(?:{r})$"))
+            .unwrap_or_else(|e| panic!("subscription regex {r}: {e}"))
+            .is_match(channel)
     })
 }
 

@@ -51,9 +51,17 @@ const MISSION_TIME_TOL_S: f64 = 5.0;
 /// Formation error RMS (V and line) may exceed the lockstep run's by this much, m
 /// (measured: 0.016 m at most).
 const FORMATION_RMS_TOL_M: f64 = 0.05;
-/// The leader change may come this much later or earlier than in the lockstep run, s
-/// (measured: 0.6 s at most).
-const LEADER_CHANGE_TOL_S: f64 = 3.0;
+/// The leader change may come this much later or earlier than in the lockstep run, s. The
+/// motion fault is declared once the gliding dead leader has stayed within the stall ball for
+/// the stall time (5 s); across processes its glide starts from a slightly different state
+/// (udpm delivery timing reaches every driver's safety layer through the teammates' poses),
+/// so the declaration can shift by up to that stall time (measured 0.6 s before the safety
+/// layer, 4.3 s with it).
+const LEADER_CHANGE_TOL_S: f64 = 5.0;
+/// lcm-logger's copy of the run can miss a message that shoal's own log has (udpm is lossy):
+/// a detection seen in its analysis may come one formation tick (0.1 s) or one status period
+/// (0.2 s) later, so detection times are compared to within this, s.
+const LOGGER_DETECTION_TOL_S: f64 = 0.5;
 /// Longest wall time the sim may take before it is killed (a hang, not an assertion).
 const SIM_LIMIT: Duration = Duration::from_secs(400);
 
@@ -274,7 +282,28 @@ fn three_robots_across_processes_match_the_lockstep_run() {
             assert_eq!(goals(&an), goals(&mp), "{an}");
             assert_eq!(an["collisions"]["total"], mp["collisions"]["total"], "{an}");
             assert_eq!(faults(&an), faults(&mp), "{an}");
-            assert_eq!(an["faults"], mp["faults"], "same detection times: {an}");
+            let detected = |s: &Value| -> Vec<(i64, f64)> {
+                s["faults"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|f| {
+                        (
+                            f["robot"].as_i64().unwrap(),
+                            f["detected_s"].as_f64().unwrap_or(f64::NAN),
+                        )
+                    })
+                    .collect()
+            };
+            let (da, dm) = (detected(&an), detected(&mp));
+            assert_eq!(da.len(), dm.len(), "{an}");
+            for ((ra, ta), (rm, tm)) in da.iter().zip(&dm) {
+                assert_eq!(ra, rm, "{an}");
+                assert!(
+                    (ta - tm).abs() <= LOGGER_DETECTION_TOL_S,
+                    "detection of robot {ra} at {ta} s in lcm-logger's log, {tm} s in shoal's: {an}"
+                );
+            }
             assert_eq!(
                 leader_changes(&an)
                     .iter()

@@ -70,6 +70,7 @@ struct Flight {
     final_heading_rad: f64,
     /// Closest approach to the target, m.
     min_distance_m: f64,
+    /// Fastest horizontal speed over any 0.4-0.5 s of driver time, m/s.
     max_speed_m_s: f64,
     last_status: Option<RobotStatus>,
     /// Control ticks in which the driver commanded thrust while its link was down.
@@ -97,6 +98,7 @@ fn fly(
         link_down_ticks: 0,
     };
     let target = Vector3::from(TARGET);
+    let mut history = std::collections::VecDeque::new();
     let mut t = start;
     while t - start < duration_us {
         t = now();
@@ -124,7 +126,28 @@ fn fly(
             f.min_distance_m = f
                 .min_distance_m
                 .min((p.position_in_world_m - target).norm());
-            f.max_speed_m_s = f.max_speed_m_s.max(p.velocity_in_world_m_s.norm());
+            // The setpoint's speed cap is horizontal (the vertical one is the controller's own
+            // 0.2 m/s), and it caps how fast the robot goes, not the noise of an instantaneous
+            // estimate: the horizontal displacement over the last 0.5 s of driver time.
+            // Windows never span the link being down or a jump of the estimate (a re-sync
+            // after the unplug: more than 5 cm between two steps is not motion).
+            let jumped = history.back().is_some_and(|(_, q): &(i64, Vector3<f64>)| {
+                (p.position_in_world_m - q).norm() > 0.05
+            });
+            if jumped || driver.backend().link().is_some_and(|l| !l.link_up()) {
+                history.clear();
+            }
+            history.push_back((t, p.position_in_world_m));
+            while history.front().is_some_and(|(t0, _)| t - t0 > 500_000) {
+                history.pop_front();
+            }
+            if let Some((t0, p0)) = history.front() {
+                if t - t0 >= 400_000 {
+                    let d = p.position_in_world_m - p0;
+                    let speed = d.x.hypot(d.y) / ((t - t0) as f64 * 1e-6);
+                    f.max_speed_m_s = f.max_speed_m_s.max(speed);
+                }
+            }
         }
         pause();
     }
@@ -183,6 +206,10 @@ fn counter(s: &RobotStatus, name: &str) -> i64 {
 
 fn assert_like_sim(serial: &Flight, sim: &Flight) {
     let target = Vector3::from(TARGET);
+    println!(
+        "max horizontal speed: sim {:.3} m/s, serial {:.3} m/s",
+        sim.max_speed_m_s, serial.max_speed_m_s
+    );
     for (name, f) in [("sim", sim), ("serial", serial)] {
         let d = (f.final_position - target).norm();
         assert!(d < 0.1, "{name}: ended {d:.3} m from the waypoint");

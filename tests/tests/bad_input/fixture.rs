@@ -52,6 +52,10 @@ pub fn decode_error_counter(module: &str, channel: &str) -> &'static str {
             "setpoint_decode_errors"
         } else if channel == "SHOAL_CLOCK" {
             "clock_decode_errors"
+        } else if channel.starts_with("SHOAL_POSE_") {
+            "pose_decode_errors"
+        } else if channel == "SHOAL_OBSTACLES" {
+            "obstacle_list_decode_errors"
         } else {
             "formation_decode_errors"
         }
@@ -234,20 +238,15 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
             pose(id, now, [0.0, inf, -1.5], 0.0),
             pose(id, now, [0.0, 0.0, -1.5], -inf),
         ] {
-            b.push(
-                &ch,
-                p.encode().unwrap(),
-                nodes(&ch, "invalid_values"),
-                false,
-            );
+            // The other robots' drivers (their safety layers) refuse it too.
+            let mut bumps = nodes(&ch, "invalid_values");
+            bumps.extend(subscribers(&ch, "pose_invalid", "robot-"));
+            b.push(&ch, p.encode().unwrap(), bumps, false);
         }
         let other = pose(id + 1, now, [0.0, 0.0, -1.5], 0.0);
-        b.push(
-            &ch,
-            other.encode().unwrap(),
-            nodes(&ch, "id_mismatches"),
-            false,
-        );
+        let mut bumps = nodes(&ch, "id_mismatches");
+        bumps.extend(subscribers(&ch, "pose_invalid", "robot-"));
+        b.push(&ch, other.encode().unwrap(), bumps, false);
         let ch = format!("SHOAL_OBSTACLE_{id}");
         let oid = BASE_OBSTACLE_ID + id;
         for (p, r) in [
@@ -299,9 +298,11 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
     }
     // Out-of-range utimes (robot 1's pose).
     let ch = "SHOAL_POSE_1";
-    for utime in [-5, i64::MAX] {
+    for (utime, driver_counter) in [(-5, "pose_stale"), (i64::MAX, "pose_bad_utimes")] {
         let p = pose(1, utime, [0.0, 0.0, -1.5], 0.0);
-        b.push(ch, p.encode().unwrap(), nodes(ch, "bad_utimes"), false);
+        let mut bumps = nodes(ch, "bad_utimes");
+        bumps.extend(subscribers(ch, driver_counter, "robot-"));
+        b.push(ch, p.encode().unwrap(), bumps, false);
     }
     let ch = "SHOAL_GOAL";
     for g in [
@@ -333,12 +334,9 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
         num_obstacles: 1,
         obstacles: vec![report(0, b.t, BASE_OBSTACLE_ID, POINT_OBSTACLE_M, nan)],
     };
-    b.push(
-        ch,
-        list.encode().unwrap(),
-        nodes(ch, "invalid_values"),
-        false,
-    );
+    let mut bumps = nodes(ch, "invalid_values");
+    bumps.extend(subscribers(ch, "obstacle_list_invalid", "robot-"));
+    b.push(ch, list.encode().unwrap(), bumps, false);
     b.out
 }
 
