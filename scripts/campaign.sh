@@ -35,7 +35,7 @@ header_done=0
 for s in "${scenarios[@]}"; do
     name="$(basename "$s" .toml)"
     echo "== $name: $seeds seeds from $first, $jobs job(s)" >&2
-    "$shoal" eval "$s" --seeds "$seeds" --first-seed "$first" --jobs "$jobs" --out "$out/$name" \
+    "$shoal" eval "$s" --force --seeds "$seeds" --first-seed "$first" --jobs "$jobs" --out "$out/$name" \
         >"$out/$name.txt" 2>"$out/$name.log"
     if [ "$header_done" -eq 0 ]; then
         head -n 2 "$out/$name/eval.md" >"$table"

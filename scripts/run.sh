@@ -11,7 +11,9 @@ cargo build --release -p tools --bin shoal
 
 scenario="${SCENARIO:-scenarios/three-robots.toml}"
 out="${OUT:-runs/$(basename "$scenario" .toml)}"
-./target/release/shoal run "$scenario" --out "$out" "$@"
+# The default directory is this script's own: a new run replaces it whole (--force).
+force=(); [ -z "${OUT:-}" ] && force=(--force)
+./target/release/shoal run "$scenario" --out "$out" "${force[@]}" "$@"
 
 echo
 echo "run directory: $out"
