@@ -1,5 +1,6 @@
 //! Driver configuration.
 
+use super::propulsion_watch::PropulsionWatchConfig;
 use crate::allocation::Geometry;
 use crate::control::ControlConfig;
 use crate::error::{Error, Result};
@@ -31,6 +32,8 @@ pub struct DriverConfig {
     pub limits: SetpointLimits,
     /// The safety layer ([`crate::safety`]): pillars and teammates.
     pub safety: SafetyConfig,
+    /// The propulsion watch ([`super::propulsion_watch`]): thrust against response.
+    pub propulsion: PropulsionWatchConfig,
 }
 
 impl DriverConfig {
@@ -49,6 +52,7 @@ impl DriverConfig {
             control: ControlConfig::default(),
             limits: SetpointLimits::default(),
             safety: SafetyConfig::default(),
+            propulsion: PropulsionWatchConfig::default(),
         }
     }
 
@@ -111,6 +115,7 @@ impl DriverConfig {
         }
         self.geometry.validate()?;
         self.safety.validate()?;
+        self.propulsion.validate()?;
         self.control.validate()
     }
 }

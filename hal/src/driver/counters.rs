@@ -39,6 +39,8 @@ pub struct Counters {
     pub obstacle_list_decode_errors: u64,
     pub obstacle_list_invalid: u64,
     pub obstacle_list_stale: u64,
+    /// Times the propulsion watch raised its alarm.
+    pub propulsion_alarms: u64,
 }
 
 impl Counters {
@@ -76,6 +78,7 @@ impl Counters {
                 "obstacle_list_decode_errors",
                 self.obstacle_list_decode_errors,
             ),
+            ("propulsion_alarms", self.propulsion_alarms),
         ]
     }
 }

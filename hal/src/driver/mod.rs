@@ -29,6 +29,7 @@
 mod config;
 mod counters;
 pub mod node;
+pub mod propulsion_watch;
 mod status;
 pub mod throttle;
 pub mod thruster_watch;
@@ -142,6 +143,9 @@ pub struct RobotDriver<B: Backend> {
     last_thrust_n: [f64; NUM_THRUSTERS],
     last_angle_rad: [f64; NUM_SERVOS],
     thruster_watch: thruster_watch::ThrusterWatch,
+    propulsion_watch: propulsion_watch::PropulsionWatch,
+    /// The acceleration of the newest IMU sample not yet given to the propulsion watch.
+    unwatched_accel_in_body_m_s2: Option<nalgebra::Vector3<f64>>,
     counters: Counters,
     outbox: Vec<Outgoing>,
 }
@@ -180,6 +184,8 @@ impl<B: Backend> RobotDriver<B> {
             last_thrust_n: [0.0; NUM_THRUSTERS],
             last_angle_rad: [0.0; NUM_SERVOS],
             thruster_watch: thruster_watch::ThrusterWatch::default(),
+            propulsion_watch: propulsion_watch::PropulsionWatch::new(config.propulsion.clone()),
+            unwatched_accel_in_body_m_s2: None,
             counters: Counters::default(),
             outbox: Vec::new(),
             config,
@@ -424,6 +430,7 @@ impl<B: Backend> RobotDriver<B> {
                     self.counters.imu_samples += 1;
                     self.last_imu_rx_utime = Some(now);
                     self.orientation = reading.orientation_body_to_world;
+                    self.unwatched_accel_in_body_m_s2 = Some(reading.linear_accel_in_body_m_s2);
                     let msg = convert::imu_to_msg(self.config.robot_id, &reading);
                     self.outbox.push(Outgoing::Imu(msg));
                 }
@@ -558,6 +565,7 @@ impl<B: Backend> RobotDriver<B> {
             angle_rad = self.last_angle_rad;
         }
         self.watch_thrusters(now);
+        self.watch_propulsion(now);
         self.command(now, thrust_n, angle_rad);
     }
 
@@ -600,6 +608,49 @@ impl<B: Backend> RobotDriver<B> {
             }
             Some(Err(_)) | None => self.thruster_watch.reset(),
         }
+    }
+
+    /// Compares the response to the thrust commanded last tick with the model
+    /// (see [`propulsion_watch`]).
+    fn watch_propulsion(&mut self, now: i64) {
+        let accel = self.unwatched_accel_in_body_m_s2.take();
+        let Some(pose) = self.pose.estimate() else {
+            return;
+        };
+        if !self.imu_fresh(now) {
+            self.propulsion_watch.reset();
+            return;
+        }
+        let at = Vector2::new(pose.position_in_world_m.x, pose.position_in_world_m.y);
+        let normals = self
+            .safety
+            .contact_normals(now, at, self.config.propulsion.contact_gap_m);
+        let sample = propulsion_watch::PropulsionSample {
+            now_us: now,
+            thrust_n: self.last_thrust_n,
+            angle_rad: self.last_angle_rad,
+            orientation: self.orientation,
+            accel_in_body_m_s2: accel,
+            position_in_world_m: at,
+            velocity_in_world_m_s: Vector2::new(
+                pose.velocity_in_world_m_s.x,
+                pose.velocity_in_world_m_s.y,
+            ),
+            contact_normals: &normals,
+        };
+        if self.propulsion_watch.update(&self.config.geometry, &sample) {
+            self.counters.propulsion_alarms += 1;
+            tracing::warn!(
+                robot = self.config.robot_id,
+                now,
+                "propulsion fault: the robot does not respond to its thrust"
+            );
+        }
+    }
+
+    /// True while the propulsion watch's alarm stands.
+    pub fn propulsion_fault(&self) -> bool {
+        self.propulsion_watch.faulty()
     }
 
     fn within_limits(

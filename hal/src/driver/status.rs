@@ -24,6 +24,9 @@ impl<B: Backend> RobotDriver<B> {
         if recent(self.faults.thruster_error) {
             flags |= RobotStatus::FAULT_THRUSTER;
         }
+        if self.propulsion_fault() {
+            flags |= RobotStatus::FAULT_PROPULSION;
+        }
         let link_down = self.backend.link().is_some_and(|l| !l.link_up());
         if recent(self.faults.backend_error) || link_down {
             flags |= RobotStatus::FAULT_LINK;
@@ -34,7 +37,9 @@ impl<B: Backend> RobotDriver<B> {
     /// The status message the driver would publish at `now`.
     pub fn status(&self, now: i64) -> RobotStatus {
         let flags = self.fault_flags(now);
-        let health = if flags & (RobotStatus::FAULT_IMU | RobotStatus::FAULT_THRUSTER) != 0 {
+        let failed =
+            RobotStatus::FAULT_IMU | RobotStatus::FAULT_THRUSTER | RobotStatus::FAULT_PROPULSION;
+        let health = if flags & failed != 0 {
             RobotStatus::HEALTH_FAILED
         } else if flags != 0 {
             RobotStatus::HEALTH_DEGRADED

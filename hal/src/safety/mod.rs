@@ -310,6 +310,34 @@ impl SafetyLayer {
         out
     }
 
+    /// Unit vectors from a robot at `position_m` towards every known obstacle and teammate
+    /// whose hull is closer than `gap_m` (what it may be touching), at `now_utime`.
+    pub fn contact_normals(
+        &self,
+        now_utime: i64,
+        position_m: Vector2<f64>,
+        gap_m: f64,
+    ) -> Vec<Vector2<f64>> {
+        let r = self.config.hull_radius_m;
+        let timeout_us = (self.config.pose_timeout_s * 1e6) as i64;
+        let obstacles = self
+            .obstacles
+            .values()
+            .map(|o| (o.position_m - position_m, o.radius_m + r));
+        let teammates = self
+            .teammates
+            .values()
+            .filter(|t| now_utime.saturating_sub(t.utime) <= timeout_us)
+            .map(|t| (t.position_m - position_m, 2.0 * r));
+        obstacles
+            .chain(teammates)
+            .filter_map(|(d, reach)| {
+                let dist = d.norm();
+                (dist > 1e-9 && dist - reach < gap_m).then(|| d / dist)
+            })
+            .collect()
+    }
+
     /// The desired velocity made safe, at time `now_utime` (own clock) for a robot at
     /// `position_m`. Only the horizontal part is changed.
     pub fn filter(
