@@ -35,6 +35,9 @@ pub const FAULT_MOTION: i32 = 1;
 /// Fault flag bit: no `SHOAL_STATUS_<id>` for the heartbeat timeout (same value as
 /// `formation_state_t.FAULT_HEARTBEAT`).
 pub const FAULT_HEARTBEAT: i32 = 2;
+/// Fault flag bit: taken out because the robot's own driver reports a propulsion fault
+/// (same value as `formation_state_t.FAULT_PROPULSION`; always with [`FAULT_MOTION`]).
+pub const FAULT_PROPULSION: i32 = 4;
 
 /// Thresholds of fault detection.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -245,6 +248,22 @@ impl MotionMonitor {
             self.target_ref_m = None;
             self.state = MotionState::Excused(Excuse::NewRole);
         }
+    }
+
+    /// Declares the robot faulty now, whatever its motion (its driver says it cannot move).
+    pub fn declare_faulty(&mut self, now_utime: i64) {
+        self.state = MotionState::Faulty {
+            since_utime: now_utime,
+        };
+    }
+
+    /// Takes back a stall verdict: the clock restarts from the last pose (the robot made no
+    /// progress, but it is not taken out for that alone).
+    pub fn forgive(&mut self) {
+        self.anchor_m = Some(self.last_position_m);
+        self.anchor_utime = self.last_pose_utime;
+        self.target_ref_m = None;
+        self.state = MotionState::Moving;
     }
 
     /// Current state.

@@ -31,7 +31,9 @@ use lcm_types::Message;
 use nalgebra::Vector2;
 
 use crate::config::FormationConfig;
-use crate::engine::{Command, FormationEngine, GoalInfo, PlanInfo, PlanStatus, StepOutput};
+use crate::engine::{
+    Command, DriverReport, FormationEngine, GoalInfo, PlanInfo, PlanStatus, StepOutput,
+};
 use crate::error::Result;
 
 /// Channel of the formation state.
@@ -197,7 +199,8 @@ impl FormationNode {
                 return false;
             }
             if self.accept_from(Source::Status(id), m.utime) {
-                self.engine.observe_status(id, m.utime);
+                let report = DriverReport::from_status(&m);
+                self.engine.observe_status(id, m.utime, report);
             }
             false
         } else if let Some(id) = channel_id(channel, "SHOAL_OBSTACLE_") {

@@ -7,7 +7,7 @@ mod common;
 
 use common::msg_sim::MsgSim;
 use formation::config::FormationConfig;
-use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Path, Pose, Setpoint};
+use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Path, Pose, RobotStatus, Setpoint};
 use nalgebra::Vector2;
 
 const FS: i32 = FormationState::FAULT_MOTION;
@@ -413,4 +413,71 @@ fn garbage_between_good_messages_is_ignored() {
     assert_eq!(sim.st().mode, FormationState::MODE_V);
     assert!(sim.st().utime > before.utime);
     assert!(sim.pos[&1].x.is_finite());
+}
+
+#[test]
+fn a_stall_is_no_progress_while_the_robots_driver_vouches_for_its_propulsion() {
+    // Statuses from a driver with a propulsion watch and no fault: the displacement test
+    // alone never takes the robot out (a healthy robot working around an obstacle moves
+    // little); it is counted as no progress.
+    let mut sim = to_line([0, 1, 2]);
+    sim.watched = true;
+    sim.run_s(2.0);
+    sim.dead.push(1);
+    sim.run_s(30.0);
+    assert_eq!(sim.flags_of(1), 0, "taken out on displacement alone");
+    assert_eq!(sim.st().ranks, vec![0, 1, 2]);
+    assert!(sim.node.engine().no_progress_count() > 0);
+    // The same robot without a watch in its statuses: the displacement test decides.
+    let mut sim = to_line([0, 1, 2]);
+    sim.run_s(2.0);
+    sim.dead.push(1);
+    assert!(sim.run_until(20.0, |s| s.flags_of(1) & FS != 0));
+}
+
+#[test]
+fn a_reported_propulsion_fault_takes_the_leader_out_at_once() {
+    let mut sim = to_line([0, 1, 2]);
+    sim.watched = true;
+    sim.run_s(2.0);
+    sim.dead.push(0);
+    sim.status_flags.insert(0, RobotStatus::FAULT_PROPULSION);
+    let t_report = sim.now_us;
+    assert!(sim.run_until(1.0, |s| s.flags_of(0) & FS != 0));
+    let d = sim.first_flag_utime(0, FS).unwrap();
+    assert!(d <= t_report + S / 5 + S / 10, "{d} vs {t_report}");
+    let s = sim.st().clone();
+    assert_eq!(s.leader_id, 1);
+    assert_eq!(s.ranks, vec![1, 2, 0]);
+    assert_eq!(
+        s.fault_flags,
+        vec![0, 0, FS | FormationState::FAULT_PROPULSION]
+    );
+    assert!(
+        s.reason.contains("leader 0 propulsion fault"),
+        "{}",
+        s.reason
+    );
+}
+
+#[test]
+fn the_last_healthy_robot_is_never_taken_out() {
+    let mut sim = to_line([0, 1, 2]);
+    sim.watched = true;
+    sim.run_s(2.0);
+    for id in [0, 1, 2] {
+        sim.dead.push(id);
+        sim.status_flags.insert(id, RobotStatus::FAULT_PROPULSION);
+    }
+    sim.run_s(10.0);
+    let s = sim.st().clone();
+    assert_eq!(s.fault_flags.iter().filter(|f| **f & FS != 0).count(), 2);
+    assert_eq!(s.fault_flags[0], 0, "{:?}", s);
+    // Without a watch the displacement test also stops at the last one.
+    let mut sim = to_line([0, 1, 2]);
+    sim.run_s(2.0);
+    sim.dead.extend([0, 1, 2]);
+    sim.run_s(40.0);
+    let s = sim.st().clone();
+    assert_eq!(s.fault_flags.iter().filter(|f| **f & FS != 0).count(), 2);
 }

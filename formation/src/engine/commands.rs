@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector2;
 
 use super::{Command, FormationEngine, Snapshot};
-use crate::faults::{FAULT_HEARTBEAT, FAULT_MOTION};
+use crate::faults::{FAULT_HEARTBEAT, FAULT_MOTION, FAULT_PROPULSION};
 use crate::geometry::slot_target;
 use crate::metrics::{line_error, v_error};
 use crate::mode::Mode;
@@ -204,6 +204,9 @@ impl FormationEngine {
                 }
                 if r.heartbeat.is_lost() {
                     flags |= FAULT_HEARTBEAT;
+                }
+                if r.propulsion_out {
+                    flags |= FAULT_PROPULSION;
                 }
             }
             f.push(flags);

@@ -2,7 +2,7 @@
 
 use nalgebra::Vector2;
 
-use super::{Command, FormationEngine, PlanStatus};
+use super::{Command, DriverReport, FormationEngine, PlanStatus};
 use crate::faults::{Duty, Excuse, HeartbeatEvent};
 use crate::mode::Mode;
 
@@ -48,6 +48,8 @@ impl FormationEngine {
             .unwrap_or_default();
         let faults = self.cfg.faults;
         let mut newly_faulty = Vec::new();
+        // Never take out the last healthy robot: it is all the team has left.
+        let mut remaining = healthy.len();
         for &id in &all {
             // A follower sent somewhere is judged against its formation target, not the
             // setpoint: the separation filters can pin the setpoint beside a stuck robot
@@ -73,6 +75,18 @@ impl FormationEngine {
             if !healthy.contains(&id) {
                 continue;
             }
+            let report = if r.heartbeat.is_lost() {
+                DriverReport::Unknown
+            } else {
+                r.report
+            };
+            if report == DriverReport::PropulsionFault && remaining > 1 {
+                r.motion.declare_faulty(now);
+                r.propulsion_out = true;
+                newly_faulty.push(id);
+                remaining -= 1;
+                continue;
+            }
             let duty = if Some(id) == leader {
                 Duty::Leader {
                     excuse: mode_excuse.or(leader_excuse),
@@ -84,7 +98,19 @@ impl FormationEngine {
                 }
             };
             if r.motion.evaluate(now, &duty, &faults) {
-                newly_faulty.push(id);
+                // A stall alone is "no progress", not a fault, while the robot's own driver
+                // vouches for its propulsion (the model-based propulsion watch sees a dead
+                // robot in about a second); it takes a robot out only when that word is
+                // missing (no status, heartbeat lost) or says the robot cannot drive.
+                if report == DriverReport::Driving || remaining <= 1 {
+                    r.motion.forgive();
+                    self.no_progress += 1;
+                    self.reason = format!("robot {id}: no progress");
+                    tracing::info!(robot = id, "no progress (its driver vouches for it)");
+                } else {
+                    newly_faulty.push(id);
+                    remaining -= 1;
+                }
             }
         }
         for id in newly_faulty {
@@ -98,11 +124,17 @@ impl FormationEngine {
                 .get(&id)
                 .map_or_else(Vector2::zeros, |r| r.position_m);
             self.holds.insert(id, pos);
+            let propulsion = self.robots.get(&id).is_some_and(|r| r.propulsion_out);
             let new_leader = ranks.healthy().first().copied();
             if was_leader {
+                let what = if propulsion {
+                    "propulsion fault"
+                } else {
+                    "stopped"
+                };
                 self.reason = match new_leader {
-                    Some(n) => format!("leader {id} stopped: {n} leads"),
-                    None => format!("leader {id} stopped: no robot left"),
+                    Some(n) => format!("leader {id} {what}: {n} leads"),
+                    None => format!("leader {id} {what}: no robot left"),
                 };
                 if let Some(n) = new_leader {
                     self.leader_track.seed([pos]);
@@ -112,7 +144,12 @@ impl FormationEngine {
                     self.holds.remove(&n);
                 }
             } else {
-                self.reason = format!("robot {id} stopped: chain re-linked");
+                let what = if propulsion {
+                    "propulsion fault"
+                } else {
+                    "stopped"
+                };
+                self.reason = format!("robot {id} {what}: chain re-linked");
             }
             // Whoever is behind the stopped robot now follows the robot ahead of it, already
             // moving: no new ordered release is needed.

@@ -35,7 +35,52 @@ struct RobotState {
     heading_rad: f64,
     motion: MotionMonitor,
     heartbeat: HeartbeatMonitor,
+    /// The driver's word from its latest status (see [`DriverReport`]).
+    report: DriverReport,
+    /// Taken out on its driver's propulsion fault.
+    propulsion_out: bool,
     trail: Trail,
+}
+
+/// What a robot's latest `SHOAL_STATUS_<id>` says about its ability to move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DriverReport {
+    /// No status yet, or none that says anything of the driver (the heartbeat is lost, or
+    /// the driver runs no propulsion watch).
+    #[default]
+    Unknown,
+    /// Its driver runs a propulsion watch and drives: no failsafe, IMU, link or propulsion
+    /// fault.
+    Driving,
+    /// It cannot drive now (failsafe, IMU or link fault): stops are its own report.
+    CannotDrive,
+    /// Its propulsion watch says the thrust has no effect.
+    PropulsionFault,
+}
+
+/// The status counter by which a driver shows that it runs a propulsion watch (hal's
+/// driver counts its alarms under this name).
+pub const PROPULSION_WATCH_COUNTER: &str = "propulsion_alarms";
+
+impl DriverReport {
+    /// From a status: its fault flags, failsafe, and whether its counters show a
+    /// propulsion watch ([`PROPULSION_WATCH_COUNTER`]).
+    pub fn from_status(status: &lcm_types::shoal::RobotStatus) -> Self {
+        use lcm_types::shoal::RobotStatus as S;
+        let watched = status
+            .counter_names
+            .iter()
+            .any(|n| n == PROPULSION_WATCH_COUNTER);
+        if status.fault_flags & S::FAULT_PROPULSION != 0 {
+            DriverReport::PropulsionFault
+        } else if status.failsafe || status.fault_flags & (S::FAULT_IMU | S::FAULT_LINK) != 0 {
+            DriverReport::CannotDrive
+        } else if watched {
+            DriverReport::Driving
+        } else {
+            DriverReport::Unknown
+        }
+    }
 }
 
 /// Which mode DONE was reached from (decides who commands the leader).
@@ -75,6 +120,8 @@ pub struct FormationEngine {
     last_step_utime: Option<i64>,
     last_key: Option<(i8, i32, Vec<i32>, Vec<i32>)>,
     reason: String,
+    /// Stalls forgiven because the robot's driver vouched for it.
+    no_progress: u64,
 }
 
 impl FormationEngine {
@@ -107,7 +154,13 @@ impl FormationEngine {
             last_step_utime: None,
             last_key: None,
             reason: "waiting for goal and poses".into(),
+            no_progress: 0,
         })
+    }
+
+    /// How many stalls were forgiven because the robot's driver vouched for its propulsion.
+    pub fn no_progress_count(&self) -> u64 {
+        self.no_progress
     }
 
     /// The configuration.
@@ -122,6 +175,8 @@ impl FormationEngine {
             heading_rad: 0.0,
             motion: MotionMonitor::default(),
             heartbeat: HeartbeatMonitor::default(),
+            report: DriverReport::Unknown,
+            propulsion_out: false,
             trail: Trail::new(cfg.crumb_spacing_m, cfg.trail_length_m),
         })
     }
@@ -157,12 +212,14 @@ impl FormationEngine {
         }
     }
 
-    /// A robot's heartbeat (`SHOAL_STATUS_<id>`).
-    pub fn observe_status(&mut self, robot_id: i32, utime: i64) {
+    /// A robot's heartbeat (`SHOAL_STATUS_<id>`) and what it says of its driver.
+    pub fn observe_status(&mut self, robot_id: i32, utime: i64, report: DriverReport) {
         if !self.in_team(robot_id) {
             return;
         }
-        self.robot_mut(robot_id).heartbeat.observe(utime);
+        let r = self.robot_mut(robot_id);
+        r.heartbeat.observe(utime);
+        r.report = report;
     }
 
     /// An obstacle report (ids are the feed's stable obstacle ids); returns true when the

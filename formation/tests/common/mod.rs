@@ -10,7 +10,9 @@ pub mod msg_sim;
 use std::collections::BTreeMap;
 
 use formation::config::FormationConfig;
-use formation::engine::{Command, FormationEngine, GoalInfo, PlanInfo, PlanStatus, StepOutput};
+use formation::engine::{
+    Command, DriverReport, FormationEngine, GoalInfo, PlanInfo, PlanStatus, StepOutput,
+};
 use formation::mode::Mode;
 use formation::polyline;
 use nalgebra::Vector2;
@@ -25,6 +27,9 @@ pub struct Sim {
     pub dead: Vec<i32>,
     /// Robots that stop sending status messages.
     pub silent: Vec<i32>,
+    /// What each robot's statuses say of its driver (default: nothing, as from a driver
+    /// without a propulsion watch; the motion test is then the only detector).
+    pub reports: BTreeMap<i32, DriverReport>,
     pub now_us: i64,
     /// The planner's path for the leader in line mode (from wherever the leader is).
     pub leader_path: Vec<Vector2<f64>>,
@@ -55,6 +60,7 @@ impl Sim {
                 .collect(),
             dead: Vec::new(),
             silent: Vec::new(),
+            reports: BTreeMap::new(),
             now_us: 1_000_000,
             leader_path: Vec::new(),
             planner_speed_m_s: 0.2,
@@ -171,7 +177,8 @@ impl Sim {
         if self.now_us % 200_000 == 0 {
             for &id in self.pos.keys() {
                 if !self.silent.contains(&id) {
-                    self.engine.observe_status(id, self.now_us);
+                    let report = self.reports.get(&id).copied().unwrap_or_default();
+                    self.engine.observe_status(id, self.now_us, report);
                 }
             }
         }

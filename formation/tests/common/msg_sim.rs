@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 
 use bus::node::{Node, Outbox};
 use formation::config::FormationConfig;
+use formation::engine::PROPULSION_WATCH_COUNTER;
 use formation::node::FormationNode;
 use formation::polyline;
 use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Path, Pose, RobotStatus, Setpoint};
@@ -21,6 +22,11 @@ pub struct MsgSim {
     pub pos: BTreeMap<i32, Vector2<f64>>,
     pub dead: Vec<i32>,
     pub silent: Vec<i32>,
+    /// Statuses carry the driver's propulsion-watch counter (as hal's driver does); without
+    /// it a status says nothing of the robot's propulsion.
+    pub watched: bool,
+    /// Fault flags each robot's statuses report (`robot_status_t.FAULT_*`).
+    pub status_flags: BTreeMap<i32, i32>,
     pub state: Option<FormationState>,
     pub states: Vec<FormationState>,
     pub setpoints: BTreeMap<i32, Setpoint>,
@@ -47,6 +53,8 @@ impl MsgSim {
                 .collect(),
             dead: vec![],
             silent: vec![],
+            watched: false,
+            status_flags: BTreeMap::new(),
             state: None,
             states: vec![],
             setpoints: BTreeMap::new(),
@@ -201,9 +209,18 @@ impl MsgSim {
                 .filter(|i| !self.silent.contains(i))
                 .collect();
             for id in ids {
+                let (names, values) = if self.watched {
+                    (vec![PROPULSION_WATCH_COUNTER.to_string()], vec![0])
+                } else {
+                    (vec![], vec![])
+                };
                 let m = RobotStatus {
                     utime: self.now_us,
                     robot_id: id,
+                    fault_flags: self.status_flags.get(&id).copied().unwrap_or(0),
+                    num_counters: names.len() as i32,
+                    counter_names: names,
+                    counter_values: values,
                     ..RobotStatus::default()
                 };
                 self.send(&format!("SHOAL_STATUS_{id}"), &m);
