@@ -228,22 +228,54 @@ impl GridPlanner {
     }
 }
 
-/// `s` if free, else the nearest free cell whose centre is at most `reach_m` away (rounded
-/// up to whole cells; first in scan order on ties), else `s`. A robot pushed into the safety
-/// margin plans from there instead of holding (START_BLOCKED).
+/// `s` if free, else the nearest free cell (by centre distance; first in scan order on ties):
+/// looked for within `reach_m` first (rounded up to whole cells), then at any distance; `s`
+/// only when no cell of the grid is free. A robot pushed into the safety margin, or left deep
+/// inside a newly reported obstacle's margin, plans from there (an escape) instead of holding
+/// with START_BLOCKED, which would excuse a leader that never moves again.
+///
+/// ```
+/// use planner::grid::Grid;
+/// use planner::grid_planner::escape_cell;
+/// let mut g = Grid::with_size(20, 20, 0.1).unwrap();
+/// for y in 0..20 {
+///     for x in 0..15 {
+///         g.set_wall(g.index(x, y), true);
+///     }
+/// }
+/// // Ten cells from free water, far beyond a 0.2 m reach: it still escapes, to column 15.
+/// let out = escape_cell(&g, g.index(5, 7), 0.2);
+/// assert_eq!(g.cell(out), (15, 7));
+/// ```
 pub fn escape_cell(grid: &Grid, s: NodeId, reach_m: f64) -> NodeId {
     if grid.is_free(s) {
         return s;
     }
-    let reach = (reach_m / grid.resolution_m()).ceil() as i64;
+    let reach = (reach_m / grid.resolution_m()).ceil().max(1.0) as i64;
+    let everywhere = i64::from(grid.width()) + i64::from(grid.height());
+    nearest_free(grid, s, reach)
+        .or_else(|| nearest_free(grid, s, everywhere))
+        .unwrap_or(s)
+}
+
+/// The nearest free cell to `s` whose centre is at most `reach` cells away.
+fn nearest_free(grid: &Grid, s: NodeId, reach: i64) -> Option<NodeId> {
     let (cx, cy) = grid.cell(s);
     let (w, h) = (i64::from(grid.width()), i64::from(grid.height()));
     let mut best: Option<(i64, NodeId)> = None;
-    for dy in -reach..=reach {
-        for dx in -reach..=reach {
-            let (x, y) = (i64::from(cx) + dx, i64::from(cy) + dy);
+    let (x0, x1) = (
+        (i64::from(cx) - reach).max(0),
+        (i64::from(cx) + reach).min(w - 1),
+    );
+    let (y0, y1) = (
+        (i64::from(cy) - reach).max(0),
+        (i64::from(cy) + reach).min(h - 1),
+    );
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let (dx, dy) = (x - i64::from(cx), y - i64::from(cy));
             let d2 = dx * dx + dy * dy;
-            if x < 0 || y < 0 || x >= w || y >= h || d2 > reach * reach {
+            if d2 > reach * reach {
                 continue;
             }
             let id = grid.index(x as u32, y as u32);
@@ -252,5 +284,5 @@ pub fn escape_cell(grid: &Grid, s: NodeId, reach_m: f64) -> NodeId {
             }
         }
     }
-    best.map_or(s, |(_, id)| id)
+    best.map(|(_, id)| id)
 }

@@ -419,7 +419,8 @@ impl PlannerNode {
         let pos = self.leader_position();
         let start = pos.and_then(|p| self.planner.grid().cell_at(p[0], p[1]));
         // A robot pushed into the safety margin (sensing noise, a drifting neighbour) plans
-        // from the nearest free cell within the margin instead of holding (START_BLOCKED).
+        // from the nearest free cell (within the margin first, else at any distance) instead
+        // of holding (START_BLOCKED).
         let reach_m = self.cfg.grid.safety_margin_m;
         let start = start.map(|s| escape_cell(self.planner.grid(), s, reach_m));
         self.planner.set_start(start);

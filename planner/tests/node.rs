@@ -316,9 +316,17 @@ fn statuses_no_path_start_blocked_at_goal() {
     }
     // (Once OK, a path through the widening gap is kept: one OK, published at once.)
     assert_eq!(published, vec![Path::OK]);
-    // An obstacle on the robot: START_BLOCKED.
+    // An obstacle on the robot: no START_BLOCKED hold (that would excuse a leader that never
+    // moves again) but an escape: the path starts at the nearest free cell, outside the
+    // obstacle and its margin.
     let o = send(&mut n, obstacle(1, 1_600_000, 200, 1.0, 5.0, 0.5));
-    assert_eq!(o.paths[0].status, Path::START_BLOCKED);
+    assert_eq!(o.paths[0].status, Path::OK);
+    let first = o.paths[0].waypoints_in_world_m[0];
+    let from_obstacle = ((first[0] - 1.0).powi(2) + (first[1] - 5.0).powi(2)).sqrt();
+    assert!(
+        from_obstacle > 0.5,
+        "escape starts {from_obstacle} m from the centre"
+    );
     send(&mut n, obstacle(1, 1_700_000, 200, 50.0, 40.0, 0.5));
     send(&mut n, obstacle(1, 1_700_001, 200, 50.0, 40.0, 0.5));
     // Near the goal: AT_GOAL.
