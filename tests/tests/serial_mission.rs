@@ -145,6 +145,15 @@ fn three_robot_mission_over_serial_matches_sim() {
             "robot {id} ended at {got:?} over serial, {want:?} on sim"
         );
     }
-    // The leader's propulsion failed in both worlds (the scenario's fault, in the emulator).
+    // The leader's propulsion failed in both worlds (the scenario's fault, in the emulator),
+    // and in both the leader's own driver saw it: the propulsion watch runs on the serial host
+    // from the IMU samples the robot sends, as it does on sim://.
     assert_eq!(robots[0]["propulsion_failed"], true);
+    for (name, run) in [("sim", &sim), ("serial", &serial)] {
+        let f = &run["faults"][0];
+        assert_eq!(f["kind"], "propulsion_stop", "{name}: {f}");
+        assert_eq!(f["detected_by"], "driver: propulsion", "{name}: {f}");
+        let latency = f["latency_s"].as_f64().unwrap_or(f64::INFINITY);
+        assert!(latency < 5.0, "{name}: detected {latency} s after the stop");
+    }
 }

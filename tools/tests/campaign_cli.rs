@@ -77,7 +77,8 @@ fn eval_of_a_campaign_scenario_detects_the_drawn_faults_and_aggregates_them() {
         if let Some(l) = f["latency_s"].as_f64() {
             detected += 1;
             latencies.push(l);
-            assert!(l > 0.0 && l < 35.0, "seed {seed}: latency {l}");
+            // The drivers' propulsion watch: seconds, not the displacement test's T + glide.
+            assert!(l > 0.0 && l < 5.0, "seed {seed}: latency {l}");
         }
         assert_eq!(s["formation"]["final_mode"], "V");
         if s["robots"][0]["final_role"] == "faulty" {
@@ -136,7 +137,8 @@ fn eval_of_a_campaign_scenario_detects_the_drawn_faults_and_aggregates_them() {
 /// stops at 60.4 s against a pillar. Its setpoint (a detour point beside the pillar) then
 /// stood still while its slot moved on, and a monitor watching the setpoint excused it for
 /// the rest of the run: 77 s undetected, robot 2 left 11 m short of the goal behind it, and
-/// the run counted as a success. The monitor now watches the slot (RELIABILITY.md). The run
+/// the run counted as a success. The monitor then watched the slot (RELIABILITY.md); now the
+/// robot's own propulsion watch reports it within seconds, against a pillar or not. The run
 /// is deterministic; if planner, formation or sim behaviour changes on purpose, check that
 /// the seed still shows the case.
 #[test]
@@ -156,7 +158,7 @@ fn follower_fault_seed_26_the_stopped_middle_follower_is_detected() {
     );
     let detected = f["detected_s"].as_f64();
     assert!(
-        detected.is_some_and(|d| d > injected + 5.0 && d < injected + 40.0),
+        detected.is_some_and(|d| d > injected && d < injected + 5.0),
         "detected at {detected:?}"
     );
     let robots = s["robots"].as_array().unwrap();

@@ -11,8 +11,8 @@ use serde_json::Value;
 
 /// Successes out of the 20 (seeds 1..20). History: 0 when the generator landed (defaults
 /// only); 18 with the drivers' safety layer and acoustic position fixes every 5 s as the
-/// simulator's default.
-const SUCCESS_FLOOR: u64 = 18;
+/// simulator's default; 19 with the drivers' propulsion watch (no healthy robot taken out).
+const SUCCESS_FLOOR: u64 = 19;
 const MISSIONS: u64 = 20;
 
 #[test]

@@ -287,7 +287,7 @@ fn three_robots_detect_the_leader_fault_and_still_reach_the_goal() {
     let latency = fault["latency_s"]
         .as_f64()
         .expect("the leader fault is detected");
-    assert!(latency > 0.0 && latency < 60.0, "{latency}");
+    assert!(latency > 0.0 && latency < 5.0, "{latency}");
     // The faulty robot is not expected; everyone else arrives.
     for r in s["robots"].as_array().unwrap() {
         assert_eq!(r["goal_reached"], r["expected"], "{r}");

@@ -286,6 +286,14 @@ impl Recorder {
                 &[K::ThrusterFailure, K::PropulsionStop],
             );
         }
+        if m.fault_flags & RobotStatus::FAULT_PROPULSION != 0 {
+            self.detect(
+                utime,
+                m.robot_id,
+                "driver: propulsion",
+                &[K::PropulsionStop],
+            );
+        }
         if m.fault_flags & RobotStatus::FAULT_IMU != 0 {
             self.detect(utime, m.robot_id, "driver: imu", &[K::ImuDropout]);
         }
