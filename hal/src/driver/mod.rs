@@ -625,9 +625,16 @@ impl<B: Backend> RobotDriver<B> {
         let normals = self
             .safety
             .contact_normals(now, at, self.config.propulsion.contact_gap_m);
+        // A pump the thruster watch knows is dead produces nothing: the model knows it too.
+        let mut thrust_n = self.last_thrust_n;
+        for (t, dead) in thrust_n.iter_mut().zip(self.thruster_watch.dead()) {
+            if dead {
+                *t = 0.0;
+            }
+        }
         let sample = propulsion_watch::PropulsionSample {
             now_us: now,
-            thrust_n: self.last_thrust_n,
+            thrust_n,
             angle_rad: self.last_angle_rad,
             orientation: self.orientation,
             accel_in_body_m_s2: accel,

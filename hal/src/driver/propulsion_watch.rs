@@ -14,8 +14,9 @@
 //! `F_body` comes through the allocation's forward map from a first-order model of the pumps'
 //! spin-up and the servos' lag; `x` is the residual along the commanded force, normalised so
 //! that a robot whose propulsion produces nothing reads 1 whatever its speed, drag or current
-//! (the drag term is the same on both sides), and a healthy one 0. A failed thruster whose
-//! three partners compensate reads about 0.25 and never accumulates past the 0.5 drift.
+//! (the drag term is the same on both sides), and a healthy one 0. A pump that
+//! [`super::thruster_watch`] has found dead is left out of the prediction (the driver passes
+//! its thrust as zero), so a failed thruster whose partners compensate reads 0.
 //!
 //! **Why CUSUM.** The change is a step in the mean of `x` from 0 to 1 with both levels known
 //! after normalisation: Page's CUSUM with drift halfway between them is the optimal sequential

@@ -41,6 +41,7 @@ struct Silence {
 #[derive(Debug, Clone, Default)]
 pub struct ThrusterWatch {
     silent: [Option<Silence>; NUM_THRUSTERS],
+    dead: [bool; NUM_THRUSTERS],
 }
 
 impl ThrusterWatch {
@@ -68,6 +69,7 @@ impl ThrusterWatch {
                 && i < DEAD_CURRENT_A;
             if !silent {
                 self.silent[k] = None;
+                self.dead[k] = false;
                 continue;
             }
             let s = self.silent[k].get_or_insert(Silence {
@@ -79,17 +81,23 @@ impl ThrusterWatch {
             let mean_n = s.command_sum_n / f64::from(s.samples);
             if now_us.saturating_sub(s.since_us) >= DEAD_TIME_US
                 && mean_n >= DEAD_COMMAND_FRACTION * max_thrust_n
-                && dead.is_none()
             {
-                dead = Some(k);
+                self.dead[k] = true;
+                dead = dead.or(Some(k));
             }
         }
         dead
     }
 
+    /// Which thrusters are dead now (judged dead and silent since).
+    pub fn dead(&self) -> [bool; NUM_THRUSTERS] {
+        self.dead
+    }
+
     /// Forgets every silent stretch (after a gap in feedback).
     pub fn reset(&mut self) {
         self.silent = [None; NUM_THRUSTERS];
+        self.dead = [false; NUM_THRUSTERS];
     }
 }
 
@@ -128,7 +136,9 @@ mod tests {
         assert_eq!(w.update(800_000, &cmd, &read, &dead_i, 4.0), None);
         assert_eq!(w.update(1_299_999, &cmd, &read, &dead_i, 4.0), None);
         assert_eq!(w.update(1_300_000, &cmd, &read, &dead_i, 4.0), Some(0));
+        assert_eq!(w.dead(), [true, false, false, false]);
         w.reset();
+        assert_eq!(w.dead(), [false; 4]);
         assert_eq!(w.update(1_400_000, &cmd, &read, &dead_i, 4.0), None);
         // Non-finite values are not evidence.
         let mut w = ThrusterWatch::default();
