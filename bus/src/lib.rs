@@ -52,6 +52,7 @@ pub mod lcm;
 pub mod node;
 mod raw;
 pub mod rejects;
+pub mod stamp;
 pub mod stats;
 pub mod subscription;
 pub mod url;

@@ -8,7 +8,7 @@
 //! c.stale_messages += 1;
 //! let named = c.named();
 //! assert_eq!(named[0], ("handled".to_string(), 2));
-//! assert_eq!(named.len(), 7);
+//! assert_eq!(named.len(), 8);
 //! ```
 
 use crate::node::NamedCounters;
@@ -25,8 +25,12 @@ pub struct InputCounters {
     pub invalid_values: u64,
     /// Messages whose `robot_id` differs from the id in the channel name.
     pub id_mismatches: u64,
-    /// Messages with a negative utime or one too far ahead of the clock.
+    /// Messages with a negative utime or one too far ahead of the clock
+    /// ([`crate::stamp::MessageClock`]).
     pub bad_utimes: u64,
+    /// Times the clock followed a persistent, consistent run of far-ahead stamps (the bus's
+    /// time really moved on: an outage, a restarted simulator).
+    pub clock_resyncs: u64,
     /// Out of order: older than the latest accepted message from the same source.
     pub stale_messages: u64,
     /// Messages on channels this node does not handle.
@@ -42,6 +46,7 @@ impl InputCounters {
             ("invalid_values", self.invalid_values),
             ("id_mismatches", self.id_mismatches),
             ("bad_utimes", self.bad_utimes),
+            ("clock_resyncs", self.clock_resyncs),
             ("stale_messages", self.stale_messages),
             ("unknown_channels", self.unknown_channels),
         ]

@@ -62,6 +62,7 @@ pub struct FormationConfig {
     /// A path older than this (message time) no longer steers the virtual leader, s.
     pub path_timeout_s: f64,
     /// Messages whose utime is more than this ahead of the clock are rejected as garbage, s.
+    /// Default 1 (see the planner's `max_clock_jump_s` and [`bus::stamp`]).
     pub max_clock_jump_s: f64,
     /// Mode switching.
     pub mode: ModeConfig,
@@ -87,7 +88,7 @@ impl Default for FormationConfig {
             trail_length_m: 30.0,
             default_goal_tolerance_m: 0.5,
             path_timeout_s: 3.0,
-            max_clock_jump_s: 30.0,
+            max_clock_jump_s: 1.0,
             mode: ModeConfig::default(),
             faults: FaultConfig::default(),
         }

@@ -60,10 +60,9 @@ impl NodeCounters {
 /// The formation node (see the module docs).
 pub struct FormationNode {
     engine: FormationEngine,
-    clock_utime: Option<i64>,
+    clock: bus::stamp::MessageClock,
     next_tick_utime: i64,
     period_us: i64,
-    max_jump_us: i64,
     goal_z_m: f64,
     last_plan_key: Option<(i32, i8, i32)>,
     counters: NodeCounters,
@@ -101,13 +100,15 @@ impl FormationNode {
     /// A node with a validated configuration.
     pub fn new(cfg: FormationConfig) -> Result<Self> {
         let period_us = ((cfg.control_period_s * 1e6).round() as i64).max(1);
-        let max_jump_us = (cfg.max_clock_jump_s * 1e6).round() as i64;
+        let clock = bus::stamp::MessageClock::new(
+            (cfg.max_clock_jump_s * 1e6).round() as i64,
+            bus::stamp::DEFAULT_RESYNC_AFTER,
+        );
         Ok(FormationNode {
             engine: FormationEngine::new(cfg)?,
-            clock_utime: None,
+            clock,
             next_tick_utime: 0,
             period_us,
-            max_jump_us,
             goal_z_m: 0.0,
             last_plan_key: None,
             counters: NodeCounters::default(),
@@ -133,20 +134,28 @@ impl FormationNode {
 
     /// The node's clock: the largest accepted utime.
     pub fn clock_utime(&self) -> Option<i64> {
-        self.clock_utime
+        self.clock.now_utime()
     }
 
+    /// The clock rule of [`bus::stamp::MessageClock`]: a stamp more than `max_clock_jump_s`
+    /// ahead of the clock is counted and refused (it never becomes the clock), unless a
+    /// persistent, consistent stream of them shows the bus really moved on (a counted resync).
     fn accept_utime(&mut self, utime: i64) -> bool {
-        let ok = utime >= 0
-            && self
-                .clock_utime
-                .is_none_or(|c| utime <= c.saturating_add(self.max_jump_us));
-        if ok {
-            self.clock_utime = Some(self.clock_utime.map_or(utime, |c| c.max(utime)));
-        } else {
-            self.counters.input.bad_utimes += 1;
+        match self.clock.observe(utime) {
+            bus::stamp::Stamp::Accepted => true,
+            bus::stamp::Stamp::Resynced => {
+                self.counters.input.clock_resyncs += 1;
+                tracing::error!(
+                    utime,
+                    "the bus's time moved on persistently: formation follows it"
+                );
+                true
+            }
+            _ => {
+                self.counters.input.bad_utimes += 1;
+                false
+            }
         }
-        ok
     }
 
     /// [`Self::accept_utime`], then: not older than the latest message of `source`.
@@ -395,7 +404,9 @@ impl Node for FormationNode {
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
         self.counters.input.handled += 1;
         let urgent = self.ingest(channel, data);
-        let Some(now) = self.clock_utime else { return };
+        let Some(now) = self.clock.now_utime() else {
+            return;
+        };
         let due = now >= self.next_tick_utime;
         if due || urgent {
             self.step_and_publish(now, out);

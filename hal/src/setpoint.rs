@@ -96,10 +96,14 @@ pub enum Rejection {
     BadMaxSpeed,
     /// Older than the last accepted setpoint.
     OutOfOrder,
+    /// Stamped further ahead of the driver's own clock than
+    /// [`SetpointLimits::max_stamp_ahead_us`] ([`bus::stamp::within_clock`]), or negative:
+    /// such a stamp would become the high-water mark and make every real setpoint look old.
+    AheadOfClock,
 }
 
 impl Rejection {
-    pub const ALL: [Rejection; 7] = [
+    pub const ALL: [Rejection; 8] = [
         Rejection::WrongRobot,
         Rejection::UnknownMode,
         Rejection::NonFinite,
@@ -107,6 +111,7 @@ impl Rejection {
         Rejection::SpeedTooHigh,
         Rejection::BadMaxSpeed,
         Rejection::OutOfOrder,
+        Rejection::AheadOfClock,
     ];
 
     /// Counter name, as published in `robot_status_t.counter_names`.
@@ -119,6 +124,7 @@ impl Rejection {
             Rejection::SpeedTooHigh => "setpoint_rejected_speed",
             Rejection::BadMaxSpeed => "setpoint_rejected_max_speed",
             Rejection::OutOfOrder => "setpoint_rejected_out_of_order",
+            Rejection::AheadOfClock => "setpoint_rejected_ahead_of_clock",
         }
     }
 
@@ -143,6 +149,9 @@ pub struct SetpointLimits {
     /// Largest speed any setpoint may ask for, m/s (VELOCITY norm and POSITION max speed).
     /// Default 0.5.
     pub max_speed_m_s: f64,
+    /// How far a setpoint's `utime` may be ahead of the driver's clock at receipt, µs.
+    /// Default [`bus::stamp::DEFAULT_MAX_AHEAD_US`] (1 s).
+    pub max_stamp_ahead_us: i64,
 }
 
 impl Default for SetpointLimits {
@@ -151,6 +160,7 @@ impl Default for SetpointLimits {
             position_min_m: Vector3::new(-500.0, -500.0, -100.0),
             position_max_m: Vector3::new(500.0, 500.0, 1.0),
             max_speed_m_s: 0.5,
+            max_stamp_ahead_us: bus::stamp::DEFAULT_MAX_AHEAD_US,
         }
     }
 }
@@ -161,7 +171,7 @@ pub struct SetpointValidator {
     robot_id: i32,
     limits: SetpointLimits,
     accepted: u64,
-    rejected: [u64; 7],
+    rejected: [u64; Rejection::ALL.len()],
     last_utime: Option<i64>,
 }
 
@@ -171,7 +181,7 @@ impl SetpointValidator {
             robot_id,
             limits,
             accepted: 0,
-            rejected: [0; 7],
+            rejected: [0; Rejection::ALL.len()],
             last_utime: None,
         }
     }
@@ -180,13 +190,38 @@ impl SetpointValidator {
         &self.limits
     }
 
-    /// Validates `req`; counts the outcome.
+    /// Validates `req` with no receiver clock to compare its stamp with (the stamp is only
+    /// ordered against earlier ones, for tools and tests that trust their input's clock);
+    /// counts the outcome.
     pub fn validate(&mut self, req: &SetpointRequest) -> Result<ValidSetpoint, Rejection> {
-        let out = self.check(req);
+        self.judge(req, None, true)
+    }
+
+    /// Validates `req` received when the driver's clock read `receiver_now_utime` (`None`:
+    /// before its first step); counts the outcome. Without a receiver clock a stamp cannot be
+    /// judged, so it is not kept as the high-water mark: a forged far-future setpoint before
+    /// the first step cannot make the real ones look old.
+    pub fn validate_at(
+        &mut self,
+        req: &SetpointRequest,
+        receiver_now_utime: Option<i64>,
+    ) -> Result<ValidSetpoint, Rejection> {
+        self.judge(req, receiver_now_utime, receiver_now_utime.is_some())
+    }
+
+    fn judge(
+        &mut self,
+        req: &SetpointRequest,
+        receiver_now_utime: Option<i64>,
+        keep_mark: bool,
+    ) -> Result<ValidSetpoint, Rejection> {
+        let out = self.check(req, receiver_now_utime);
         match out {
             Ok(sp) => {
                 self.accepted += 1;
-                self.last_utime = Some(sp.utime);
+                if keep_mark {
+                    self.last_utime = Some(sp.utime);
+                }
             }
             Err(r) => {
                 if let Some(c) = self.rejected.get_mut(r.index()) {
@@ -197,7 +232,11 @@ impl SetpointValidator {
         out
     }
 
-    fn check(&self, req: &SetpointRequest) -> Result<ValidSetpoint, Rejection> {
+    fn check(
+        &self,
+        req: &SetpointRequest,
+        receiver_now_utime: Option<i64>,
+    ) -> Result<ValidSetpoint, Rejection> {
         if req.robot_id != self.robot_id {
             return Err(Rejection::WrongRobot);
         }
@@ -210,6 +249,13 @@ impl SetpointValidator {
             .all(|v| v.is_finite());
         if !all_finite {
             return Err(Rejection::NonFinite);
+        }
+        if !bus::stamp::within_clock(
+            req.utime,
+            receiver_now_utime,
+            self.limits.max_stamp_ahead_us,
+        ) {
+            return Err(Rejection::AheadOfClock);
         }
         if self.last_utime.is_some_and(|last| req.utime < last) {
             return Err(Rejection::OutOfOrder);
@@ -347,5 +393,27 @@ mod tests {
         assert!((sp.heading_rad() - std::f64::consts::PI).abs() < 1e-12);
         assert!((wrap_angle(-std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
         assert!((wrap_angle(0.5) - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_future_stamp_is_refused_and_never_becomes_the_high_water_mark() {
+        let mut v = SetpointValidator::new(3, SetpointLimits::default());
+        let at = |utime| SetpointRequest {
+            utime,
+            ..pos(1.0, 0.3)
+        };
+        let now = Some(10_000_000);
+        assert!(v.validate_at(&at(9_990_000), now).is_ok());
+        for forged in [1i64 << 62, 10_000_000 + 300_000_000, 11_000_001, -1] {
+            assert_eq!(
+                v.validate_at(&at(forged), now),
+                Err(Rejection::AheadOfClock)
+            );
+        }
+        // Real setpoints go on being accepted, up to the tolerance ahead of the clock.
+        assert!(v.validate_at(&at(10_000_000), now).is_ok());
+        assert!(v.validate_at(&at(11_000_000), now).is_ok());
+        assert_eq!(v.rejected(Rejection::AheadOfClock), 4);
+        assert_eq!(v.rejected(Rejection::OutOfOrder), 0);
     }
 }

@@ -218,20 +218,26 @@ fn corrupt_setpoint_bytes_are_counted_and_skipped() {
 
 #[test]
 fn future_stamped_setpoint_cannot_hold_off_the_failsafe() {
-    // A sender whose clock is far ahead (epoch vs sim time), before and after the first step.
-    for early in [true, false] {
-        let mut d = driver(300_000);
-        if !early {
-            run(&mut d, 0, 0, 10_000);
-        }
-        d.handle_setpoint(&far_setpoint(1_700_000_000_000_000))
-            .unwrap();
-        let ticks = run(&mut d, 10_000, 600_000, 10_000);
-        let first = ticks.iter().find(|(_, fs, _)| *fs).map(|t| t.0);
-        let rx = if early { 10_000 } else { 0 };
-        assert!(
-            first.is_some_and(|t| t - rx > 300_000 && t - rx <= 320_000),
-            "{first:?}"
-        );
-    }
+    // A sender whose clock is far ahead (epoch vs sim time). Before the first step there is no
+    // clock to judge it by: it is taken, but only as received then, so the failsafe still
+    // trips a timeout after that step.
+    let mut d = driver(300_000);
+    d.handle_setpoint(&far_setpoint(1_700_000_000_000_000))
+        .unwrap();
+    let ticks = run(&mut d, 10_000, 600_000, 10_000);
+    let first = ticks.iter().find(|(_, fs, _)| *fs).map(|t| t.0);
+    assert!(
+        first.is_some_and(|t| t - 10_000 > 300_000 && t - 10_000 <= 320_000),
+        "{first:?}"
+    );
+    // ... and its stamp did not become the high-water mark: real setpoints are taken.
+    d.handle_setpoint(&far_setpoint(600_000)).unwrap();
+    // After the first step it is refused outright, and real setpoints still get through.
+    let mut d = driver(300_000);
+    run(&mut d, 0, 0, 10_000);
+    assert_eq!(
+        d.handle_setpoint(&far_setpoint(1_700_000_000_000_000)),
+        Err(hal::setpoint::Rejection::AheadOfClock)
+    );
+    d.handle_setpoint(&far_setpoint(5_000)).unwrap();
 }

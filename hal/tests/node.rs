@@ -214,3 +214,65 @@ fn teammate_poses_and_fused_obstacles_reach_the_safety_layer_and_bad_ones_are_co
     assert!(v.x < 0.05 && v.y < 0.2, "{v}");
     assert!(safety.counters().obstacle_limited + safety.counters().teammate_limited > 0);
 }
+
+#[test]
+fn a_clock_jump_or_a_future_formation_state_cannot_freeze_the_driver() {
+    let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::BusClock);
+    let mut out = Outbox::new();
+    let formation = |utime, leader_id| FormationState {
+        utime,
+        leader_id,
+        num_robots: 2,
+        ranks: vec![3, 4],
+        targets_in_world_m: vec![[0.0; 2]; 2],
+        error_m: vec![0.0; 2],
+        fault_flags: vec![0, 0],
+        ..Default::default()
+    };
+    for k in 0..10 {
+        node.on_message("SHOAL_CLOCK", &clock(k * 10_000), &mut out);
+    }
+    // One tick an hour ahead, one from before: both counted and ignored.
+    node.on_message("SHOAL_CLOCK", &clock(3_600_000_000), &mut out);
+    node.on_message("SHOAL_CLOCK", &clock(5_000), &mut out);
+    // A formation state stamped 2^62 would have become the high-water mark.
+    let forged = formation(1 << 62, 4).encode().unwrap();
+    node.on_message("SHOAL_FORMATION", &forged, &mut out);
+    // The real clock goes on stepping the driver; real formation states are taken.
+    for k in 10..20 {
+        node.on_message("SHOAL_CLOCK", &clock(k * 10_000), &mut out);
+    }
+    let real = formation(150_000, 3).encode().unwrap();
+    node.on_message("SHOAL_FORMATION", &real, &mut out);
+    let d = node.driver();
+    assert_eq!(d.now_utime(), Some(190_000));
+    assert_eq!(d.status(190_000).role, RobotStatus::ROLE_LEADER);
+    let c = d.counters();
+    assert_eq!(
+        (c.clock_jumps, c.clock_backwards, c.formation_bad_utimes),
+        (1, 1, 1)
+    );
+    assert_eq!((c.clock_resyncs, c.formation_stale), (0, 0));
+}
+
+#[test]
+fn a_clock_that_persistently_moved_on_is_followed_and_reported() {
+    let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::BusClock);
+    let mut out = Outbox::new();
+    for k in 0..10 {
+        node.on_message("SHOAL_CLOCK", &clock(k * 10_000), &mut out);
+    }
+    // The simulator skipped a minute and ticks on from there.
+    for k in 0..30 {
+        node.on_message("SHOAL_CLOCK", &clock(60_000_000 + k * 10_000), &mut out);
+    }
+    let c = node.driver().counters();
+    let resync_after = i64::from(bus::stamp::DEFAULT_RESYNC_AFTER);
+    assert_eq!(
+        (c.clock_resyncs, c.clock_jumps),
+        (1, resync_after as u64 - 1)
+    );
+    assert_eq!(node.driver().now_utime(), Some(60_290_000));
+}

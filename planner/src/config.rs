@@ -49,7 +49,7 @@ fn d_setpoint() -> f64 {
     0.1
 }
 fn d_jump() -> f64 {
-    60.0
+    1.0
 }
 fn d_true() -> bool {
     true
@@ -116,7 +116,10 @@ pub struct PlannerConfig {
     /// Period of the leader's setpoints (message time), s.
     #[serde(default = "d_setpoint")]
     pub setpoint_period_s: f64,
-    /// Messages whose utime is more than this ahead of the clock are rejected, s.
+    /// Messages whose utime is more than this ahead of the clock are rejected, s. Default 1:
+    /// every stream the planner takes runs at 5 Hz or faster, so a live bus never moves a
+    /// second between two messages, while one forged far-future stamp must not become the
+    /// clock ([`bus::stamp`]).
     #[serde(default = "d_jump")]
     pub max_clock_jump_s: f64,
     /// Assumed noise of a reported obstacle centre, per axis (fusion), m.

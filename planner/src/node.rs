@@ -20,9 +20,10 @@
 //!   the path's velocity as feed-forward, [`crate::tracking`]; HOLD without a path; nothing
 //!   before the first goal).
 //! - A replan publishes its path only if it replaces the current one ([`crate::path_choice`]).
-//! - Time is the largest accepted message `utime`; nothing reads the wall clock.
-//! - Garbage (undecodable bytes, NaN or infinite values, negative or huge radii, channel/id
-//!   mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored; so is a message
+//! - Time is the largest accepted message `utime` ([`bus::stamp::MessageClock`]: a stamp more
+//!   than `max_clock_jump_s` ahead is refused); nothing reads the wall clock.
+//! - Garbage (undecodable bytes, NaN or infinite values, negative or huge radii, goals off the
+//!   grid, channel/id mismatches, utimes far ahead) is counted in [`NodeCounters`] and ignored; so is a message
 //!   older than the latest accepted one from the same source (a robot's pose, a robot's report
 //!   of one obstacle, the formation state, the goal): a delayed or replayed message never
 //!   moves the leader back or brings back an old leader, goal or obstacle position.
@@ -107,7 +108,7 @@ pub struct PlannerNode {
     goal: Option<Goal>,
     plan: Option<Route>,
     plan_seq: i32,
-    clock: Option<i64>,
+    clock: bus::stamp::MessageClock,
     next_path_utime: i64,
     next_setpoint_utime: i64,
     counters: NodeCounters,
@@ -127,6 +128,10 @@ impl PlannerNode {
             radius_std_m: cfg.obstacle_radius_std_m,
             gate_sigma: cfg.obstacle_gate_sigma,
         };
+        let clock = bus::stamp::MessageClock::new(
+            (cfg.max_clock_jump_s * 1e6).round() as i64,
+            bus::stamp::DEFAULT_RESYNC_AFTER,
+        );
         Ok(Self {
             leader_id: cfg.leader_id,
             cfg,
@@ -140,7 +145,7 @@ impl PlannerNode {
             goal: None,
             plan: None,
             plan_seq: 0,
-            clock: None,
+            clock,
             next_path_utime: 0,
             next_setpoint_utime: 0,
             counters: NodeCounters::default(),
@@ -161,18 +166,25 @@ impl PlannerNode {
         self.planner.grid()
     }
 
+    /// The clock rule of [`bus::stamp::MessageClock`]: a stamp more than `max_clock_jump_s`
+    /// ahead of the clock is counted and refused (it never becomes the clock), unless a
+    /// persistent, consistent stream of them shows the bus really moved on (a counted resync).
     fn accept_utime(&mut self, utime: i64) -> bool {
-        let max_jump = (self.cfg.max_clock_jump_s * 1e6) as i64;
-        let ok = utime >= 0
-            && self
-                .clock
-                .is_none_or(|c| utime <= c.saturating_add(max_jump));
-        if !ok {
-            self.counters.input.bad_utimes += 1;
-            return false;
+        match self.clock.observe(utime) {
+            bus::stamp::Stamp::Accepted => true,
+            bus::stamp::Stamp::Resynced => {
+                self.counters.input.clock_resyncs += 1;
+                tracing::error!(
+                    utime,
+                    "the bus's time moved on persistently: planner follows it"
+                );
+                true
+            }
+            _ => {
+                self.counters.input.bad_utimes += 1;
+                false
+            }
         }
-        self.clock = Some(self.clock.map_or(utime, |c| c.max(utime)));
-        true
     }
 
     fn channel_id(channel: &str, prefix: &str) -> Option<i32> {
@@ -264,15 +276,26 @@ impl PlannerNode {
                     self.counters.input.stale_messages += 1;
                     return false;
                 }
+                let Some(cell) = self
+                    .planner
+                    .grid()
+                    .cell_at(m.position_in_world_m[0], m.position_in_world_m[1])
+                else {
+                    // A goal off the map cannot be planned for: it must not displace the
+                    // valid one (a forged goal at (1e6, 1e6) would hold the team still).
+                    self.counters.input.invalid_values += 1;
+                    tracing::warn!(
+                        x_m = m.position_in_world_m[0],
+                        y_m = m.position_in_world_m[1],
+                        "goal outside the planner's grid refused"
+                    );
+                    return false;
+                };
                 let changed = self.goal.as_ref().is_none_or(|g| {
                     g.position_in_world_m != m.position_in_world_m || g.tolerance_m != m.tolerance_m
                 });
-                let cell = self
-                    .planner
-                    .grid()
-                    .cell_at(m.position_in_world_m[0], m.position_in_world_m[1]);
                 self.goal = Some(m);
-                self.planner.set_goal(cell);
+                self.planner.set_goal(Some(cell));
                 changed
             }
             "SHOAL_FORMATION" => {
@@ -504,7 +527,7 @@ impl PlannerNode {
     }
 
     fn publish_obstacles(&mut self, out: &mut Outbox) {
-        let msg = self.obstacles.list(self.clock.unwrap_or(0));
+        let msg = self.obstacles.list(self.clock.now_utime().unwrap_or(0));
         out.publish(OBSTACLES_CHANNEL, &msg);
     }
 
@@ -588,7 +611,9 @@ impl Node for PlannerNode {
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
         self.counters.input.handled += 1;
         let replan = self.ingest(channel, data, out);
-        let Some(now) = self.clock else { return };
+        let Some(now) = self.clock.now_utime() else {
+            return;
+        };
         if replan && self.goal.is_some() {
             self.replan(now, out);
         } else if self.plan.is_some() && now >= self.next_path_utime {

@@ -343,12 +343,19 @@ fn goal_change_replans() {
     assert!(o.paths.is_empty(), "a repeated goal does not replan");
     let o = send(&mut n, goal(1_300_000, 3.0, 9.0));
     assert_eq!(o.paths[0].waypoints_in_world_m.last(), Some(&[3.0, 9.0]));
+    // A goal outside the grid is refused and counted; the valid goal stays.
+    let before = n.counters().input.invalid_values;
     let o = send(&mut n, goal(1_400_000, 30.0, 9.0));
-    assert_eq!(
-        o.paths[0].status,
-        Path::GOAL_BLOCKED,
-        "a goal outside the grid"
+    assert!(
+        o.paths.is_empty(),
+        "a goal outside the grid is not planned for"
     );
+    assert_eq!(n.counters().input.invalid_values, before + 1);
+    let o = send(&mut n, goal(1_500_000, 1e6, 1e6));
+    assert!(o.paths.is_empty());
+    assert_eq!(n.counters().input.invalid_values, before + 2);
+    let o = send(&mut n, pose(0, 1_600_000, 10.0, 1.0));
+    assert_eq!(o.paths[0].waypoints_in_world_m.last(), Some(&[3.0, 9.0]));
 }
 
 #[test]

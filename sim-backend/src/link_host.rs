@@ -43,6 +43,10 @@ pub struct HostStats {
     pub rejected: u64,
     /// Commands older than one already applied (reordered on the bus).
     pub out_of_order: u64,
+    /// Commands stamped more than a second ahead of the robot's command stream
+    /// ([`bus::stamp::MessageClock`]): refused, so one forged packet cannot make every real
+    /// command look old.
+    pub ahead_of_clock: u64,
     /// Times a robot's thrust was zeroed because its commands stopped.
     pub timeouts: u64,
     pub imu_samples_sent: u64,
@@ -51,9 +55,13 @@ pub struct HostStats {
     pub obstacle_reports_sent: u64,
 }
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct RobotLink {
     id: i32,
+    /// The robot's command time: its largest accepted command stamp. The robot's clock may
+    /// have another origin than the world's (a wall-clock driver), so commands are judged
+    /// against their own stream, never against world time.
+    clock: bus::stamp::MessageClock,
     last_thrust_utime: Option<i64>,
     last_servo_utime: Option<i64>,
     /// Sim time of the last command received.
@@ -86,7 +94,14 @@ impl LinkHost {
                 .into_iter()
                 .map(|id| RobotLink {
                     id,
-                    ..Default::default()
+                    clock: bus::stamp::MessageClock::new(
+                        bus::stamp::DEFAULT_MAX_AHEAD_US,
+                        bus::stamp::DEFAULT_RESYNC_AFTER,
+                    ),
+                    last_thrust_utime: None,
+                    last_servo_utime: None,
+                    last_rx_utime: None,
+                    timed_out: false,
                 })
                 .collect(),
             command_timeout_us,
@@ -135,6 +150,16 @@ impl LinkHost {
         let Some(r) = self.robots.get_mut(index) else {
             return;
         };
+        let utime = match kind {
+            Kind::Thrust => ThrusterCommand::decode(data).map(|m| m.utime),
+            Kind::Servo => ServoCommand::decode(data).map(|m| m.utime),
+        };
+        if let Ok(utime) = utime {
+            if !r.clock.observe(utime).is_accepted() {
+                self.stats.ahead_of_clock += 1;
+                return;
+            }
+        }
         let (msg_id, msg_utime, applied) = match kind {
             Kind::Thrust => match ThrusterCommand::decode(data) {
                 Ok(m) => {
@@ -254,6 +279,10 @@ mod tests {
         h.on_command(&mut w, &thrust_channel(1), &thrust(1, 10, 1.0));
         assert_eq!(w.robot(1).unwrap().actuators.thrust_command_n, [1.0; 4]);
         assert_eq!(h.linked_ids(), vec![1]);
+        // One command stamped far in the future is refused and does not make the real ones
+        // look old.
+        h.on_command(&mut w, &thrust_channel(1), &thrust(1, 1 << 62, 3.0));
+        assert_eq!(h.stats().ahead_of_clock, 1);
         assert!(!h.all_linked());
         // id differs from the channel's, unknown robot, NaN, garbage, older than applied.
         h.on_command(&mut w, &thrust_channel(1), &thrust(2, 20, 2.0));

@@ -9,6 +9,8 @@
 
 #[path = "bad_input/fixture.rs"]
 mod fixture;
+#[path = "bad_input/future_stamps.rs"]
+mod future_stamps;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -27,6 +29,7 @@ const ERROR_COUNTERS: &[&str] = &[
     "invalid_values",
     "id_mismatches",
     "bad_utimes",
+    "clock_resyncs",
     "stale_messages",
     "unknown_channels",
     "setpoint_decode_errors",
@@ -37,11 +40,14 @@ const ERROR_COUNTERS: &[&str] = &[
     "setpoint_rejected_speed",
     "setpoint_rejected_max_speed",
     "setpoint_rejected_out_of_order",
+    "setpoint_rejected_ahead_of_clock",
     "clock_decode_errors",
     "clock_backwards",
+    "clock_jumps",
     "formation_decode_errors",
     "formation_invalid",
     "formation_stale",
+    "formation_bad_utimes",
     "pose_decode_errors",
     "pose_invalid",
     "pose_stale",
@@ -49,6 +55,7 @@ const ERROR_COUNTERS: &[&str] = &[
     "obstacle_list_decode_errors",
     "obstacle_list_invalid",
     "obstacle_list_stale",
+    "obstacle_list_bad_utimes",
     "actuator_guard_trips",
 ];
 

@@ -113,6 +113,13 @@ impl DriverConfig {
                 reason: "must be finite and > 0".into(),
             });
         }
+        if !(0..=60_000_000).contains(&l.max_stamp_ahead_us) {
+            return Err(Error::Config {
+                field: "driver.limits.max_stamp_ahead_us",
+                value: l.max_stamp_ahead_us.to_string(),
+                reason: "must be in 0..=60000000 µs".into(),
+            });
+        }
         self.geometry.validate()?;
         self.safety.validate()?;
         self.propulsion.validate()?;

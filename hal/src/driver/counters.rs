@@ -21,7 +21,15 @@ pub struct Counters {
     pub actuator_guard_trips: u64,
     pub clock_decode_errors: u64,
     pub clock_backwards: u64,
+    /// `SHOAL_CLOCK` ticks more than [`super::node::MAX_CLOCK_STEP_US`] past the last one,
+    /// ignored.
+    pub clock_jumps: u64,
+    /// Times a persistent, self-consistent disagreement with the clock was adopted (reported
+    /// as a fault).
+    pub clock_resyncs: u64,
     pub formation_decode_errors: u64,
+    /// Formation states stamped further ahead of this driver's clock than the tolerance.
+    pub formation_bad_utimes: u64,
     /// Formation states with a non-finite virtual leader (the planner's rule), ignored.
     pub formation_invalid: u64,
     /// Formation states older than the latest one taken, ignored.
@@ -39,6 +47,8 @@ pub struct Counters {
     pub obstacle_list_decode_errors: u64,
     pub obstacle_list_invalid: u64,
     pub obstacle_list_stale: u64,
+    /// Fused obstacle lists stamped further ahead of this driver's clock than the tolerance.
+    pub obstacle_list_bad_utimes: u64,
     /// Times the propulsion watch raised its alarm.
     pub propulsion_alarms: u64,
 }
@@ -65,15 +75,19 @@ impl Counters {
             ("actuator_guard_trips", self.actuator_guard_trips),
             ("clock_decode_errors", self.clock_decode_errors),
             ("clock_backwards", self.clock_backwards),
+            ("clock_jumps", self.clock_jumps),
+            ("clock_resyncs", self.clock_resyncs),
             ("formation_decode_errors", self.formation_decode_errors),
             ("formation_invalid", self.formation_invalid),
             ("formation_stale", self.formation_stale),
+            ("formation_bad_utimes", self.formation_bad_utimes),
             ("pose_decode_errors", self.pose_decode_errors),
             ("pose_invalid", self.pose_invalid),
             ("pose_stale", self.pose_stale),
             ("pose_bad_utimes", self.pose_bad_utimes),
             ("obstacle_list_invalid", self.obstacle_list_invalid),
             ("obstacle_list_stale", self.obstacle_list_stale),
+            ("obstacle_list_bad_utimes", self.obstacle_list_bad_utimes),
             (
                 "obstacle_list_decode_errors",
                 self.obstacle_list_decode_errors,

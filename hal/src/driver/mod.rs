@@ -235,12 +235,21 @@ impl<B: Backend> RobotDriver<B> {
         self.last_angle_rad
     }
 
+    /// Whether a message stamped `utime` may be ordered against this driver's clock: not
+    /// negative and at most `limits.max_stamp_ahead_us` ahead of it ([`bus::stamp`]).
+    pub fn stamp_within_clock(&self, utime: i64) -> bool {
+        bus::stamp::within_clock(utime, self.now_utime, self.config.limits.max_stamp_ahead_us)
+    }
+
     /// Checks and (if valid) adopts a setpoint, received at the driver's current time (the
     /// last time given to [`Self::step`]; before the first step, at that step's time). The
     /// message's own `utime` orders setpoints but never extends their freshness, so a
     /// sender with a skewed clock cannot hold off the failsafe.
     pub fn handle_setpoint(&mut self, msg: &Setpoint) -> std::result::Result<(), Rejection> {
-        match self.validator.validate(&convert::setpoint_request(msg)) {
+        match self
+            .validator
+            .validate_at(&convert::setpoint_request(msg), self.now_utime)
+        {
             Ok(sp) => {
                 self.counters.setpoints_accepted += 1;
                 self.setpoint = Some(sp);
@@ -322,6 +331,10 @@ impl<B: Backend> RobotDriver<B> {
     /// taken is counted stale and ignored; entries with non-finite values or a negative
     /// radius are skipped (the list counted invalid once).
     pub fn handle_obstacles(&mut self, list: &ObstacleList) {
+        if !self.stamp_within_clock(list.utime) {
+            self.counters.obstacle_list_bad_utimes += 1;
+            return;
+        }
         if self.obstacle_list_utime.is_some_and(|t| list.utime < t) {
             self.counters.obstacle_list_stale += 1;
             return;

@@ -9,6 +9,7 @@
 use super::{Outgoing, RobotDriver};
 use crate::backend::Backend;
 use bus::node::{Node, Outbox};
+use bus::stamp::{Stamp, TickGuard};
 use lcm_types::shoal::{FormationState, ObstacleList, Pose, SimClock};
 use lcm_types::Message;
 
@@ -38,7 +39,14 @@ pub struct DriverNode<B: Backend> {
     setpoint_channel: String,
     /// utime of the latest formation state taken.
     formation_utime: Option<i64>,
+    /// Judges `SHOAL_CLOCK` ticks.
+    clock: TickGuard,
 }
+
+/// The largest step between two `SHOAL_CLOCK` ticks the driver follows, µs. The simulator
+/// ticks every few milliseconds; a second is far beyond any real tick and far below an
+/// attack that would matter.
+pub const MAX_CLOCK_STEP_US: i64 = bus::stamp::DEFAULT_MAX_AHEAD_US;
 
 impl<B: Backend> DriverNode<B> {
     pub fn new(driver: RobotDriver<B>, time: TimeSource) -> Self {
@@ -49,6 +57,7 @@ impl<B: Backend> DriverNode<B> {
             driver,
             time,
             formation_utime: None,
+            clock: TickGuard::new(MAX_CLOCK_STEP_US, bus::stamp::DEFAULT_RESYNC_AFTER),
         }
     }
 
@@ -70,11 +79,35 @@ impl<B: Backend> DriverNode<B> {
 }
 
 impl<B: Backend> DriverNode<B> {
+    /// A `SHOAL_CLOCK` tick: stepped only if it is a plausible next tick ([`TickGuard`]). A
+    /// jump is counted and ignored; a persistent, self-consistent disagreement is adopted,
+    /// counted in `clock_resyncs` and logged as an error (a backwards one still leaves the
+    /// driver refusing to step, counted in `clock_backwards`: restart a robot with its
+    /// simulator).
+    fn on_clock_tick(&mut self, utime: i64, out: &mut Outbox) {
+        match self.clock.observe(utime) {
+            Stamp::Accepted => self.step(utime, out),
+            Stamp::Resynced => {
+                self.driver.counters.clock_resyncs += 1;
+                tracing::error!(
+                    robot = self.driver.robot_id(),
+                    utime,
+                    "SHOAL_CLOCK disagrees persistently with this driver's time: following it"
+                );
+                self.step(utime, out);
+            }
+            Stamp::Backwards => self.driver.counters.clock_backwards += 1,
+            Stamp::AheadOfClock | Stamp::Negative => self.driver.counters.clock_jumps += 1,
+        }
+    }
+
     /// Takes the robot's role from a formation state unless it is invalid or out of order.
     fn handle_formation(&mut self, f: &FormationState) {
         let finite = f.virtual_leader_in_world_m.iter().all(|v| v.is_finite());
         if !finite || f.ranks.len() != f.fault_flags.len() {
             self.driver.counters.formation_invalid += 1;
+        } else if !self.driver.stamp_within_clock(f.utime) {
+            self.driver.counters.formation_bad_utimes += 1;
         } else if self.formation_utime.is_some_and(|t| f.utime < t) {
             self.driver.counters.formation_stale += 1;
         } else {
@@ -207,7 +240,7 @@ impl<B: Backend> Node for DriverNode<B> {
             }
         } else if channel == CLOCK_CHANNEL && self.time == TimeSource::BusClock {
             match SimClock::decode(data) {
-                Ok(c) => self.step(c.utime, out),
+                Ok(c) => self.on_clock_tick(c.utime, out),
                 Err(_) => self.driver.counters.clock_decode_errors += 1,
             }
         }

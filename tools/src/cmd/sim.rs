@@ -76,10 +76,26 @@ pub struct Args {
     pub analyze: Option<PathBuf>,
 }
 
-/// Sim time of a bus stream: the `utime` of the last `SHOAL_CLOCK` before each message.
-#[derive(Debug, Default, Clone, Copy)]
+/// Sim time of a bus stream: the `utime` of the last plausible `SHOAL_CLOCK` before each
+/// message. A tick that jumps (a forged `SHOAL_CLOCK` stamped +1 h) or goes backwards is
+/// counted and ignored ([`bus::stamp::TickGuard`]), so it cannot stretch the run.
+#[derive(Debug, Clone)]
 pub struct SimTime {
-    last_clock_utime: i64,
+    guard: bus::stamp::TickGuard,
+    /// Ticks ignored.
+    pub rejected_ticks: u64,
+}
+
+impl Default for SimTime {
+    fn default() -> Self {
+        Self {
+            guard: bus::stamp::TickGuard::new(
+                hal::driver::node::MAX_CLOCK_STEP_US,
+                bus::stamp::DEFAULT_RESYNC_AFTER,
+            ),
+            rejected_ticks: 0,
+        }
+    }
 }
 
 impl SimTime {
@@ -87,10 +103,12 @@ impl SimTime {
     pub fn stamp(&mut self, channel: &str, data: &[u8]) -> i64 {
         if channel == messages::CLOCK_CHANNEL {
             if let Ok(c) = SimClock::decode(data) {
-                self.last_clock_utime = self.last_clock_utime.max(c.utime);
+                if !self.guard.observe(c.utime).is_accepted() {
+                    self.rejected_ticks += 1;
+                }
             }
         }
-        self.last_clock_utime
+        self.guard.last_utime().unwrap_or(0)
     }
 }
 
@@ -156,6 +174,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "bad_packets": host.bad_packets,
             "rejected": host.rejected,
             "out_of_order": host.out_of_order,
+            "ahead_of_clock": host.ahead_of_clock,
             "timeouts": host.timeouts,
             "imu_samples_sent": host.imu_samples_sent,
             "imu_errors": host.imu_errors,
@@ -437,6 +456,10 @@ mod tests {
         assert_eq!(t.stamp("SHOAL_CLOCK", b"bad"), 20_000);
         assert_eq!(t.stamp("SHOAL_CLOCK", &clock(10_000)), 20_000);
         assert_eq!(t.stamp("SHOAL_CLOCK", &clock(30_000)), 30_000);
+        // A forged tick one hour ahead is ignored.
+        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(3_600_030_000)), 30_000);
+        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(40_000)), 40_000);
+        assert_eq!(t.rejected_ticks, 2);
     }
 
     #[test]
