@@ -67,6 +67,8 @@ fn setpoint(utime: i64) -> Setpoint {
 /// What one flight did (in the driver's pose estimate).
 struct Flight {
     final_position: Vector3<f64>,
+    /// Mean position estimate over the last [`SETTLE_WINDOW_US`] of driver time.
+    settled_position: Vector3<f64>,
     final_heading_rad: f64,
     /// Closest approach to the target, m.
     min_distance_m: f64,
@@ -77,6 +79,11 @@ struct Flight {
     pushed_while_down: u64,
     link_down_ticks: u64,
 }
+
+/// The end of a flight judged for where the robot settled, µs of driver time. A single final
+/// sample of a wall-clock-paced run moves with scheduling jitter on a loaded machine (0.104 m
+/// seen once); the mean over the last seconds is what "it holds the waypoint" means.
+const SETTLE_WINDOW_US: i64 = 3_000_000;
 
 /// Flies `driver` toward [`TARGET`] for `duration_us` of driver time. `now` yields the
 /// driver's clock; `pause` is called between steps (a sleep for the real-time runs).
@@ -90,6 +97,7 @@ fn fly(
     let mut next_sp = start;
     let mut f = Flight {
         final_position: Vector3::zeros(),
+        settled_position: Vector3::zeros(),
         final_heading_rad: 0.0,
         min_distance_m: f64::INFINITY,
         max_speed_m_s: 0.0,
@@ -100,6 +108,8 @@ fn fly(
     let target = Vector3::from(TARGET);
     let mut history = std::collections::VecDeque::new();
     let mut t = start;
+    let mut settle_sum = Vector3::zeros();
+    let mut settle_n = 0u32;
     while t - start < duration_us {
         t = now();
         if t >= next_sp {
@@ -123,6 +133,10 @@ fn fly(
         if let Some(p) = driver.pose() {
             f.final_position = p.position_in_world_m;
             f.final_heading_rad = p.heading_rad;
+            if t - start >= duration_us - SETTLE_WINDOW_US {
+                settle_sum += p.position_in_world_m;
+                settle_n += 1;
+            }
             f.min_distance_m = f
                 .min_distance_m
                 .min((p.position_in_world_m - target).norm());
@@ -150,6 +164,9 @@ fn fly(
             }
         }
         pause();
+    }
+    if settle_n > 0 {
+        f.settled_position = settle_sum / f64::from(settle_n);
     }
     f
 }
@@ -211,8 +228,10 @@ fn assert_like_sim(serial: &Flight, sim: &Flight) {
         sim.max_speed_m_s, serial.max_speed_m_s
     );
     for (name, f) in [("sim", sim), ("serial", serial)] {
+        let d = (f.settled_position - target).norm();
+        assert!(d < 0.1, "{name}: settled {d:.3} m from the waypoint");
         let d = (f.final_position - target).norm();
-        assert!(d < 0.1, "{name}: ended {d:.3} m from the waypoint");
+        assert!(d < 0.2, "{name}: ended {d:.3} m from the waypoint");
         assert!(f.max_speed_m_s < 0.45, "{name}: {:.2} m/s", f.max_speed_m_s);
         assert!(
             (f.final_heading_rad - 0.5).abs() < 0.1,
@@ -222,11 +241,12 @@ fn assert_like_sim(serial: &Flight, sim: &Flight) {
     }
     // The serial run is paced by the wall clock (the emulator runs in real time), so scheduling
     // jitter on a loaded machine shifts it a little against the lockstep sim run: 0.124 m seen
-    // with other builds running. Both must still end within 0.1 m of the waypoint (above).
-    let gap = (serial.final_position - sim.final_position).norm();
+    // between final samples with other builds running. Both must still settle within 0.1 m of
+    // the waypoint (above), so where they settled is compared.
+    let gap = (serial.settled_position - sim.settled_position).norm();
     assert!(
         gap < 0.15,
-        "serial ended {gap:.3} m from where sim:// ended"
+        "serial settled {gap:.3} m from where sim:// settled"
     );
 }
 

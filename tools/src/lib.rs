@@ -28,6 +28,7 @@ pub mod cmd;
 pub mod firmware;
 pub mod interrupt;
 pub mod mission;
+pub mod net;
 pub mod node_run;
 pub mod spyjar;
 pub mod term;

@@ -36,6 +36,9 @@ pub struct UrlArgs {
     /// LCM provider URL (udpm://, memq://, file://). A udpm URL without a ttl gets ttl=0.
     #[arg(long, env = "LCM_DEFAULT_URL", default_value = DEFAULT_LCM_URL)]
     pub lcm_url: String,
+    /// Allow a udpm ttl above 0 (traffic leaving this host; see docs/security.md).
+    #[arg(long)]
+    pub allow_network: bool,
 }
 
 /// Decodes one packet into `(type name, JSON)`, or `(None, {"error": ..})` when it cannot.

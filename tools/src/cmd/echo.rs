@@ -4,7 +4,6 @@ use std::io::Write;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
-use bus::Lcm;
 
 use crate::types::{decode_packet, event_json, TypesArgs, UrlArgs};
 
@@ -26,7 +25,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let reg = a.types.registry()?;
-    let lcm = Lcm::new(&a.url.lcm_url)?;
+    let lcm = crate::net::open_lcm(&a.url.lcm_url, a.url.allow_network)?;
     let sub = lcm.subscribe_raw(&a.channel, 10_000)?;
     let deadline = a
         .timeout

@@ -8,7 +8,6 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use bus::Lcm;
 use clap::Args as ClapArgs;
 use formation::config::FormationConfig;
 use formation::node::FormationNode;
@@ -18,6 +17,9 @@ pub struct Args {
     /// LCM URL of the bus.
     #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
     pub lcm_url: String,
+    /// Allow a udpm ttl above 0 (traffic leaving this host; see docs/security.md).
+    #[arg(long)]
+    pub allow_network: bool,
     /// Formation configuration (TOML); defaults apply when omitted.
     #[arg(long, conflicts_with = "scenario")]
     pub config: Option<PathBuf>,
@@ -56,9 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     let node = FormationNode::new(cfg).context("configuring the formation node")?;
-    let lcm = Arc::new(
-        Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
-    );
+    let lcm = Arc::new(crate::net::open_lcm(&args.lcm_url, args.allow_network)?);
     crate::node_run::run_node(lcm, Box::new(node), deadline, args.stats_out.as_deref())?;
     Ok(())
 }

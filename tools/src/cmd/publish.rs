@@ -3,7 +3,6 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use bus::Lcm;
 
 use crate::types::{TypesArgs, UrlArgs};
 
@@ -43,7 +42,7 @@ pub fn run(a: Args) -> Result<()> {
     let count = a
         .count
         .unwrap_or(if period.is_some() { u64::MAX } else { 1 });
-    let lcm = Lcm::new(&a.url.lcm_url)?;
+    let lcm = crate::net::open_lcm(&a.url.lcm_url, a.url.allow_network)?;
     let start = Instant::now();
     for i in 0..count {
         lcm.publish_raw(&a.channel, &data)?;

@@ -37,6 +37,9 @@ pub struct Args {
     /// LCM URL of the bus.
     #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
     pub lcm_url: String,
+    /// Allow a udpm ttl above 0 (traffic leaving this host; see docs/security.md).
+    #[arg(long)]
+    pub allow_network: bool,
     /// Time source of the driver.
     #[arg(long, value_enum, default_value_t = ClockArg::Wall)]
     pub clock: ClockArg,
@@ -98,9 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else if args.scenario.is_none() {
         config.setpoint_timeout_us = 300_000;
     }
-    let lcm = Arc::new(
-        Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
-    );
+    let lcm = Arc::new(crate::net::open_lcm(&args.lcm_url, args.allow_network)?);
     let opened = backend::open_on_bus(&args.backend, &lcm)?;
     let backend = opened.backend;
     let driver = RobotDriver::new(backend, config).context("configuring the robot driver")?;

@@ -66,7 +66,7 @@ pub fn run(a: Args) -> Result<()> {
         return gui(&a);
     }
     let reg = a.types.registry()?;
-    let lcm = Lcm::new(&a.url.lcm_url)?;
+    let lcm = crate::net::open_lcm(&a.url.lcm_url, a.url.allow_network)?;
     let sub = lcm.subscribe_raw(&a.channel, 100_000)?;
     let mut chans: BTreeMap<String, Chan> = BTreeMap::new();
     let start = Instant::now();
@@ -193,6 +193,7 @@ fn draw(
 }
 
 fn gui(a: &Args) -> Result<()> {
+    crate::net::check_url(&a.url.lcm_url, a.url.allow_network)?;
     let schemas = spyjar::collect_schemas(&a.types.dirs)?;
     let jar = spyjar::build_types_jar(&schemas, &spyjar::default_cache_root())?;
     if jar.built {
