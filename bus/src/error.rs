@@ -7,6 +7,9 @@ use lcm_types::{DecodeError, EncodeError};
 /// Everything that can go wrong in `bus`.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
+    /// A signing key that cannot be used (see [`crate::auth::AuthKey::from_file`]).
+    #[error("auth key {path}: {reason}")]
+    AuthKey { path: String, reason: String },
     /// The URL is not one `bus` accepts (see [`crate::LcmUrl`]).
     #[error("invalid LCM URL `{url}`: {reason}")]
     InvalidUrl { url: String, reason: String },

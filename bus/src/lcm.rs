@@ -57,6 +57,8 @@ pub(crate) struct Shared {
     stats: Arc<StatsRegistry>,
     clock: Arc<dyn Clock>,
     liblcm_queue_capacity: c_int,
+    /// With a signing key: signs every publication.
+    signer: Option<Mutex<crate::auth::Signer>>,
     state: Mutex<RegState>,
     /// Held by whoever is inside `lcm_handle_timeout`.
     handle_lock: Mutex<()>,
@@ -198,6 +200,7 @@ pub struct LcmBuilder {
     mode: Mode,
     clock: Arc<dyn Clock>,
     liblcm_queue_capacity: c_int,
+    auth: Option<(crate::auth::AuthKey, u32)>,
 }
 
 impl std::fmt::Debug for LcmBuilder {
@@ -239,6 +242,13 @@ impl LcmBuilder {
         self.liblcm_queue_capacity = c_int::try_from(messages).unwrap_or(c_int::MAX);
         self
     }
+    /// Signs every publication with `key` as sender `sender_id` and drops (counting them per
+    /// channel) unsigned, badly signed and replayed packets on every subscription
+    /// ([`crate::auth`]). Subscribers see payloads without the trailer.
+    pub fn auth(mut self, key: crate::auth::AuthKey, sender_id: u32) -> Self {
+        self.auth = Some((key, sender_id));
+        self
+    }
     /// Validates the URL and creates the instance.
     pub fn build(self) -> Result<Lcm> {
         let url: LcmUrl = self.url.parse()?;
@@ -257,6 +267,9 @@ impl LcmBuilder {
             stats: Arc::new(StatsRegistry::default()),
             clock: self.clock,
             liblcm_queue_capacity: self.liblcm_queue_capacity,
+            signer: self
+                .auth
+                .map(|(key, id)| Mutex::new(crate::auth::Signer::new(key, id))),
             state: Mutex::new(RegState {
                 destroyed: false,
                 closed: false,
@@ -367,6 +380,7 @@ impl Lcm {
             },
             clock: Arc::new(SystemClock),
             liblcm_queue_capacity: 0,
+            auth: None,
         }
     }
 
@@ -397,6 +411,18 @@ impl Lcm {
     /// Publishes raw bytes on `channel` (at most 63 bytes, non-empty).
     pub fn publish_raw(&self, channel: &str, data: &[u8]) -> Result<()> {
         let c = CChannel::new(channel)?;
+        let signed;
+        let data = match &self.shared.signer {
+            None => data,
+            Some(signer) => {
+                let now_us = u64::try_from(self.shared.clock.now_utime()).unwrap_or(0);
+                signed = signer
+                    .lock()
+                    .unwrap_or_else(PoisonError::into_inner)
+                    .sign(channel, data, now_us);
+                &signed[..]
+            }
+        };
         if data.len() > MAX_MESSAGE_SIZE {
             return Err(Error::MessageTooLarge {
                 channel: channel.to_owned(),
@@ -488,6 +514,14 @@ impl Lcm {
             local,
             Arc::clone(&self.shared.stats),
             Arc::clone(&self.shared.clock),
+            self.shared.signer.as_ref().map(|s| {
+                crate::auth::Verifier::new(
+                    s.lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .key()
+                        .clone(),
+                )
+            }),
         ));
         let counters = Arc::clone(&ctx.counters);
         let user = Arc::as_ptr(&ctx).cast_mut().cast::<c_void>();

@@ -43,6 +43,7 @@
 //!   only the first subscription is guaranteed to see the first events, so prefer manual mode
 //!   for playback. When the log ends every subscription disconnects.
 
+pub mod auth;
 pub mod channel;
 pub mod clock;
 pub mod error;

@@ -22,9 +22,20 @@ pub struct ChannelStats {
     pub corrupt: u64,
     /// Messages dropped because a subscription queue was full.
     pub dropped: u64,
+    /// With a signing key ([`crate::auth`]): packets without a trailer, dropped.
+    pub unsigned: u64,
+    /// ... with a trailer whose signature does not match, dropped.
+    pub bad_signature: u64,
+    /// ... correctly signed but not newer than their sender's last packet, dropped.
+    pub replayed: u64,
 }
 
 impl ChannelStats {
+    /// All packets dropped by signature checks.
+    pub fn auth_rejected(&self) -> u64 {
+        self.unsigned + self.bad_signature + self.replayed
+    }
+
     /// All decode errors.
     pub fn decode_errors(&self) -> u64 {
         self.wrong_fingerprint + self.corrupt
@@ -44,6 +55,8 @@ pub struct SubscriptionStats {
     pub wrong_fingerprint: u64,
     /// Packets with a broken body.
     pub corrupt: u64,
+    /// Packets dropped by signature checks (unsigned, badly signed or replayed).
+    pub auth_rejected: u64,
 }
 
 impl SubscriptionStats {
@@ -79,6 +92,9 @@ impl BusStats {
                 wrong_fingerprint: a.wrong_fingerprint + c.wrong_fingerprint,
                 corrupt: a.corrupt + c.corrupt,
                 dropped: a.dropped + c.dropped,
+                unsigned: a.unsigned + c.unsigned,
+                bad_signature: a.bad_signature + c.bad_signature,
+                replayed: a.replayed + c.replayed,
             })
     }
 }
@@ -96,6 +112,9 @@ pub(crate) struct Counters {
     dropped: AtomicU64,
     wrong_fingerprint: AtomicU64,
     corrupt: AtomicU64,
+    unsigned: AtomicU64,
+    bad_signature: AtomicU64,
+    replayed: AtomicU64,
 }
 
 /// What happened to one delivery.
@@ -105,9 +124,20 @@ pub(crate) enum Outcome {
     Dropped,
     WrongFingerprint,
     Corrupt,
+    Unsigned,
+    BadSignature,
+    Replayed,
 }
 
 impl Outcome {
+    pub(crate) fn of_auth_reject(r: crate::auth::AuthReject) -> Self {
+        match r {
+            crate::auth::AuthReject::Unsigned => Outcome::Unsigned,
+            crate::auth::AuthReject::BadSignature => Outcome::BadSignature,
+            crate::auth::AuthReject::Replayed => Outcome::Replayed,
+        }
+    }
+
     pub(crate) fn of_decode_error(e: &DecodeError) -> Self {
         match e {
             DecodeError::WrongFingerprint { .. } => Outcome::WrongFingerprint,
@@ -131,6 +161,9 @@ impl Counters {
             Outcome::Dropped => &self.dropped,
             Outcome::WrongFingerprint => &self.wrong_fingerprint,
             Outcome::Corrupt => &self.corrupt,
+            Outcome::Unsigned => &self.unsigned,
+            Outcome::BadSignature => &self.bad_signature,
+            Outcome::Replayed => &self.replayed,
         };
         bump(field, 1);
     }
@@ -146,6 +179,9 @@ impl Counters {
             wrong_fingerprint: Self::load(&self.wrong_fingerprint),
             corrupt: Self::load(&self.corrupt),
             dropped: Self::load(&self.dropped),
+            unsigned: Self::load(&self.unsigned),
+            bad_signature: Self::load(&self.bad_signature),
+            replayed: Self::load(&self.replayed),
         }
     }
 
@@ -156,6 +192,9 @@ impl Counters {
             dropped: Self::load(&self.dropped),
             wrong_fingerprint: Self::load(&self.wrong_fingerprint),
             corrupt: Self::load(&self.corrupt),
+            auth_rejected: Self::load(&self.unsigned)
+                + Self::load(&self.bad_signature)
+                + Self::load(&self.replayed),
         }
     }
 }

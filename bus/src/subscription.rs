@@ -135,6 +135,8 @@ impl Sink for CallbackSink {
 pub(crate) struct Local<L> {
     /// The last channel seen and its counters (most subscriptions see one channel).
     channel_cache: Option<(String, Arc<Counters>)>,
+    /// With a signing key: checks every packet before the sink sees its payload.
+    verifier: Option<crate::auth::Verifier>,
     sink: L,
 }
 
@@ -154,6 +156,7 @@ impl<S: Sink> HandlerCtx<S> {
         local: S::Local,
         stats: Arc<StatsRegistry>,
         clock: Arc<dyn Clock>,
+        verifier: Option<crate::auth::Verifier>,
     ) -> Self {
         Self {
             sink,
@@ -162,6 +165,7 @@ impl<S: Sink> HandlerCtx<S> {
             clock,
             local: Mutex::new(Local {
                 channel_cache: None,
+                verifier,
                 sink: local,
             }),
         }
@@ -171,9 +175,18 @@ impl<S: Sink> HandlerCtx<S> {
     fn deliver(&self, channel: &str, data: &[u8]) {
         let mut local = self.local.lock().unwrap_or_else(PoisonError::into_inner);
         let local = &mut *local;
-        let outcome = self
-            .sink
-            .deliver(&mut local.sink, channel, data, &*self.clock);
+        let outcome = match local.verifier.as_mut().map(|v| v.verify(channel, data)) {
+            None => self
+                .sink
+                .deliver(&mut local.sink, channel, data, &*self.clock),
+            Some(Ok(payload)) => self
+                .sink
+                .deliver(&mut local.sink, channel, payload, &*self.clock),
+            Some(Err(r)) => {
+                tracing::debug!(channel, reason = %r, "packet dropped by signature check");
+                Outcome::of_auth_reject(r)
+            }
+        };
         self.counters.record(data.len(), outcome);
         match &local.channel_cache {
             Some((name, c)) if name == channel => c.record(data.len(), outcome),
