@@ -511,6 +511,10 @@ fn lcm_spy_type_database_decodes_rust_messages() {
         reason: "leader 0 stopped".into(),
     };
     let lines = check(fs.encode().unwrap());
+    // Signed (bus::auth): lcm-spy's decoder ignores the trailer and shows the same message.
+    let key = bus::auth::AuthKey::from_bytes(&[7; 32]).unwrap();
+    let signed = bus::auth::Signer::new(key, 1).sign("SHOAL_FORMATION", &fs.encode().unwrap(), 1);
+    assert_eq!(check(signed), lines, "signed formation state in lcm-spy");
     for want in [
         "class=shoal.formation_state_t",
         "utime=123456",

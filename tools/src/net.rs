@@ -6,7 +6,10 @@
 //! `--allow-network`. `shoal run` and `shoal sim` never allow it (a simulation has no business
 //! on a network). See `docs/security.md`.
 
+use std::path::Path;
+
 use anyhow::{bail, Context};
+use bus::auth::AuthKey;
 use bus::{Lcm, LcmUrl};
 
 /// Refuses `url` if it is `udpm://` with a ttl above 0 and `allow_network` is false.
@@ -23,10 +26,29 @@ pub fn check_url(url: &str, allow_network: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Opens the bus at `url` after [`check_url`].
-pub fn open_lcm(url: &str, allow_network: bool) -> anyhow::Result<Lcm> {
+/// Opens the bus at `url` after [`check_url`]. With `auth_key` (a key file, see
+/// [`bus::auth`]) everything published is signed and unsigned, badly signed and replayed
+/// packets are dropped and counted on every subscription.
+pub fn open_lcm(url: &str, allow_network: bool, auth_key: Option<&Path>) -> anyhow::Result<Lcm> {
     check_url(url, allow_network)?;
-    Lcm::new(url).with_context(|| format!("opening LCM bus {url}"))
+    let mut builder = Lcm::builder(url);
+    if let Some(path) = auth_key {
+        let key = AuthKey::from_file(path)?;
+        builder = builder.auth(key, sender_id());
+        tracing::info!(key_file = %path.display(), "bus traffic signed and verified");
+    }
+    builder
+        .build()
+        .with_context(|| format!("opening LCM bus {url}"))
+}
+
+/// A sender id for this process: its pid mixed with the start time, so two processes (also on
+/// two hosts) are unlikely to share one and read each other's packets as replays.
+fn sender_id() -> u32 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    std::process::id().rotate_left(16) ^ nanos
 }
 
 #[cfg(test)]

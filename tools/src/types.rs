@@ -39,6 +39,10 @@ pub struct UrlArgs {
     /// Allow a udpm ttl above 0 (traffic leaving this host; see docs/security.md).
     #[arg(long)]
     pub allow_network: bool,
+    /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
+    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
+    pub auth_key: Option<std::path::PathBuf>,
 }
 
 /// Decodes one packet into `(type name, JSON)`, or `(None, {"error": ..})` when it cannot.

@@ -25,7 +25,11 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let reg = a.types.registry()?;
-    let lcm = crate::net::open_lcm(&a.url.lcm_url, a.url.allow_network)?;
+    let lcm = crate::net::open_lcm(
+        &a.url.lcm_url,
+        a.url.allow_network,
+        a.url.auth_key.as_deref(),
+    )?;
     let sub = lcm.subscribe_raw(&a.channel, 10_000)?;
     let deadline = a
         .timeout

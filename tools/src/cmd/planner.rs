@@ -20,6 +20,10 @@ pub struct Args {
     /// Allow a udpm ttl above 0 (traffic leaving this host; see docs/security.md).
     #[arg(long)]
     pub allow_network: bool,
+    /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
+    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
+    pub auth_key: Option<std::path::PathBuf>,
     /// Planner configuration (TOML, see docs/planner.md).
     #[arg(
         long,
@@ -57,7 +61,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     let node = PlannerNode::new(cfg).context("configuring the planner node")?;
-    let lcm = Arc::new(crate::net::open_lcm(&args.lcm_url, args.allow_network)?);
+    let lcm = Arc::new(crate::net::open_lcm(
+        &args.lcm_url,
+        args.allow_network,
+        args.auth_key.as_deref(),
+    )?);
     crate::node_run::run_node(lcm, Box::new(node), deadline, args.stats_out.as_deref())?;
     Ok(())
 }

@@ -42,7 +42,11 @@ pub fn run(a: Args) -> Result<()> {
     let count = a
         .count
         .unwrap_or(if period.is_some() { u64::MAX } else { 1 });
-    let lcm = crate::net::open_lcm(&a.url.lcm_url, a.url.allow_network)?;
+    let lcm = crate::net::open_lcm(
+        &a.url.lcm_url,
+        a.url.allow_network,
+        a.url.auth_key.as_deref(),
+    )?;
     let start = Instant::now();
     for i in 0..count {
         lcm.publish_raw(&a.channel, &data)?;

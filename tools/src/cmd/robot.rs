@@ -40,6 +40,10 @@ pub struct Args {
     /// Allow a udpm ttl above 0 (traffic leaving this host; see docs/security.md).
     #[arg(long)]
     pub allow_network: bool,
+    /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
+    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
+    pub auth_key: Option<std::path::PathBuf>,
     /// Time source of the driver.
     #[arg(long, value_enum, default_value_t = ClockArg::Wall)]
     pub clock: ClockArg,
@@ -101,7 +105,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else if args.scenario.is_none() {
         config.setpoint_timeout_us = 300_000;
     }
-    let lcm = Arc::new(crate::net::open_lcm(&args.lcm_url, args.allow_network)?);
+    let lcm = Arc::new(crate::net::open_lcm(
+        &args.lcm_url,
+        args.allow_network,
+        args.auth_key.as_deref(),
+    )?);
     let opened = backend::open_on_bus(&args.backend, &lcm)?;
     let backend = opened.backend;
     let driver = RobotDriver::new(backend, config).context("configuring the robot driver")?;

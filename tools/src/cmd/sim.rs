@@ -48,6 +48,10 @@ pub struct Args {
     /// The bus: udpm://ADDR:PORT?ttl=0 only.
     #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
     pub lcm_url: String,
+    /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
+    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
+    pub auth_key: Option<std::path::PathBuf>,
     /// Seed (default: the scenario's).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -236,9 +240,11 @@ impl LiveSim {
         let world = World::new(setup::sim_config(s, seed)).context("building the world")?;
         let ids: Vec<i32> = s.robots_by_id().iter().map(|r| r.id).collect();
         let host = LinkHost::new(ids.clone(), args.command_timeout_ms.saturating_mul(1000))?;
-        let lcm = Arc::new(
-            Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM bus {}", args.lcm_url))?,
-        );
+        let lcm = Arc::new(crate::net::open_lcm(
+            &args.lcm_url,
+            false,
+            args.auth_key.as_deref(),
+        )?);
         let cmds = lcm.subscribe_raw(COMMAND_REGEX, 1 << 16)?;
         let all = lcm.subscribe_raw(".*", 1 << 20)?;
         let log = match &args.out {
@@ -471,6 +477,7 @@ mod tests {
                     "/../scenarios/three-robots.toml"
                 )),
                 lcm_url: bad.into(),
+                auth_key: None,
                 seed: None,
                 speed: 1.0,
                 out: None,

@@ -66,7 +66,11 @@ pub fn run(a: Args) -> Result<()> {
         return gui(&a);
     }
     let reg = a.types.registry()?;
-    let lcm = crate::net::open_lcm(&a.url.lcm_url, a.url.allow_network)?;
+    let lcm = crate::net::open_lcm(
+        &a.url.lcm_url,
+        a.url.allow_network,
+        a.url.auth_key.as_deref(),
+    )?;
     let sub = lcm.subscribe_raw(&a.channel, 100_000)?;
     let mut chans: BTreeMap<String, Chan> = BTreeMap::new();
     let start = Instant::now();
