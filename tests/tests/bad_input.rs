@@ -9,6 +9,8 @@
 
 #[path = "bad_input/fixture.rs"]
 mod fixture;
+#[path = "bad_input/forged_streams.rs"]
+mod forged_streams;
 #[path = "bad_input/future_stamps.rs"]
 mod future_stamps;
 
@@ -174,6 +176,11 @@ fn shoal(args: &[&str]) -> Output {
 }
 
 fn run_mission(inject: Option<&Path>) -> Run {
+    run_mission_with(inject, &[])
+}
+
+/// [`run_mission`] with extra `shoal run` arguments.
+fn run_mission_with(inject: Option<&Path>, extra: &[&str]) -> Run {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().to_str().unwrap().to_string();
     let scenario = scenario();
@@ -189,6 +196,7 @@ fn run_mission(inject: Option<&Path>) -> Run {
         inject_s = p.to_str().unwrap().to_string();
         args.extend(["--inject", &inject_s]);
     }
+    args.extend_from_slice(extra);
     let out = shoal(&args);
     assert!(
         out.status.success(),

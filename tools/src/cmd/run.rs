@@ -38,6 +38,10 @@ pub struct Args {
     /// logged like everything else. The file must hold whole events only.
     #[arg(long, value_name = "FILE.lcmlog")]
     pub inject: Option<PathBuf>,
+    /// The team key (a file of at least 16 bytes, mode 600; docs/security.md): `--inject`
+    /// traffic is external and is dropped and counted unless signed with it.
+    #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
+    pub auth_key: Option<PathBuf>,
 }
 
 /// The events of an `--inject` log; a log with garbage or a cut-off tail is refused.
@@ -76,6 +80,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     opts.progress = true;
     opts.plot = !args.no_plot;
     opts.inject = inject;
+    opts.auth = match &args.auth_key {
+        Some(p) => Some(bus::auth::AuthKey::from_file(p)?),
+        None => None,
+    };
     opts.stop = crate::interrupt::stop_flag()?;
     let out = runner::run(&scenario, &opts)?;
     crate::outln!("{}", out.summary.table());

@@ -25,6 +25,9 @@ pub type Named = BTreeMap<String, u64>;
 pub struct RunCounters {
     /// Messages published from the `--inject` log.
     pub injected: u64,
+    /// With a key (`--auth-key`): injected events dropped by the signature check.
+    #[serde(default)]
+    pub inject_rejected: AuthRejects,
     pub planner: Named,
     /// Absent without a formation.
     pub formation: Option<Named>,
@@ -32,6 +35,25 @@ pub struct RunCounters {
     pub robots: BTreeMap<i32, Named>,
     /// Channel regexes each module subscribes to, by module name (`Node::subscriptions`).
     pub subscriptions: BTreeMap<String, Vec<String>>,
+}
+
+/// Packets dropped by signature checks, by reason ([`bus::auth::AuthReject`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AuthRejects {
+    pub unsigned: u64,
+    pub bad_signature: u64,
+    pub replayed: u64,
+}
+
+impl AuthRejects {
+    /// Counts one rejection.
+    pub fn count(&mut self, r: bus::auth::AuthReject) {
+        match r {
+            bus::auth::AuthReject::Unsigned => self.unsigned += 1,
+            bus::auth::AuthReject::BadSignature => self.bad_signature += 1,
+            bus::auth::AuthReject::Replayed => self.replayed += 1,
+        }
+    }
 }
 
 /// A node's (name, subscriptions).

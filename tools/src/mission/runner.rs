@@ -71,6 +71,10 @@ pub struct RunOptions {
     /// Extra bus traffic: each event is published at the first step at or after its utime
     /// (events of equal utime in file order), before that step's own traffic.
     pub inject: Vec<LogEvent>,
+    /// With a team key: injected events are external traffic and must be signed with it
+    /// ([`bus::auth`]); unsigned, badly signed and replayed ones are dropped and counted in
+    /// `counters.json` (`inject_rejected`). The modules' own traffic stays in-process.
+    pub auth: Option<bus::auth::AuthKey>,
 }
 
 impl RunOptions {
@@ -86,6 +90,7 @@ impl RunOptions {
             plot: true,
             stop: Arc::new(AtomicBool::new(false)),
             inject: Vec::new(),
+            auth: None,
         }
     }
 }
@@ -154,6 +159,9 @@ struct Mission {
     /// Events still to inject, latest first (popped from the back).
     inject: Vec<LogEvent>,
     injected: u64,
+    /// Checks injected events when the run has a key.
+    inject_verifier: Option<bus::auth::Verifier>,
+    inject_rejected: super::counters::AuthRejects,
 }
 
 impl Mission {
@@ -199,8 +207,20 @@ impl Mission {
     fn inject_phase(&mut self, utime: i64) -> anyhow::Result<()> {
         while self.inject.last().is_some_and(|e| e.utime <= utime) {
             let Some(e) = self.inject.pop() else { break };
+            let data = match self
+                .inject_verifier
+                .as_mut()
+                .map(|v| v.verify(&e.channel, &e.data))
+            {
+                None => &e.data[..],
+                Some(Ok(payload)) => payload,
+                Some(Err(r)) => {
+                    self.inject_rejected.count(r);
+                    continue;
+                }
+            };
             self.transport
-                .publish(&e.channel, &e.data)
+                .publish(&e.channel, data)
                 .with_context(|| format!("injecting event {} on {}", e.eventnum, e.channel))?;
             self.injected += 1;
         }
@@ -317,6 +337,8 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         truth_every,
         inject,
         injected: 0,
+        inject_verifier: opts.auth.clone().map(bus::auth::Verifier::new),
+        inject_rejected: Default::default(),
     };
 
     let duration_us = (scenario.run.duration_s * 1e6).round() as i64;
@@ -394,6 +416,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let summary_path = dir.write("summary.json", &json_bytes(&summary)?)?;
     let run_counters = RunCounters {
         injected: m.injected,
+        inject_rejected: m.inject_rejected,
         planner: counters::planner(&m.planner.node),
         formation: m.formation.as_ref().map(|f| counters::formation(&f.node)),
         robots: m

@@ -1,0 +1,93 @@
+//! With a team key (`shoal run --auth-key`), `--inject` traffic is external: 30 s of forged
+//! setpoints (4 m off the real ones), goals (4 m off) and obstacle reports (new obstacles next
+//! to real ones), unsigned and signed with another key, are all dropped and counted, and the
+//! mission succeeds. A correctly signed packet gets through once; the same packet again is a
+//! replay.
+
+use std::os::unix::fs::PermissionsExt;
+
+use bus::auth::{AuthKey, Signer};
+use lcm_types::shoal::{Goal, ObstacleReport, Setpoint};
+use lcm_types::Message;
+
+use super::{baseline, fixture, run_mission_with};
+
+const FROM_US: i64 = 20_000_000;
+const TO_US: i64 = 50_000_000;
+const TEAM_KEY: &[u8] = b"the team's key for this test, 0123456789";
+
+/// A forged version of a real message, or `None` for channels not attacked.
+fn forge(channel: &str, data: &[u8]) -> Option<Vec<u8>> {
+    if channel.starts_with("SHOAL_SETPOINT_") {
+        let mut m = Setpoint::decode(data).ok()?;
+        m.position_in_world_m[1] += 4.0;
+        return m.encode().ok();
+    }
+    if channel == "SHOAL_GOAL" {
+        let mut m = Goal::decode(data).ok()?;
+        m.position_in_world_m[1] += 4.0;
+        return m.encode().ok();
+    }
+    if channel.starts_with("SHOAL_OBSTACLE_") {
+        let mut m = ObstacleReport::decode(data).ok()?;
+        m.obstacle_id += 1000;
+        m.position_in_world_m[1] += 1.0;
+        return m.encode().ok();
+    }
+    None
+}
+
+#[test]
+fn with_a_key_forged_streams_are_dropped_and_the_mission_succeeds() {
+    let base = baseline();
+    let log = base.log();
+    let mut forger = Signer::new(
+        AuthKey::from_bytes(b"not the team key, 0123456789").unwrap(),
+        9,
+    );
+    let mut team = Signer::new(AuthKey::from_bytes(TEAM_KEY).unwrap(), 9);
+    let mut events = Vec::new();
+    let mut forged = 0u64;
+    for e in log
+        .iter()
+        .filter(|e| e.utime >= FROM_US && e.utime <= TO_US)
+    {
+        if let Some(bytes) = forge(&e.channel, &e.data) {
+            events.push((e.utime, e.channel.clone(), bytes.clone()));
+            let t = u64::try_from(e.utime).unwrap();
+            events.push((
+                e.utime,
+                e.channel.clone(),
+                forger.sign(&e.channel, &bytes, t),
+            ));
+            forged += 1;
+        }
+    }
+    assert!(forged > 500, "only {forged} forged messages");
+    // The real goal, correctly signed: taken (it changes nothing); then replayed.
+    let goal = log
+        .iter()
+        .rfind(|e| e.channel == "SHOAL_GOAL" && e.utime <= TO_US)
+        .unwrap();
+    let signed = team.sign("SHOAL_GOAL", &goal.data, 1);
+    events.push((TO_US + 1, "SHOAL_GOAL".into(), signed.clone()));
+    events.push((TO_US + 2, "SHOAL_GOAL".into(), signed));
+
+    let dir = tempfile::tempdir().unwrap();
+    let inject = dir.path().join("forged.lcmlog");
+    std::fs::write(&inject, fixture::lcmlog_bytes(&events)).unwrap();
+    let key = dir.path().join("team.key");
+    std::fs::write(&key, TEAM_KEY).unwrap();
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+
+    let run = run_mission_with(Some(&inject), &["--auth-key", key.to_str().unwrap()]);
+    run.assert_success("run with forged streams and a key");
+    let rejected = &run.counters["inject_rejected"];
+    assert_eq!(rejected["unsigned"], forged, "{rejected}");
+    assert_eq!(rejected["bad_signature"], forged, "{rejected}");
+    assert_eq!(rejected["replayed"], 1, "{rejected}");
+    assert_eq!(run.counters["injected"], 1);
+    // Nothing forged reached a module: no module counted anything unusual.
+    let errors: Vec<_> = run.errors().into_iter().filter(|(_, v)| *v != 0).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+}
