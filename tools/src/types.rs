@@ -8,11 +8,19 @@ use lcm_types::dynamic::TypeRegistry;
 use serde_json::{json, Value};
 
 /// `--types DIR` (repeatable): more `.lcm` schemas, added to shoal's own.
+///
+/// A directory is loaded leniently: a schema file that does not parse, uses what shoal does not
+/// support, or needs a type only such a file defines is left out, and each one is named on
+/// stderr with the reason, so one bad file (lcm's own `test/types` has a const-sized array)
+/// does not make a whole directory unusable. `--strict-types` makes any such file an error.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct TypesArgs {
     /// Directory of extra `.lcm` schemas (searched recursively); may be repeated.
     #[arg(long = "types", value_name = "DIR")]
     pub dirs: Vec<PathBuf>,
+    /// Refuse a --types directory with any schema file that cannot be loaded.
+    #[arg(long)]
+    pub strict_types: bool,
 }
 
 impl TypesArgs {
@@ -20,8 +28,29 @@ impl TypesArgs {
     pub fn registry(&self) -> Result<TypeRegistry> {
         let mut reg = TypeRegistry::shoal();
         for d in &self.dirs {
-            reg.add_dir(d)
+            let skipped = reg
+                .add_dir_lenient(d)
                 .with_context(|| format!("loading schemas from --types {}", d.display()))?;
+            if self.strict_types && !skipped.is_empty() {
+                let list: Vec<String> = skipped
+                    .iter()
+                    .map(|s| format!("{}: {}", s.path.display(), s.reason))
+                    .collect();
+                anyhow::bail!(
+                    "--types {} (--strict-types): {} schema file(s) cannot be loaded:\n  {}",
+                    d.display(),
+                    skipped.len(),
+                    list.join("\n  ")
+                );
+            }
+            for s in &skipped {
+                eprintln!(
+                    "warning: --types {}: skipped {}: {}",
+                    d.display(),
+                    crate::term::text(&s.path.display().to_string()),
+                    s.reason
+                );
+            }
         }
         Ok(reg)
     }

@@ -30,7 +30,15 @@ use crate::DecodeError;
 use layout::Layout;
 use serde_json::Value;
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// A schema file [`TypeRegistry::add_dir_lenient`] left out.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SkippedFile {
+    pub path: PathBuf,
+    /// Why, as the parser or resolver put it (names the file, line and column where it can).
+    pub reason: String,
+}
 
 /// Errors of the dynamic codec.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -100,6 +108,61 @@ impl TypeRegistry {
             all.extend(codegen::parse_file(&f)?);
         }
         self.add_structs(all)
+    }
+
+    /// Adds every `*.lcm` file under `dir` that parses and resolves, and returns the files it
+    /// left out with the reason: a file that does not parse (or uses what shoal does not
+    /// support), or one that needs a type only a left-out file defines. One bad schema in a
+    /// directory of good ones leaves the rest usable. An unreadable `dir` is an error.
+    pub fn add_dir_lenient(&mut self, dir: impl AsRef<Path>) -> Result<Vec<SkippedFile>> {
+        let mut skipped = Vec::new();
+        let mut parsed = Vec::new();
+        for f in codegen::find_schema_files(dir)? {
+            match codegen::parse_file(&f) {
+                Ok(structs) => parsed.push((f, structs)),
+                Err(e) => skipped.push(SkippedFile {
+                    path: f,
+                    reason: e.to_string(),
+                }),
+            }
+        }
+        let all: Vec<StructDef> = parsed.iter().flat_map(|(_, s)| s.clone()).collect();
+        if self.add_structs(all).is_ok() {
+            return Ok(skipped);
+        }
+        // Some file does not resolve: take files one by one while any more resolve with what
+        // was taken (a fixed point, so their order does not matter).
+        let mut accepted: Vec<StructDef> = Vec::new();
+        let mut pending = parsed;
+        loop {
+            let before = pending.len();
+            let mut still = Vec::new();
+            for (f, structs) in pending {
+                let mut trial = accepted.clone();
+                trial.extend(structs.iter().cloned());
+                if self.types.with(trial).is_ok() {
+                    accepted.extend(structs);
+                } else {
+                    still.push((f, structs));
+                }
+            }
+            pending = still;
+            if pending.is_empty() || pending.len() == before {
+                break;
+            }
+        }
+        for (f, structs) in pending {
+            let mut trial = accepted.clone();
+            trial.extend(structs);
+            let reason = match self.types.with(trial) {
+                Err(e) => e.to_string(),
+                Ok(_) => "resolves only together with a file that was left out".into(),
+            };
+            skipped.push(SkippedFile { path: f, reason });
+        }
+        self.add_structs(accepted)?;
+        skipped.sort_by(|a, b| a.path.cmp(&b.path));
+        Ok(skipped)
     }
 
     /// Adds parsed structs.

@@ -364,3 +364,42 @@ fn fixed_arrays_of_zero_size_rows_are_bounded() {
     let (_, v) = reg.decode(&many).unwrap();
     assert_eq!(v["three"], json!([{}, {}, {}]));
 }
+
+#[test]
+fn add_dir_lenient_keeps_the_good_files_and_names_the_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = |name: &str, text: &str| std::fs::write(dir.path().join(name), text).unwrap();
+    w("good.lcm", "package lab; struct good_t { int32_t a; }");
+    w("broken.lcm", "package lab; struct broken_t { int32_t a }");
+    w(
+        "needs_broken.lcm",
+        "package lab; struct user_t { broken_t b; }",
+    );
+    w(
+        "uses_good.lcm",
+        "package lab; struct wrap_t { good_t g; double x; }",
+    );
+    let mut reg = TypeRegistry::shoal();
+    let skipped = reg.add_dir_lenient(dir.path()).unwrap();
+    assert!(reg.by_name("lab.good_t").is_some());
+    assert!(reg.by_name("lab.wrap_t").is_some());
+    assert!(reg.by_name("shoal.pose_t").is_some());
+    let names: Vec<String> = skipped
+        .iter()
+        .map(|s| s.path.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["broken.lcm", "needs_broken.lcm"], "{skipped:?}");
+    assert!(
+        skipped[0].reason.contains("broken.lcm:1:"),
+        "{}",
+        skipped[0].reason
+    );
+    assert!(
+        skipped[1].reason.contains("broken_t"),
+        "{}",
+        skipped[1].reason
+    );
+    assert!(TypeRegistry::new()
+        .add_dir_lenient("/nonexistent/dir")
+        .is_err());
+}
