@@ -75,14 +75,58 @@ pub struct UrlArgs {
 }
 
 /// Decodes one packet into `(type name, JSON)`, or `(None, {"error": ..})` when it cannot.
+///
+/// A packet that carries a signature trailer ([`bus::auth`]) decodes like its payload (LCM
+/// decoders ignore trailing bytes; shoal's are strict, so the trailer is recognised by its magic
+/// and set aside): without the key, the tools show signed traffic but cannot vouch for it.
 pub fn decode_packet(reg: &TypeRegistry, data: &[u8]) -> (Option<String>, Value) {
     match reg.decode(data) {
         Ok((ty, v)) => (Some(ty), v),
-        Err(e) => (None, json!({ "error": e.to_string(), "bytes": data.len() })),
+        Err(e) => match signed_payload(data).map(|p| reg.decode(p)) {
+            Some(Ok((ty, v))) => (Some(ty), v),
+            _ => (None, json!({ "error": e.to_string(), "bytes": data.len() })),
+        },
     }
+}
+
+/// The payload in front of a signature trailer, if `data` ends in one.
+fn signed_payload(data: &[u8]) -> Option<&[u8]> {
+    let split = data.len().checked_sub(bus::auth::TRAILER_LEN)?;
+    let magic = data.get(split..split + bus::auth::MAGIC.len())?;
+    (magic == bus::auth::MAGIC).then(|| &data[..split])
 }
 
 /// One JSON line as printed by `shoal echo` and `shoal log dump`.
 pub fn event_json(utime: i64, channel: &str, ty: Option<&str>, message: Value) -> Value {
     json!({ "utime": utime, "channel": channel, "type": ty, "message": message })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::decode_packet;
+    use lcm_types::dynamic::TypeRegistry;
+    use lcm_types::shoal::Goal;
+    use lcm_types::Message;
+
+    #[test]
+    fn signed_packets_decode_like_their_payload() {
+        let reg = TypeRegistry::shoal();
+        let plain = Goal {
+            utime: 3,
+            ..Default::default()
+        }
+        .encode()
+        .unwrap();
+        let key = bus::auth::AuthKey::from_bytes(&[1; 32]).unwrap();
+        let signed = bus::auth::Signer::new(key, 1).sign("SHOAL_GOAL", &plain, 1);
+        assert_eq!(decode_packet(&reg, &signed), decode_packet(&reg, &plain));
+        assert_eq!(
+            decode_packet(&reg, &plain).0.as_deref(),
+            Some("shoal.goal_t")
+        );
+        // Other trailing bytes are still an error.
+        let mut junk = plain.clone();
+        junk.extend_from_slice(&[0; 32]);
+        assert_eq!(decode_packet(&reg, &junk).0, None);
+    }
 }
