@@ -2,6 +2,7 @@
 //!
 //! liblcm is linked directly with `-llcm` (Debian's `pkg-config lcm` needs glib's `.pc` files,
 //! which are not always installed).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // build script: a failure stops the build with its message
 
 use std::env;
 use std::path::PathBuf;

@@ -1,4 +1,5 @@
 //! Generates the shoal message types (and the test corpus) from the `.lcm` schemas.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // build script: a failure stops the build with its message
 
 #[allow(dead_code, unused_imports)]
 #[path = "src/codegen/mod.rs"]

@@ -6,6 +6,7 @@
 //! that work on C structs built once up front, so the bench times only the codec. Without the
 //! feature it does nothing, so dependents (which use `default-features = false`) never need
 //! lcm-gen or a C compiler.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // build script: a failure stops the build with its message
 
 /// Entry point called from `build.rs`.
 pub fn build() {

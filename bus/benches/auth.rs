@@ -2,6 +2,7 @@
 //! same run: a `memq://` publish and queue receive through real liblcm without a key (the
 //! baseline), the same with a key (sign on publish, verify and strip on receive), and signing
 //! and verifying alone. Run with: `cargo bench -p bus --bench auth`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::time::Duration;
 

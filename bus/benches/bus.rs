@@ -16,6 +16,7 @@
 //! Besides criterion's estimates, each configuration's latency distribution (p50/p99) is
 //! measured with interleaved C/Rust samples and printed, and written to
 //! `target/criterion/bus_report.md`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::ffi::CString;
 use std::os::raw::{c_char, c_int, c_uint};

@@ -1,6 +1,7 @@
 //! Signed traffic through real liblcm: a keyed `Lcm` signs what it publishes (a liblcm-written
 //! log holds the trailers) and, playing a log back, drops and counts unsigned, badly signed and
 //! replayed packets on every subscription while typed subscribers still decode the rest.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! Event log round trips, cross-checks against liblcm's C reader, and damage tolerance.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::ffi::CString;
 

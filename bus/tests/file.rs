@@ -1,4 +1,5 @@
 //! The `file://` provider, checked against our own event log reader and writer.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

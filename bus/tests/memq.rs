@@ -1,4 +1,5 @@
 //! Publish/subscribe over `memq://`, in both dispatch modes.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! `Node` on a live bus via `spawn_node`, and driven directly.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

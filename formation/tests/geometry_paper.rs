@@ -1,5 +1,6 @@
 //! The paper's triangle: expected targets for headings in all four quadrants (hand-computed),
 //! and geometry invariants checked with proptest.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, SQRT_2};
 

@@ -4,6 +4,7 @@
 //! point followers keeps 1 m spacing. With breadcrumbs (target = the point 1 m behind the
 //! predecessor along its recorded track) the chain stays on the leader's path; aiming 1 m
 //! behind the predecessor along its *heading* cuts the corners, worse down the chain.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use formation::breadcrumbs::Trail;
 use formation::geometry::HeadingEstimator;

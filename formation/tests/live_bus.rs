@@ -1,4 +1,5 @@
 //! The formation node on a real (in-process `memq://`) LCM bus via `bus::node::spawn_node`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::sync::Arc;
 use std::time::Duration;

@@ -2,6 +2,7 @@
 //! the outbox is decoded. Robots are points driven by the decoded setpoints; in line mode the
 //! leader is driven by a scripted planner (which also publishes `SHOAL_PATH` for the leader it
 //! reads from `SHOAL_FORMATION`).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! V -> line switch with point robots: ordered release, rank order, and no robot-robot collision.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

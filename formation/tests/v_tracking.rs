@@ -3,6 +3,7 @@
 //! The paper's followers drift visibly; here the virtual leader slows down when the worst
 //! formation error grows, so robots that cannot keep up (outer robot on a turn, capped speed)
 //! stay close to their slots. Compared with the same run without the slowdown.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -6,6 +6,7 @@
 //! A pty moves bytes as fast as they are written, so the emulator itself delays every
 //! byte to its wire time at the configured baud (`hal::serial::wire::WirePacer`); without
 //! that the baud rate would not show at all. `cargo bench -p hal --bench serial`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use crossbeam_channel::{Receiver, Sender};

@@ -1,5 +1,6 @@
 //! Allocation properties: the forward map is the oracle.
 #![allow(clippy::needless_range_loop)] // index arithmetic mirrors the servo layout
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::allocation::{Allocator, Geometry, Wrench};
 use nalgebra::Vector3;

@@ -1,5 +1,6 @@
 //! The whole chain (validation -> controller -> allocation -> actuators) closes the loop on a
 //! double-integrator plant written here. (sim-backend tests against full dynamics.)
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! Failsafe timing in message time, and setpoint validation before any actuator.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! The driver node on a live (in-process memq://) bus, stepped by SHOAL_CLOCK messages:
 //! setpoints in, thrust/status out, failsafe after the setpoints stop.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! The driver as a bus node: SHOAL_CLOCK steps it, setpoints and formation arrive as bytes,
 //! publications land in the outbox on the robot's channels. Also: a boxed backend.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! The driver on `replay://` of a log written here handles setpoints exactly as on a live
 //! backend fed the same samples; corrupt events are counted and skipped.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! The serial backend against the firmware emulator on a real pseudo-terminal: handshake,
 //! every hal trait, command checks, and the clear errors at open.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod serial_support;
 

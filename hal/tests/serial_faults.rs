@@ -1,5 +1,6 @@
 //! Every injected fault is survived, and the counters show it. The robot is the firmware
 //! emulator on a real pty; the host is the serial backend. Fault rates are per byte.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod serial_support;
 

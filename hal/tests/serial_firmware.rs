@@ -1,5 +1,6 @@
 //! The reference firmware state machine on an injected clock: sessions, command checks,
 //! corrupt frames, the watchdog's exact timing, version handling.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::imu::ImuReading;
 use hal::obstacles::ObstacleReading;

@@ -2,6 +2,7 @@
 //! COBS decoder and a bitwise CRC): random bytes never panic it and never make it yield a
 //! frame whose CRC is wrong; corrupted streams lose only the frames that were touched and
 //! it recovers at the next valid frame. And the firmware never actuates a corrupted command.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::imu::ImuReading;
 use hal::obstacles::ObstacleReading;

@@ -1,5 +1,6 @@
 //! The protocol document's worked example, byte for byte, and re-encoding identity of
 //! every message type (an oracle that holds for NaN payloads too).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::serial::frame::{crc16, encode_frame, FrameDecoder};
 use hal::serial::protocol::{

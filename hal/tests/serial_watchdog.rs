@@ -1,6 +1,7 @@
 //! The two failsafes of a serial robot: the robot's watchdog zeroes thrust when the host's
 //! commands stop, and the host driver zeroes thrust (and says FAULT_LINK) while the link
 //! is down.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod serial_support;
 

@@ -1,6 +1,7 @@
 //! Generated code and the dynamic codec agree on every shoal and corpus type: on random valid
 //! values (both directions) and on corrupted bytes (same value or the same `DecodeError`).
 //! Neither ever panics.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

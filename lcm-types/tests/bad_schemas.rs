@@ -1,4 +1,5 @@
 //! Every schema in `tests/fixtures/bad/` fails with the `file:line:col` message in its `.err`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use lcm_types::codegen::{emit_rust, parse_str, EmitOptions, TypeSet};
 use std::path::Path;

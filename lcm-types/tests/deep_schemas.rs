@@ -1,6 +1,7 @@
 //! Schemas nested absurdly deep (a 30 000-type chain, a 30 000-type cycle, a 30 000-part
 //! package) are refused with an error naming the file, instead of overflowing the stack of
 //! the resolver, the code generator or the dynamic codec; the deepest allowed chain works.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use lcm_types::codegen::{emit_rust, EmitOptions, TypeSet, MAX_TYPE_DEPTH};
 use lcm_types::dynamic::TypeRegistry;

@@ -1,5 +1,6 @@
 //! Snapshots of the emitted Rust for the corpus (one per package) and for shoal's schemas.
 //! Review changes with `cargo insta review` (or `INSTA_UPDATE=always cargo test`).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use lcm_types::codegen::{emit_rust, find_schema_files, EmitOptions, TypeSet};
 use std::path::Path;

@@ -1,5 +1,6 @@
 //! Fingerprints against lcm-gen: the oracle file is produced by lcm-gen's own generated code
 //! (`tests/fixtures/lcm_gen_fingerprints.sh`).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use lcm_types::codegen::TypeSet;
 use lcm_types::Message;

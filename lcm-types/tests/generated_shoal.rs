@@ -1,4 +1,5 @@
 //! The generated shoal types: naming contract, defaults, round trips and length checks.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use lcm_types::shoal::{FormationState, ObstacleList, ObstacleReport, Path, Pose, RobotStatus};
 use lcm_types::{DecodeError, EncodeError, Message};

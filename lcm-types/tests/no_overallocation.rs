@@ -1,6 +1,7 @@
 //! Decoding never allocates much more than its input: buffers whose length fields claim
 //! huge arrays are rejected before anything is reserved. Measured with a counting allocator
 //! (this file holds a single test so nothing else allocates concurrently).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -4,6 +4,7 @@
 //! per cell is printed (means over every timed criterion iteration). Times are thread CPU
 //! time (`CLOCK_THREAD_CPUTIME_ID`), so other processes on a shared machine inflate them
 //! much less than wall time.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::cell::Cell;
 use std::collections::BTreeMap;

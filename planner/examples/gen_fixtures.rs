@@ -4,6 +4,7 @@
 //! Generated maps come from the seeded generators; hand-drawn maps are read from the
 //! directory. Optimal lengths come from the crate's A* and are cross-checked against an
 //! independent f64 Dijkstra; the program refuses to write a file when the two disagree.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 #[path = "../tests/common/dijkstra.rs"]
 mod dijkstra;

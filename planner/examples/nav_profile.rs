@@ -9,6 +9,7 @@
 //! The first form prints the thread CPU time spent planning per run (what the bench times:
 //! replans and next-cell choices, not sensing or map updates), expansions, replans and
 //! steps; `hist` prints the distribution of expansions per replan.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::time::Duration;
 

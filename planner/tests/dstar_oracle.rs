@@ -1,5 +1,6 @@
 //! Property tests: after every change and every replan, D* Lite's path is valid and as
 //! short as A*'s (exact fixed-point cost) and as an independent f64 Dijkstra's (1e-9 rel).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

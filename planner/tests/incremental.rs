@@ -1,5 +1,6 @@
 //! Scenario tests of the incremental behaviour: changes off the path, NO_PATH and back,
 //! goal changes, blocked start/goal, and route following on tie-heavy open grids.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,5 +1,6 @@
 //! The planner node on a live (in-process `memq://`) bus through `bus::node::spawn_node`,
 //! as `shoal planner` runs it.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::sync::Arc;
 use std::time::Duration;

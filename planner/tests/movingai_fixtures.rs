@@ -1,6 +1,7 @@
 //! The Moving AI fixtures: generated maps (seeded generator, optimal lengths from A* and
 //! cross-checked with Dijkstra) and hand-drawn maps with golden path drawings.
 //! Set `UPDATE_GOLDEN=1` to rewrite the `.golden` files after an intended change.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -5,6 +5,7 @@
 //! wrong before it (the bound `nav::BoundedDStar` sums), every move lies on a shortest
 //! known path, and the robot reaches the goal exactly when the true map connects start and
 //! goal.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use planner::astar::AStar;
 use planner::cost::INF;

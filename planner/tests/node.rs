@@ -1,4 +1,5 @@
 //! The planner node driven directly: encoded messages into `on_message`, decoded outbox out.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use bus::node::{Node, Outbox};
 use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, Setpoint};

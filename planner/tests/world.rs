@@ -1,4 +1,5 @@
 //! The world TOML of `shoal plan --scenario`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 

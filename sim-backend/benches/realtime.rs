@@ -5,6 +5,7 @@
 //! `Throughput::Elements(1)`, so criterion's "elem/s" is directly the real-time factor
 //! (simulated seconds per wall-clock second). After criterion, a summary prints the factors
 //! and their ratios to the baseline.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use criterion::{black_box, BenchmarkId, Criterion, Throughput};
 use nalgebra::Vector3;

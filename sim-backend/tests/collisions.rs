@@ -1,4 +1,5 @@
 //! Collision detection: robot-obstacle, robot-robot, robot-wall, floor; onset events.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use sim_backend::current::CurrentConfig;
 use sim_backend::{Bounds, CollisionKind, ObstacleConfig, RobotConfig, SimConfig, World};

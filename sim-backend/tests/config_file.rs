@@ -1,4 +1,5 @@
 //! Config files and sim:// URLs that point at them.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use sim_backend::{Bounds, FaultKind, SimConfig, SimUrl};
 use std::path::PathBuf;

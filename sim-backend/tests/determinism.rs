@@ -1,4 +1,5 @@
 //! Same seed -> same run, bit for bit; different seed -> different run.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

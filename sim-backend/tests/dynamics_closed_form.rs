@@ -1,4 +1,5 @@
 //! Dynamics against closed-form solutions of the drag ODEs.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::allocation::{Allocator, Geometry};
 use nalgebra::Vector3;

@@ -1,4 +1,5 @@
 //! Every fault injection has an observable effect.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use sim_backend::current::CurrentConfig;
 use sim_backend::{shared, Bounds, FaultKind, FaultSpec, SimConfig, SimRobot, World};

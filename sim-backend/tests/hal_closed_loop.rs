@@ -1,5 +1,6 @@
 //! hal's robot driver closing the loop over the simulated robot: checks that frames, servo
 //! conventions and thruster geometry agree between hal and the sim.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::driver::{DriverConfig, RobotDriver};
 use lcm_types::shoal::Setpoint;

@@ -1,4 +1,5 @@
 //! Long runs with random commands stay finite and inside the tank.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod common;
 

@@ -1,4 +1,5 @@
 //! Obstacle-feed statistics: range, latency, dropouts and noise match the configuration.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use sim_backend::current::CurrentConfig;
 use sim_backend::sensing::SensingConfig;

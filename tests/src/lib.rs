@@ -1,4 +1,5 @@
 //! Helpers shared by shoal's cross-crate integration and interop tests.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 pub mod child;
 pub mod flood;

@@ -6,6 +6,7 @@
 //! `.lcmlog` in `shoal log info` and the replay backend, and scenarios `shoal run` must refuse.
 //!
 //! Fixtures: `tests/fixtures/bad-input/` (built by `bad_input/fixture.rs`, see there).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 #[path = "bad_input/fixture.rs"]
 mod fixture;

@@ -1,5 +1,6 @@
 //! `bus` over real UDP multicast (`udpm://...?ttl=0`), each test in its own private network
 //! namespace (see `shoal_tests::netns`).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::collections::HashSet;
 use std::net::{Ipv4Addr, SocketAddrV4, UdpSocket};

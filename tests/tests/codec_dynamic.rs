@@ -8,6 +8,7 @@
 //!   same answer from both decoders: the same `DecodeError` (variant, field, offsets), or the
 //!   same content. Over a run, each kind of error must actually have been produced.
 //! - Nesting: recursive types nested past `MAX_NESTING` fail the same way in both.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod codec_support;
 

@@ -5,6 +5,7 @@
 //! `<type> <hash>` for every type using the emitted `__<pkg>_<type>_get_hash()` functions,
 //! compiled with gcc against liblcm's headers and run. The Python side:
 //! `_get_packed_fingerprint()` of the `lcm-gen --python` classes.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod codec_support;
 

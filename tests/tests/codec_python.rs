@@ -7,6 +7,7 @@
 //! and encodes it, which must give the same bytes again, and decodes the Rust bytes, which
 //! must give back the input (floats compared bit for bit, NaN-aware). Finally the
 //! Python-encoded bytes are decoded by the generated type and by the dynamic codec.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 mod codec_support;
 

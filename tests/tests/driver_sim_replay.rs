@@ -2,6 +2,7 @@
 //! (the driver's own IMU and obstacle publications plus the setpoints it was sent), then a fresh
 //! driver on `replay://` of that log, sent the same setpoints at the same times, must command
 //! exactly the same thrusts and servo angles and publish the same poses and obstacle reports.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 

@@ -11,6 +11,7 @@
 //! own traffic decodes cleanly: a count above that would be a real message lost as "noise").
 //! Packets the kernel drops before a process reads them are invisible to it; the test prints
 //! the share each process counted.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -27,6 +27,7 @@
 //! i.e. mission time -0.4..+2.1 s, formation RMS up to +0.016 m, leader change within 0.6 s.
 //! The whole test takes 50-75 s of wall time (the lockstep reference ~20 s, the 157 s
 //! mission at 5x ~32 s, analysis and replay).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

@@ -1,6 +1,7 @@
 //! `shoal run --lcm-url udpm://...?ttl=0`: the lockstep run is visible on the multicast bus —
 //! Debian's `lcm-logger` records exactly the messages of the run's own `run.lcmlog`, in the
 //! same order. Runs in a private network namespace (`shoal_tests::netns`).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 use std::process::Command;

@@ -1,6 +1,7 @@
 //! Every shoal command that opens a bus refuses a udpm ttl above 0 unless `--allow-network`
 //! is given (`shoal run` and `shoal sim` never allow it). Nothing here opens a socket: each
 //! command must fail before it touches the network, with an error that names the fix.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 use std::process::Command;

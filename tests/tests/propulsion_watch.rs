@@ -3,6 +3,7 @@
 //! while healthy; after a silent propulsion stop its status reports `FAULT_PROPULSION`
 //! within seconds, and the formation reads that status as a propulsion fault. A failed
 //! thruster (the other three compensate) is `FAULT_THRUSTER`, never `FAULT_PROPULSION`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use formation::engine::DriverReport;
 use hal::driver::{DriverConfig, RobotDriver};

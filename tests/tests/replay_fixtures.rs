@@ -5,6 +5,7 @@
 //!
 //! The fixtures follow the modules' behaviour: when planner, formation, driver or sim behaviour
 //! changes on purpose, regenerate them with `scripts/regen-fixtures.sh` (and review the diff).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

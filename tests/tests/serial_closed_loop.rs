@@ -3,6 +3,7 @@
 //! through bit flips and an unplug/replug. The emulator runs in real time, so the serial
 //! runs are stepped with a monotonic clock (the edge); nothing here asserts how long
 //! anything took.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use hal::backend::{Backend, DynBackend};
 use hal::driver::{DriverConfig, RobotDriver};

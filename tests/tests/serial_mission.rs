@@ -8,6 +8,7 @@
 //! robots are never commanded), so the robots' true end positions come from the emulator
 //! (`--truth-out`), and completion from the runner's summary (planner and formation see
 //! only the drivers' messages).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use shoal_tests::shoal_bin::shoal_bin;
 use std::io::{BufRead, BufReader};

@@ -6,6 +6,7 @@
 //! Every udpm test runs in its own private network namespace (`shoal_tests::netns`), ttl=0.
 //! Nothing waits for every packet of a lossy transport: the tests wait for *some* packets of
 //! each kind.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::io::BufRead;
 use std::os::unix::fs::PermissionsExt;

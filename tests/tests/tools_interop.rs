@@ -3,6 +3,7 @@
 //! and lcm-spy's Java type database with the jar `shoal spy --gui` builds.
 //!
 //! Every udpm test runs in its own private network namespace (`shoal_tests::netns`), ttl=0.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};

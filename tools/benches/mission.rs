@@ -3,6 +3,7 @@
 //! same simulated time in the same run, and each module's share: the planner and the formation
 //! node replayed on their recorded inputs from that run's log (`shoal replay --module`).
 //! Run with: `cargo bench -p tools --bench mission` (about 2 minutes).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 use std::time::{Duration, Instant};

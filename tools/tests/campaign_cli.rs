@@ -5,6 +5,7 @@
 //! differ per seed, that the fault is detected and the robot taken out of the ranks (a
 //! follower fault in V), and that the aggregate fields in `eval.json` and `eval.md` agree with
 //! the per-seed summaries. Also re-runs campaign seeds that once went wrong.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 use std::process::Command;

@@ -1,6 +1,7 @@
 //! `shoal gen` as a user meets it: the same seed gives the same file (and the committed copy
 //! of seed 1 byte for byte), the file runs, and bad flags are refused with the list of
 //! families.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -4,6 +4,7 @@
 //! The floor only goes up: when a change makes more of these missions succeed, raise
 //! [`SUCCESS_FLOOR`] to what the code now reaches; never lower it. A seed that regresses
 //! becomes its own test before it is fixed.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::process::Command;
 

@@ -1,6 +1,7 @@
 //! Black-box: every subcommand's numeric flags refuse hostile values (NaN, infinities, huge,
 //! tiny, negative, zero where meaningless) with exit 2 and a message naming the flag, never a
 //! panic; and output into a closed pipe ends quietly.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::os::fd::OwnedFd;
 use std::path::{Path, PathBuf};

@@ -1,5 +1,6 @@
 //! `shoal lcm-gen` end to end: generated files for a good schema (compiled with rustc against
 //! this build's lcm_types), and a file:line:col error for a bad one.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,5 +1,6 @@
 //! Black-box tests of `shoal run` and `shoal eval`: scenario errors, determinism, the paper's
 //! scenarios succeeding, the summary agreeing with the log, Ctrl-C keeping the log.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};

@@ -1,6 +1,7 @@
 //! Black-box tests of run directories (`shoal run --out`, `shoal eval --out`): a non-empty
 //! directory is refused unless `--force` (then replaced whole), a second writer fails at once,
 //! planted symlinks are never followed, and a scenario name cannot leave `runs/`.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::os::unix::fs::symlink;
 use std::path::{Path, PathBuf};

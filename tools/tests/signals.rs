@@ -1,5 +1,6 @@
 //! Black-box tests of signals: SIGINT, SIGTERM and SIGHUP end `shoal run` and `shoal eval`
 //! alike (the log whole, a summary saying `interrupted`, an eval marked partial), exit 130.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};

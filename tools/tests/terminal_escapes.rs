@@ -1,6 +1,7 @@
 //! Channel names and decoded strings from a log never reach the terminal raw: `shoal log
 //! info` and `shoal log dump` escape control characters (the JSON outputs stay the same
 //! JSON values).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::process::{Command, Output};
 

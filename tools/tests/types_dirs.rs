@@ -1,5 +1,6 @@
 //! `--types DIR` with one bad schema among good ones: the good types decode, each skipped file
 //! is named on stderr with its reason; `--strict-types` refuses the directory instead.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::process::{Command, Output};
 

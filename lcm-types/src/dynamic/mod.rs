@@ -78,6 +78,10 @@ impl TypeRegistry {
     }
 
     /// A registry of shoal's own schemas ([`crate::SHOAL_SCHEMAS`]).
+    #[allow(
+        clippy::expect_used,
+        reason = "the embedded schemas are checked at build time: build.rs generated code from these texts"
+    )]
     pub fn shoal() -> Self {
         let mut r = Self::new();
         // build.rs generated code from these very texts, so they parse and resolve.
