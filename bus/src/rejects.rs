@@ -55,3 +55,33 @@ impl InputCounters {
         .collect()
     }
 }
+
+impl InputCounters {
+    /// The clock rule of a node whose only time is its input ([`crate::stamp::MessageClock`]):
+    /// whether to act on a message stamped `utime`. A refused stamp is counted in
+    /// `bad_utimes`; a resync (the bus's time persistently moved on) in `clock_resyncs`, and
+    /// logged as an error naming `node`.
+    pub fn accept_stamp(
+        &mut self,
+        clock: &mut crate::stamp::MessageClock,
+        utime: i64,
+        node: &str,
+    ) -> bool {
+        match clock.observe(utime) {
+            crate::stamp::Stamp::Accepted => true,
+            crate::stamp::Stamp::Resynced => {
+                self.clock_resyncs += 1;
+                tracing::error!(
+                    node,
+                    utime,
+                    "the bus's time moved on persistently: following it"
+                );
+                true
+            }
+            _ => {
+                self.bad_utimes += 1;
+                false
+            }
+        }
+    }
+}

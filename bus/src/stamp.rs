@@ -82,26 +82,47 @@ pub fn within_clock(utime: i64, receiver_now_utime: Option<i64>, max_ahead_us: i
     utime >= 0 && receiver_now_utime.is_none_or(|now| utime <= now.saturating_add(max_ahead_us))
 }
 
-/// Consecutive refused stamps that might be a new timeline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct Candidate {
-    last_utime: i64,
-    count: u32,
+/// Consecutive refused stamps that might be a new timeline, and when to follow it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Resync {
+    /// Last refused stamp and how many consistent ones led to it.
+    candidate: Option<(i64, u32)>,
+    after: u32,
+    max_step_us: i64,
+    count: u64,
 }
 
-impl Candidate {
-    /// Extends the candidate timeline by `utime` if it plausibly follows it, or starts anew.
-    fn extend(previous: Option<Candidate>, utime: i64, max_step_us: i64) -> Candidate {
-        match previous {
-            Some(c) if utime >= c.last_utime && utime - c.last_utime <= max_step_us => Candidate {
-                last_utime: utime,
-                count: c.count.saturating_add(1),
-            },
-            _ => Candidate {
-                last_utime: utime,
-                count: 1,
-            },
+impl Resync {
+    fn new(after: u32, max_step_us: i64) -> Self {
+        Self {
+            candidate: None,
+            after,
+            max_step_us,
+            count: 0,
         }
+    }
+
+    /// The current timeline is alive: whatever was refused was not the bus moving on.
+    fn reset(&mut self) {
+        self.candidate = None;
+    }
+
+    /// Notes a refused `utime`; true when it completes a persistent, self-consistent run
+    /// (each stamp at most `max_step_us` after the previous) and should be followed.
+    fn refused(&mut self, utime: i64) -> bool {
+        let n = match self.candidate {
+            Some((last, n)) if utime >= last && utime - last <= self.max_step_us => {
+                n.saturating_add(1)
+            }
+            _ => 1,
+        };
+        if n >= self.after {
+            self.candidate = None;
+            self.count += 1;
+            return true;
+        }
+        self.candidate = Some((utime, n));
+        false
     }
 }
 
@@ -110,21 +131,18 @@ impl Candidate {
 pub struct MessageClock {
     now_utime: Option<i64>,
     max_ahead_us: i64,
-    resync_after: u32,
-    candidate: Option<Candidate>,
-    resyncs: u64,
+    resync: Resync,
 }
 
 impl MessageClock {
     /// A clock that accepts stamps up to `max_ahead_us` ahead of itself and resynchronises
     /// after `resync_after` consecutive consistent refusals (0 or 1: never refuse twice).
     pub fn new(max_ahead_us: i64, resync_after: u32) -> Self {
+        let max_ahead_us = max_ahead_us.max(0);
         Self {
             now_utime: None,
-            max_ahead_us: max_ahead_us.max(0),
-            resync_after,
-            candidate: None,
-            resyncs: 0,
+            max_ahead_us,
+            resync: Resync::new(resync_after, max_ahead_us),
         }
     }
 
@@ -135,7 +153,7 @@ impl MessageClock {
 
     /// How many times the clock followed a persistent new timeline.
     pub fn resyncs(&self) -> u64 {
-        self.resyncs
+        self.resync.count
     }
 
     /// Judges one stamp and, if accepted, advances the clock to it (never backwards).
@@ -145,18 +163,13 @@ impl MessageClock {
         }
         if within_clock(utime, self.now_utime, self.max_ahead_us) {
             self.now_utime = Some(self.now_utime.map_or(utime, |c| c.max(utime)));
-            // The current timeline is alive: whatever was refused was not the bus moving on.
-            self.candidate = None;
+            self.resync.reset();
             return Stamp::Accepted;
         }
-        let c = Candidate::extend(self.candidate, utime, self.max_ahead_us);
-        if c.count >= self.resync_after {
+        if self.resync.refused(utime) {
             self.now_utime = Some(utime);
-            self.candidate = None;
-            self.resyncs += 1;
             return Stamp::Resynced;
         }
-        self.candidate = Some(c);
         Stamp::AheadOfClock
     }
 }
@@ -166,9 +179,7 @@ impl MessageClock {
 pub struct TickGuard {
     last_utime: Option<i64>,
     max_step_us: i64,
-    resync_after: u32,
-    candidate: Option<Candidate>,
-    resyncs: u64,
+    resync: Resync,
 }
 
 impl TickGuard {
@@ -185,12 +196,11 @@ impl TickGuard {
     /// assert_eq!(g.last_utime(), Some(20_000));
     /// ```
     pub fn new(max_step_us: i64, resync_after: u32) -> Self {
+        let max_step_us = max_step_us.max(0);
         Self {
             last_utime: None,
-            max_step_us: max_step_us.max(0),
-            resync_after,
-            candidate: None,
-            resyncs: 0,
+            max_step_us,
+            resync: Resync::new(resync_after, max_step_us),
         }
     }
 
@@ -201,7 +211,7 @@ impl TickGuard {
 
     /// How many times the guard adopted a persistent new timeline.
     pub fn resyncs(&self) -> u64 {
-        self.resyncs
+        self.resync.count
     }
 
     /// Judges one tick; an accepted tick becomes the last one.
@@ -217,17 +227,13 @@ impl TickGuard {
         };
         if verdict == Stamp::Accepted {
             self.last_utime = Some(utime);
-            self.candidate = None;
+            self.resync.reset();
             return verdict;
         }
-        let c = Candidate::extend(self.candidate, utime, self.max_step_us);
-        if c.count >= self.resync_after {
+        if self.resync.refused(utime) {
             self.last_utime = Some(utime);
-            self.candidate = None;
-            self.resyncs += 1;
             return Stamp::Resynced;
         }
-        self.candidate = Some(c);
         verdict
     }
 }

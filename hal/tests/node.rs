@@ -26,6 +26,20 @@ fn clock(utime: i64) -> Vec<u8> {
     .unwrap()
 }
 
+/// A two-robot formation state (robots 3 and 4) led by `leader_id`.
+fn formation_state(utime: i64, leader_id: i32) -> FormationState {
+    FormationState {
+        utime,
+        leader_id,
+        num_robots: 2,
+        ranks: vec![3, 4],
+        targets_in_world_m: vec![[0.0; 2]; 2],
+        error_m: vec![0.0; 2],
+        fault_flags: vec![0, 0],
+        ..Default::default()
+    }
+}
+
 #[test]
 fn clock_driven_node_publishes_on_robot_channels() {
     let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
@@ -131,16 +145,7 @@ fn invalid_and_out_of_order_formation_states_keep_the_role() {
     let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
     let mut node = DriverNode::new(driver, TimeSource::External);
     let mut out = Outbox::new();
-    let state = |utime, leader_id| FormationState {
-        utime,
-        leader_id,
-        num_robots: 2,
-        ranks: vec![3, 4],
-        targets_in_world_m: vec![[0.0; 2]; 2],
-        error_m: vec![0.0; 2],
-        fault_flags: vec![0, 0],
-        ..Default::default()
-    };
+    let state = formation_state;
     let role = |node: &DriverNode<_>| node.driver().status(0).role;
     node.on_message(
         "SHOAL_FORMATION",
@@ -221,16 +226,7 @@ fn a_clock_jump_or_a_future_formation_state_cannot_freeze_the_driver() {
     let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
     let mut node = DriverNode::new(driver, TimeSource::BusClock);
     let mut out = Outbox::new();
-    let formation = |utime, leader_id| FormationState {
-        utime,
-        leader_id,
-        num_robots: 2,
-        ranks: vec![3, 4],
-        targets_in_world_m: vec![[0.0; 2]; 2],
-        error_m: vec![0.0; 2],
-        fault_flags: vec![0, 0],
-        ..Default::default()
-    };
+    let formation = formation_state;
     for k in 0..10 {
         node.on_message("SHOAL_CLOCK", &clock(k * 10_000), &mut out);
     }

@@ -170,21 +170,9 @@ impl PlannerNode {
     /// ahead of the clock is counted and refused (it never becomes the clock), unless a
     /// persistent, consistent stream of them shows the bus really moved on (a counted resync).
     fn accept_utime(&mut self, utime: i64) -> bool {
-        match self.clock.observe(utime) {
-            bus::stamp::Stamp::Accepted => true,
-            bus::stamp::Stamp::Resynced => {
-                self.counters.input.clock_resyncs += 1;
-                tracing::error!(
-                    utime,
-                    "the bus's time moved on persistently: planner follows it"
-                );
-                true
-            }
-            _ => {
-                self.counters.input.bad_utimes += 1;
-                false
-            }
-        }
+        self.counters
+            .input
+            .accept_stamp(&mut self.clock, utime, "planner")
     }
 
     fn channel_id(channel: &str, prefix: &str) -> Option<i32> {
