@@ -174,15 +174,22 @@ fn a_30000_deep_types_chain_is_an_error_naming_the_file_not_a_stack_overflow() {
         .args(["log", "info", "--types"])
         .arg(&types)
         .arg(&log);
+    let mut strict_info = shoal();
+    strict_info
+        .args(["log", "info", "--strict-types", "--types"])
+        .arg(&types)
+        .arg(&log);
     let mut lcm_gen = shoal();
     lcm_gen
         .args(["lcm-gen", "--rust", "-o"])
         .arg(dir.path().join("out"))
         .arg(&schema);
-    for mut cmd in [log_info, lcm_gen] {
+    // `--types` leaves a file it cannot load out and names it (the log is still read);
+    // `--strict-types` and `lcm-gen` refuse.
+    for (mut cmd, code) in [(log_info, 0), (strict_info, 1), (lcm_gen, 1)] {
         let o = cmd.output().unwrap();
         let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert_eq!(o.status.code(), Some(code), "{err}");
         assert!(
             err.contains("chain.lcm:2:") && err.contains("types deep"),
             "{err}"
