@@ -143,11 +143,6 @@ impl Signer {
         }
     }
 
-    /// The key it signs with.
-    pub fn key(&self) -> &AuthKey {
-        &self.key
-    }
-
     /// This signer's sender id.
     pub fn sender_id(&self) -> u32 {
         self.sender_id

@@ -59,6 +59,8 @@ pub(crate) struct Shared {
     liblcm_queue_capacity: c_int,
     /// With a signing key: signs every publication.
     signer: Option<Mutex<crate::auth::Signer>>,
+    /// ... and the key each subscription's verifier checks with.
+    auth_key: Option<crate::auth::AuthKey>,
     state: Mutex<RegState>,
     /// Held by whoever is inside `lcm_handle_timeout`.
     handle_lock: Mutex<()>,
@@ -267,6 +269,7 @@ impl LcmBuilder {
             stats: Arc::new(StatsRegistry::default()),
             clock: self.clock,
             liblcm_queue_capacity: self.liblcm_queue_capacity,
+            auth_key: self.auth.as_ref().map(|(key, _)| key.clone()),
             signer: self
                 .auth
                 .map(|(key, id)| Mutex::new(crate::auth::Signer::new(key, id))),
@@ -514,14 +517,7 @@ impl Lcm {
             local,
             Arc::clone(&self.shared.stats),
             Arc::clone(&self.shared.clock),
-            self.shared.signer.as_ref().map(|s| {
-                crate::auth::Verifier::new(
-                    s.lock()
-                        .unwrap_or_else(PoisonError::into_inner)
-                        .key()
-                        .clone(),
-                )
-            }),
+            self.shared.auth_key.clone().map(crate::auth::Verifier::new),
         ));
         let counters = Arc::clone(&ctx.counters);
         let user = Arc::as_ptr(&ctx).cast_mut().cast::<c_void>();

@@ -55,15 +55,7 @@ fn clock_driven_node_publishes_on_robot_channels() {
         ]
     );
     let mut out = Outbox::new();
-    let formation = FormationState {
-        leader_id: 3,
-        num_robots: 2,
-        ranks: vec![3, 4],
-        targets_in_world_m: vec![[0.0; 2]; 2],
-        error_m: vec![0.0; 2],
-        fault_flags: vec![0, 0],
-        ..Default::default()
-    };
+    let formation = formation_state(0, 3);
     node.on_message("SHOAL_FORMATION", &formation.encode().unwrap(), &mut out);
     node.on_message("SHOAL_FORMATION", b"junk", &mut out);
     let sp = position_setpoint(3, 0, [5.0, 2.0, -1.0], 0.3, 0.3);

@@ -136,6 +136,14 @@ impl Run {
     }
 }
 
+/// Every concrete channel any module subscribes to, sorted, once each.
+fn all_channels(modules: &[(String, Vec<String>)]) -> Vec<String> {
+    let mut channels: Vec<String> = modules.iter().flat_map(|(_, c)| c.clone()).collect();
+    channels.sort();
+    channels.dedup();
+    channels
+}
+
 /// The channels a subscription regex matches for robot ids `ids`: a literal channel, or a
 /// prefix of capitals and `_` followed by a pattern over the robot id (`PREFIX[0-9]+`, or the
 /// drivers' "every id but mine"), matched in full with a real regex engine against
@@ -275,9 +283,7 @@ fn nonzero(m: BTreeMap<(String, String), u64>) -> BTreeMap<(String, String), u64
 fn garbage_and_bad_values_on_every_subscribed_channel() {
     let base = baseline();
     let modules = base.modules();
-    let mut channels: Vec<String> = modules.iter().flat_map(|(_, c)| c.clone()).collect();
-    channels.sort();
-    channels.dedup();
+    let channels = all_channels(&modules);
     // Every module's every input is covered: poses, obstacle reports, statuses and setpoints of
     // each robot, the goal, the formation state, the path, the fused obstacle list.
     assert!(channels.len() >= 16, "{channels:?}");
@@ -385,9 +391,7 @@ fn duplicated_and_out_of_order_messages() {
     let base = baseline();
     let modules = base.modules();
     let log = base.log();
-    let mut channels: Vec<String> = modules.iter().flat_map(|(_, c)| c.clone()).collect();
-    channels.sort();
-    channels.dedup();
+    let channels = all_channels(&modules);
     // For each channel, the last message logged at or before COPY_FROM_US: injected again at
     // its own step (a duplicate, right before the original) and at REPLAY_AT_US (ten seconds
     // out of order).

@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 
-use super::{baseline, fixture, nonzero, run_mission};
+use super::{all_channels, baseline, fixture, nonzero, run_mission};
 
 /// (when injected, how far ahead of that time the copy is stamped), µs. `None`: 2^62.
 const ATTACKS: [(i64, Option<i64>); 3] = [
@@ -46,9 +46,7 @@ fn one_future_stamped_packet_per_channel_is_one_counted_rejection() {
     let base = baseline();
     let modules = base.modules();
     let log = base.log();
-    let mut channels: Vec<String> = modules.iter().flat_map(|(_, c)| c.clone()).collect();
-    channels.sort();
-    channels.dedup();
+    let channels = all_channels(&modules);
     assert!(channels.len() >= 16, "{channels:?}");
     let mut events = Vec::new();
     let mut want = BTreeMap::new();
