@@ -53,6 +53,7 @@ pub mod lcm;
 pub mod node;
 mod raw;
 pub mod rejects;
+pub mod source;
 pub mod stamp;
 pub mod stats;
 pub mod subscription;

@@ -8,7 +8,7 @@
 //! c.stale_messages += 1;
 //! let named = c.named();
 //! assert_eq!(named[0], ("handled".to_string(), 2));
-//! assert_eq!(named.len(), 8);
+//! assert_eq!(named.len(), 9);
 //! ```
 
 use crate::node::NamedCounters;
@@ -35,6 +35,9 @@ pub struct InputCounters {
     pub stale_messages: u64,
     /// Messages on channels this node does not handle.
     pub unknown_channels: u64,
+    /// State messages from a second source while the followed one is alive
+    /// ([`crate::source::SourceLatch`]).
+    pub foreign_sources: u64,
 }
 
 impl InputCounters {
@@ -49,6 +52,7 @@ impl InputCounters {
             ("clock_resyncs", self.clock_resyncs),
             ("stale_messages", self.stale_messages),
             ("unknown_channels", self.unknown_channels),
+            ("foreign_sources", self.foreign_sources),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -82,6 +86,43 @@ impl InputCounters {
                 self.bad_utimes += 1;
                 false
             }
+        }
+    }
+
+    /// The one-writer rule of [`crate::source::SourceLatch`] for a state on `channel` from
+    /// `source`, judged at the node's clock `now_utime` (`None` before any message): a
+    /// second source is counted in `foreign_sources` and refused; a takeover is logged.
+    pub fn accept_source(
+        &mut self,
+        latch: &mut crate::source::SourceLatch,
+        source: i64,
+        now_utime: Option<i64>,
+        channel: &str,
+    ) -> bool {
+        match latch.check(source, now_utime.unwrap_or(i64::MIN)) {
+            crate::source::SourceCheck::Foreign { followed } => {
+                self.foreign_sources += 1;
+                if self.foreign_sources.is_power_of_two() {
+                    tracing::warn!(
+                        channel,
+                        source,
+                        followed,
+                        refused = self.foreign_sources,
+                        "state from a second source refused"
+                    );
+                }
+                false
+            }
+            crate::source::SourceCheck::TakenOver { previous } => {
+                tracing::warn!(
+                    channel,
+                    source,
+                    previous,
+                    "the followed source fell silent: following a new one"
+                );
+                true
+            }
+            _ => true,
         }
     }
 }

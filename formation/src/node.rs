@@ -1,10 +1,11 @@
 //! The formation node: LCM messages in, `SHOAL_FORMATION` and follower setpoints out.
 //!
 //! Subscribes to `SHOAL_POSE_<id>`, `SHOAL_OBSTACLE_<id>`, `SHOAL_OBSTACLES`, `SHOAL_PATH`,
-//! `SHOAL_GOAL` and `SHOAL_STATUS_<id>`. Its clock is the largest `utime` of any accepted
-//! message; it steps the [`FormationEngine`] every control period of that clock (10 Hz by
-//! default) and also right away when a new obstacle, goal or plan arrives, publishing
-//! `SHOAL_FORMATION` at every step (10 Hz, and on change).
+//! `SHOAL_GOAL` and `SHOAL_STATUS_<id>`. Its clock is the largest accepted `utime`
+//! (`bus::stamp::MessageClock`); it steps the [`FormationEngine`] every control period of that
+//! clock (10 Hz by default) and also right away when a new obstacle, goal or plan arrives,
+//! publishing `SHOAL_FORMATION` at every step (10 Hz, and on change) under its `source_id`
+//! ([`FormationNode::with_source_id`]; receivers follow one source at a time, `bus::source`).
 //!
 //! ## Setpoint ownership (exactly one publisher per `SHOAL_SETPOINT_<id>` at a time)
 //! - mode FORMING or V (and DONE reached from V): this node publishes the setpoints of **every**
@@ -39,6 +40,11 @@ use crate::error::Result;
 /// Channel of the formation state.
 pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
 
+/// `formation_state_t.source_id` of a node unless told otherwise ([`FormationNode::with_source_id`]):
+/// a fixed value keeps a scenario's log the same from run to run. Processes that may share a
+/// bus with another formation node (`shoal formation`) draw their own.
+pub const DEFAULT_SOURCE_ID: i64 = 1;
+
 /// What the node has done and ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct NodeCounters {
@@ -69,6 +75,8 @@ pub struct FormationNode {
     last_output: Option<StepOutput>,
     /// Latest accepted utime per message source.
     latest: BTreeMap<Source, i64>,
+    /// This node's `formation_state_t.source_id`.
+    source_id: i64,
 }
 
 /// Where a message came from, for ordering (see the module docs).
@@ -114,7 +122,16 @@ impl FormationNode {
             counters: NodeCounters::default(),
             last_output: None,
             latest: BTreeMap::new(),
+            source_id: DEFAULT_SOURCE_ID,
         })
+    }
+
+    /// Publishes its formation states as `source_id` (receivers follow one source at a time,
+    /// see `bus::source`).
+    #[must_use]
+    pub fn with_source_id(mut self, source_id: i64) -> Self {
+        self.source_id = source_id;
+        self
     }
 
     /// Counters of ignored input.
@@ -305,6 +322,7 @@ impl FormationNode {
         let n = s.ranks.len();
         let state = FormationState {
             utime: s.utime,
+            source_id: self.source_id,
             shape: s.shape,
             mode: s.mode.code(),
             leader_id: s.leader_id,

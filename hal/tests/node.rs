@@ -265,3 +265,42 @@ fn a_clock_that_persistently_moved_on_is_followed_and_reported() {
     );
     assert_eq!(node.driver().now_utime(), Some(60_290_000));
 }
+
+#[test]
+fn a_second_formation_source_is_refused_until_the_followed_one_falls_silent() {
+    let driver = RobotDriver::new(boxed(fake_backend()), DriverConfig::new(3)).unwrap();
+    let mut node = DriverNode::new(driver, TimeSource::External);
+    let mut out = Outbox::new();
+    let role = |node: &DriverNode<_>| node.driver().status(0).role;
+    let from = |source_id: i64, utime: i64, leader: i32| {
+        FormationState {
+            source_id,
+            ..formation_state(utime, leader)
+        }
+        .encode()
+        .unwrap()
+    };
+    node.step(0, &mut out);
+    node.on_message("SHOAL_FORMATION", &from(1, 0, 3), &mut out);
+    assert_eq!(role(&node), RobotStatus::ROLE_LEADER);
+    // Source 2 says robot 4 leads, newer stamps, interleaved with source 1 for 1.9 s: never
+    // taken.
+    for k in 1..20 {
+        let t = k * 100_000;
+        node.step(t, &mut out);
+        node.on_message("SHOAL_FORMATION", &from(2, t + 50_000, 4), &mut out);
+        node.on_message("SHOAL_FORMATION", &from(1, t, 3), &mut out);
+        assert_eq!(role(&node), RobotStatus::ROLE_LEADER, "at {t} µs");
+    }
+    assert_eq!(node.driver().counters().formation_foreign_sources, 19);
+    // Source 1 falls silent (a formation node restarted under a new id): 2 s later on the
+    // driver's clock the new source is followed, although its stamps are older than source 1's.
+    node.step(3_900_000, &mut out);
+    node.on_message("SHOAL_FORMATION", &from(2, 1_000_000, 4), &mut out);
+    assert_eq!(role(&node), RobotStatus::ROLE_FOLLOWER);
+    assert_eq!(node.driver().counters().formation_foreign_sources, 19);
+    // The old source is now the foreign one.
+    node.on_message("SHOAL_FORMATION", &from(1, 3_900_000, 3), &mut out);
+    assert_eq!(role(&node), RobotStatus::ROLE_FOLLOWER);
+    assert_eq!(node.driver().counters().formation_foreign_sources, 20);
+}

@@ -101,6 +101,8 @@ pub struct PlannerNode {
     /// Reported obstacles, fused.
     obstacles: ObstacleMap,
     formation_utime: Option<i64>,
+    /// The formation node followed (`bus::source`).
+    formation_source: bus::source::SourceLatch,
     faulty: BTreeSet<i32>,
     leader_id: i32,
     formation_seen: bool,
@@ -139,6 +141,7 @@ impl PlannerNode {
             poses: BTreeMap::new(),
             obstacles: ObstacleMap::new(fusion),
             formation_utime: None,
+            formation_source: bus::source::SourceLatch::default(),
             faulty: BTreeSet::new(),
             formation_seen: false,
             virtual_leader_m: None,
@@ -291,6 +294,19 @@ impl PlannerNode {
                 if !finite(&m.virtual_leader_in_world_m) || m.ranks.len() != m.fault_flags.len() {
                     self.counters.input.invalid_values += 1;
                     return false;
+                }
+                let followed = self.formation_source.followed();
+                if !self.counters.input.accept_source(
+                    &mut self.formation_source,
+                    m.source_id,
+                    self.clock.now_utime(),
+                    "SHOAL_FORMATION",
+                ) {
+                    return false;
+                }
+                if followed.is_some_and(|f| f != m.source_id) {
+                    // A new formation node took over: its states are ordered afresh.
+                    self.formation_utime = None;
                 }
                 if !self.accept_utime(m.utime) {
                     return false;

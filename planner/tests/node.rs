@@ -581,3 +581,38 @@ fn setpoint_feed_forward_follows_the_chord_and_stops_at_the_goal() {
     assert_eq!(o.paths[0].status, Path::AT_GOAL);
     assert_eq!(o.setpoints[0].1.velocity_in_world_m_s, [0.0, 0.0, 0.0]);
 }
+
+#[test]
+fn a_formation_state_from_a_second_source_does_not_change_the_leader() {
+    let (mut n, _) = started();
+    send(&mut n, pose(1, 1_300_000, 2.0, 2.0));
+    let from = |source_id: i64, utime: i64, leader: i32| {
+        let (ch, bytes) = formation(utime, leader, &[0, 1], &[0, 0]);
+        let mut f = FormationState::decode(&bytes).unwrap();
+        f.source_id = source_id;
+        (ch, f.encode().unwrap())
+    };
+    send(&mut n, from(5, 1_400_000, 0));
+    assert_eq!(n.leader_id(), 0);
+    // A second source names robot 1 leader, newer and within the clock tolerance: refused
+    // while source 5 keeps publishing.
+    for k in 0..10 {
+        let t = 1_500_000 + k * 100_000;
+        let o = send(&mut n, from(6, t + 50_000, 1));
+        assert!(o.paths.is_empty(), "a refused state never replans");
+        send(&mut n, from(5, t, 0));
+        assert_eq!(n.leader_id(), 0);
+    }
+    assert_eq!(n.counters().input.foreign_sources, 10);
+    // Source 5 falls silent for 2 s of the planner's clock (its traffic): source 6 takes over.
+    // (source 5's last state: 2.4 s.)
+    send(&mut n, pose(0, 3_300_000, 1.0, 5.0));
+    send(&mut n, pose(0, 4_200_000, 1.0, 5.0));
+    assert!(send(&mut n, from(6, 4_300_000, 1)).paths.is_empty());
+    assert_eq!(n.leader_id(), 0, "1.8 s of silence is not enough");
+    send(&mut n, pose(0, 4_400_000, 1.0, 5.0));
+    let o = send(&mut n, from(6, 4_500_000, 1));
+    assert_eq!(n.leader_id(), 1);
+    assert_eq!(o.paths[0].robot_id, 1);
+    assert_eq!(n.counters().input.foreign_sources, 11);
+}

@@ -14,6 +14,8 @@ mod fixture;
 mod forged_streams;
 #[path = "bad_input/future_stamps.rs"]
 mod future_stamps;
+#[path = "bad_input/second_source.rs"]
+mod second_source;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -35,6 +37,7 @@ const ERROR_COUNTERS: &[&str] = &[
     "clock_resyncs",
     "stale_messages",
     "unknown_channels",
+    "foreign_sources",
     "setpoint_decode_errors",
     "setpoint_rejected_wrong_robot",
     "setpoint_rejected_unknown_mode",
@@ -51,6 +54,7 @@ const ERROR_COUNTERS: &[&str] = &[
     "formation_invalid",
     "formation_stale",
     "formation_bad_utimes",
+    "formation_foreign_sources",
     "pose_decode_errors",
     "pose_invalid",
     "pose_stale",
@@ -190,9 +194,13 @@ fn run_mission(inject: Option<&Path>) -> Run {
 
 /// [`run_mission`] with extra `shoal run` arguments.
 fn run_mission_with(inject: Option<&Path>, extra: &[&str]) -> Run {
+    run_scenario_with(&scenario(), inject, extra)
+}
+
+/// `shoal run SCENARIO` with `--inject` and extra arguments.
+fn run_scenario_with(scenario: &Path, inject: Option<&Path>, extra: &[&str]) -> Run {
     let dir = tempfile::tempdir().unwrap();
     let out_dir = dir.path().to_str().unwrap().to_string();
-    let scenario = scenario();
     let mut args = vec![
         "run",
         scenario.to_str().unwrap(),

@@ -499,6 +499,7 @@ fn lcm_spy_type_database_decodes_rust_messages() {
 
     let fs = FormationState {
         utime: 123_456,
+        source_id: -77,
         shape: FormationState::SHAPE_TRIANGLE,
         mode: FormationState::MODE_LINE,
         leader_id: 2,
@@ -519,6 +520,7 @@ fn lcm_spy_type_database_decodes_rust_messages() {
     for want in [
         "class=shoal.formation_state_t",
         "utime=123456",
+        "source_id=-77",
         "mode=2",
         "leader_id=2",
         "virtual_leader_in_world_m=[1.5, -0.25]",

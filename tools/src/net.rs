@@ -34,7 +34,7 @@ pub fn open_lcm(url: &str, allow_network: bool, auth_key: Option<&Path>) -> anyh
     let mut builder = Lcm::builder(url);
     if let Some(path) = auth_key {
         let key = AuthKey::from_file(path)?;
-        builder = builder.auth(key, sender_id());
+        builder = builder.auth(key, process_token());
         tracing::info!(key_file = %path.display(), "bus traffic signed and verified");
     }
     builder
@@ -42,9 +42,10 @@ pub fn open_lcm(url: &str, allow_network: bool, auth_key: Option<&Path>) -> anyh
         .with_context(|| format!("opening LCM bus {url}"))
 }
 
-/// A sender id for this process: its pid mixed with the start time, so two processes (also on
-/// two hosts) are unlikely to share one and read each other's packets as replays.
-fn sender_id() -> u32 {
+/// An id for this process: its pid mixed with the clock, so two processes (also on two hosts)
+/// are unlikely to share one. It is the bus sender id (two senders with one id would read each
+/// other's packets as replays) and `shoal formation`'s source id.
+pub fn process_token() -> u32 {
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.subsec_nanos());

@@ -30,6 +30,8 @@ pub struct Counters {
     pub formation_decode_errors: u64,
     /// Formation states stamped further ahead of this driver's clock than the tolerance.
     pub formation_bad_utimes: u64,
+    /// Formation states from a second source while the followed one is alive (`bus::source`).
+    pub formation_foreign_sources: u64,
     /// Formation states with a non-finite virtual leader (the planner's rule), ignored.
     pub formation_invalid: u64,
     /// Formation states older than the latest one taken, ignored.
@@ -81,6 +83,7 @@ impl Counters {
             ("formation_invalid", self.formation_invalid),
             ("formation_stale", self.formation_stale),
             ("formation_bad_utimes", self.formation_bad_utimes),
+            ("formation_foreign_sources", self.formation_foreign_sources),
             ("pose_decode_errors", self.pose_decode_errors),
             ("pose_invalid", self.pose_invalid),
             ("pose_stale", self.pose_stale),

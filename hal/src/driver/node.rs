@@ -9,6 +9,7 @@
 use super::{Outgoing, RobotDriver};
 use crate::backend::Backend;
 use bus::node::{Node, Outbox};
+use bus::source::{SourceCheck, SourceLatch};
 use bus::stamp::{Stamp, TickGuard};
 use lcm_types::shoal::{FormationState, ObstacleList, Pose, SimClock};
 use lcm_types::Message;
@@ -41,6 +42,9 @@ pub struct DriverNode<B: Backend> {
     formation_utime: Option<i64>,
     /// Judges `SHOAL_CLOCK` ticks.
     clock: TickGuard,
+    /// The formation node followed.
+    formation_source: SourceLatch,
+    foreign_source_warning: super::throttle::WarnThrottle,
 }
 
 /// The largest step between two `SHOAL_CLOCK` ticks the driver follows, µs. The simulator
@@ -58,6 +62,8 @@ impl<B: Backend> DriverNode<B> {
             time,
             formation_utime: None,
             clock: TickGuard::new(MAX_CLOCK_STEP_US, bus::stamp::DEFAULT_RESYNC_AFTER),
+            formation_source: SourceLatch::default(),
+            foreign_source_warning: super::throttle::WarnThrottle::default(),
         }
     }
 
@@ -108,11 +114,46 @@ impl<B: Backend> DriverNode<B> {
             self.driver.counters.formation_invalid += 1;
         } else if !self.driver.stamp_within_clock(f.utime) {
             self.driver.counters.formation_bad_utimes += 1;
+        } else if !self.accept_formation_source(f.source_id) {
+            self.driver.counters.formation_foreign_sources += 1;
         } else if self.formation_utime.is_some_and(|t| f.utime < t) {
             self.driver.counters.formation_stale += 1;
         } else {
             self.formation_utime = Some(f.utime);
             self.driver.handle_formation(f);
+        }
+    }
+}
+
+impl<B: Backend> DriverNode<B> {
+    /// One formation node at a time (`bus::source`): on a takeover the new source's states are
+    /// ordered afresh.
+    fn accept_formation_source(&mut self, source_id: i64) -> bool {
+        let now = self.driver.now_utime().unwrap_or(i64::MIN);
+        match self.formation_source.check(source_id, now) {
+            SourceCheck::Foreign { followed } => {
+                if let Some(suppressed) = self.foreign_source_warning.allow(now) {
+                    tracing::warn!(
+                        robot = self.driver.robot_id(),
+                        source_id,
+                        followed,
+                        suppressed,
+                        "SHOAL_FORMATION from a second source refused"
+                    );
+                }
+                false
+            }
+            SourceCheck::TakenOver { previous } => {
+                tracing::warn!(
+                    robot = self.driver.robot_id(),
+                    source_id,
+                    previous,
+                    "SHOAL_FORMATION: the followed source fell silent, following a new one"
+                );
+                self.formation_utime = None;
+                true
+            }
+            SourceCheck::First | SourceCheck::Followed => true,
         }
     }
 }

@@ -10,7 +10,7 @@ use bus::auth::{AuthKey, Signer};
 use lcm_types::shoal::{Goal, ObstacleReport, Setpoint};
 use lcm_types::Message;
 
-use super::{baseline, fixture, run_mission_with};
+use super::{baseline, fixture, run_mission_with, run_scenario_with, scenario};
 
 const FROM_US: i64 = 20_000_000;
 const TO_US: i64 = 50_000_000;
@@ -90,4 +90,57 @@ fn with_a_key_forged_streams_are_dropped_and_the_mission_succeeds() {
     // Nothing forged reached a module: no module counted anything unusual.
     let errors: Vec<_> = run.errors().into_iter().filter(|(_, v)| *v != 0).collect();
     assert!(errors.is_empty(), "{errors:?}");
+}
+
+#[test]
+fn a_scenario_key_guards_the_run_like_auth_key() {
+    let base = baseline();
+    let mut events = Vec::new();
+    for e in base
+        .log()
+        .iter()
+        .filter(|e| e.utime >= FROM_US && e.utime <= TO_US)
+    {
+        if let Some(bytes) = forge(&e.channel, &e.data) {
+            events.push((e.utime, e.channel.clone(), bytes));
+        }
+    }
+    let forged = events.len() as u64;
+    assert!(forged > 500, "only {forged} forged messages");
+    let dir = tempfile::tempdir().unwrap();
+    let inject = dir.path().join("forged.lcmlog");
+    std::fs::write(&inject, fixture::lcmlog_bytes(&events)).unwrap();
+    // The key beside the scenario, named relative to it.
+    let keys = dir.path().join("keys");
+    std::fs::create_dir(&keys).unwrap();
+    let key = keys.join("team.key");
+    std::fs::write(&key, TEAM_KEY).unwrap();
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let text = std::fs::read_to_string(scenario()).unwrap();
+    let keyed = dir.path().join("keyed.toml");
+    std::fs::write(
+        &keyed,
+        format!("{text}\n[security]\nauth_key_file = \"keys/team.key\"\n"),
+    )
+    .unwrap();
+
+    let run = run_scenario_with(&keyed, Some(&inject), &[]);
+    run.assert_success("keyed scenario with forged streams");
+    assert_eq!(run.counters["inject_rejected"]["unsigned"], forged);
+    assert_eq!(run.counters["injected"], 0);
+    let errors: Vec<_> = run.errors().into_iter().filter(|(_, v)| *v != 0).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+
+    // A key file others may read is refused with its path, before anything runs.
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let out = super::shoal(&[
+        "run",
+        keyed.to_str().unwrap(),
+        "--out",
+        dir.path().join("refused").to_str().unwrap(),
+        "--no-plot",
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("team.key"), "{stderr}");
 }

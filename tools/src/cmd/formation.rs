@@ -21,7 +21,8 @@ pub struct Args {
     #[arg(long)]
     pub allow_network: bool,
     /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
-    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    /// file of at least 16 bytes, mode 600 (docs/security.md). Default: the scenario's
+    /// `[security] auth_key_file`, if any.
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<std::path::PathBuf>,
     /// Formation configuration (TOML); defaults apply when omitted.
@@ -35,18 +36,24 @@ pub struct Args {
     /// SIGINT/SIGTERM/SIGHUP).
     #[arg(long, value_parser = super::num::parse_seconds_or_zero)]
     pub duration_s: Option<f64>,
+    /// `formation_state_t.source_id` to publish under (default: drawn from the process id and
+    /// the clock). Receivers follow one formation node at a time (docs/security.md).
+    #[arg(long)]
+    pub source_id: Option<i64>,
     /// When stopped, write what the node handled, dropped and rejected here (JSON).
     #[arg(long)]
     pub stats_out: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut auth_key = args.auth_key.clone();
     let cfg = match (&args.config, &args.scenario) {
         (Some(p), _) => {
             FormationConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?
         }
         (None, Some(p)) => {
             let s = crate::mission::scenario::Scenario::from_file(p)?;
+            auth_key = s.auth_key_file(auth_key.as_deref()).map(Into::into);
             crate::mission::setup::formation_config(&s).with_context(|| {
                 format!(
                     "{}: no [formation] table (a single robot follows the planner)",
@@ -61,11 +68,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(_) => anyhow::bail!("--duration-s must be a non-negative number"),
         None => None,
     };
-    let node = FormationNode::new(cfg).context("configuring the formation node")?;
+    let source_id = args
+        .source_id
+        .unwrap_or_else(|| i64::from(crate::net::process_token()));
+    let node = FormationNode::new(cfg)
+        .context("configuring the formation node")?
+        .with_source_id(source_id);
+    tracing::info!(source_id, "publishing SHOAL_FORMATION");
     let lcm = Arc::new(crate::net::open_lcm(
         &args.lcm_url,
         args.allow_network,
-        args.auth_key.as_deref(),
+        auth_key.as_deref(),
     )?);
     crate::node_run::run_node(lcm, Box::new(node), deadline, args.stats_out.as_deref())?;
     Ok(())

@@ -21,7 +21,8 @@ pub struct Args {
     #[arg(long)]
     pub allow_network: bool,
     /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
-    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    /// file of at least 16 bytes, mode 600 (docs/security.md). Default: the scenario's
+    /// `[security] auth_key_file`, if any.
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<std::path::PathBuf>,
     /// Planner configuration (TOML, see docs/planner.md).
@@ -45,12 +46,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut auth_key = args.auth_key.clone();
     let cfg = match (&args.config, &args.scenario) {
         (Some(p), _) => {
             PlannerConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?
         }
         (None, Some(p)) => {
             let s = crate::mission::scenario::Scenario::from_file(p)?;
+            auth_key = s.auth_key_file(auth_key.as_deref()).map(Into::into);
             crate::mission::setup::planner_config(&s)
         }
         (None, None) => anyhow::bail!("give --config or --scenario"),
@@ -64,7 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let lcm = Arc::new(crate::net::open_lcm(
         &args.lcm_url,
         args.allow_network,
-        args.auth_key.as_deref(),
+        auth_key.as_deref(),
     )?);
     crate::node_run::run_node(lcm, Box::new(node), deadline, args.stats_out.as_deref())?;
     Ok(())

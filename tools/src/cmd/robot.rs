@@ -41,7 +41,8 @@ pub struct Args {
     #[arg(long)]
     pub allow_network: bool,
     /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
-    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    /// file of at least 16 bytes, mode 600 (docs/security.md). Default: the scenario's
+    /// `[security] auth_key_file`, if any.
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<std::path::PathBuf>,
     /// Time source of the driver.
@@ -87,9 +88,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "--backend {}: a sim link runs on the simulator's time: use --clock bus",
         args.backend
     );
+    let mut auth_key = args.auth_key.clone();
     let mut config = match &args.scenario {
         Some(path) => {
             let s = crate::mission::scenario::Scenario::from_file(path)?;
+            auth_key = s.auth_key_file(auth_key.as_deref()).map(Into::into);
             anyhow::ensure!(
                 s.robots.iter().any(|r| r.id == args.id),
                 "{}: no robot with id {}",
@@ -108,7 +111,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let lcm = Arc::new(crate::net::open_lcm(
         &args.lcm_url,
         args.allow_network,
-        args.auth_key.as_deref(),
+        auth_key.as_deref(),
     )?);
     let opened = backend::open_on_bus(&args.backend, &lcm)?;
     let backend = opened.backend;

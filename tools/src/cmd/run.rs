@@ -39,7 +39,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE.lcmlog")]
     pub inject: Option<PathBuf>,
     /// The team key (a file of at least 16 bytes, mode 600; docs/security.md): `--inject`
-    /// traffic is external and is dropped and counted unless signed with it.
+    /// traffic is external and is dropped and counted unless signed with it. Default: the
+    /// scenario's `[security] auth_key_file`, if any.
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<PathBuf>,
 }
@@ -80,7 +81,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     opts.progress = true;
     opts.plot = !args.no_plot;
     opts.inject = inject;
-    opts.auth = match &args.auth_key {
+    opts.auth = match scenario.auth_key_file(args.auth_key.as_deref()) {
         Some(p) => Some(bus::auth::AuthKey::from_file(p)?),
         None => None,
     };

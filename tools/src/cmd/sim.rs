@@ -49,7 +49,8 @@ pub struct Args {
     #[arg(long, default_value = "udpm://239.255.76.67:7667?ttl=0")]
     pub lcm_url: String,
     /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
-    /// file of at least 16 bytes, mode 600 (docs/security.md).
+    /// file of at least 16 bytes, mode 600 (docs/security.md). Default: the scenario's
+    /// `[security] auth_key_file`, if any.
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<std::path::PathBuf>,
     /// Seed (default: the scenario's).
@@ -243,7 +244,7 @@ impl LiveSim {
         let lcm = Arc::new(crate::net::open_lcm(
             &args.lcm_url,
             false,
-            args.auth_key.as_deref(),
+            s.auth_key_file(args.auth_key.as_deref()),
         )?);
         let cmds = lcm.subscribe_raw(COMMAND_REGEX, 1 << 16)?;
         let all = lcm.subscribe_raw(".*", 1 << 20)?;

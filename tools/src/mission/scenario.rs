@@ -100,6 +100,28 @@ pub struct Scenario {
     /// IMU error model (the sim's schema).
     #[serde(default)]
     pub imu: ImuConfig,
+    /// Bus authentication.
+    #[serde(default, skip_serializing_if = "SecuritySection::is_unset")]
+    pub security: SecuritySection,
+}
+
+/// `[security]`: the team key (docs/security.md).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SecuritySection {
+    /// Key file of the team (at least 16 bytes, mode 600), relative to the scenario file.
+    /// Every command given this scenario signs and verifies its bus traffic with it unless
+    /// `--auth-key` names another: `shoal run` (its `--inject` traffic), `shoal sim`,
+    /// `shoal planner|formation|robot --scenario`. The key itself never enters a log: the
+    /// run's `SHOAL_RUN` record holds this path only.
+    #[serde(default)]
+    pub auth_key_file: Option<std::path::PathBuf>,
+}
+
+impl SecuritySection {
+    fn is_unset(&self) -> bool {
+        self.auth_key_file.is_none()
+    }
 }
 
 /// `[run]`.
@@ -392,11 +414,24 @@ impl Scenario {
         Ok(s)
     }
 
-    /// Reads and validates a scenario file.
+    /// Reads and validates a scenario file. A relative `[security] auth_key_file` is taken
+    /// relative to the file's directory.
     pub fn from_file(path: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading scenario {}", path.display()))?;
-        Self::from_toml_str(&path.display().to_string(), &text)
+        let mut s = Self::from_toml_str(&path.display().to_string(), &text)?;
+        if let Some(key) = s.security.auth_key_file.as_mut() {
+            if key.is_relative() {
+                *key = path.parent().unwrap_or(Path::new(".")).join(&*key);
+            }
+        }
+        Ok(s)
+    }
+
+    /// The key file to sign and verify with: `flag` (`--auth-key`, `SHOAL_AUTH_KEY_FILE`) if
+    /// given, else the scenario's `[security] auth_key_file`.
+    pub fn auth_key_file<'a>(&'a self, flag: Option<&'a Path>) -> Option<&'a Path> {
+        flag.or(self.security.auth_key_file.as_deref())
     }
 
     /// Inflation radius of the planner: robot radius plus safety margin, m.
