@@ -166,6 +166,23 @@ impl Signer {
     }
 }
 
+/// The payload in front of a signature trailer, if `packet` ends in one (recognised by its
+/// magic; **not verified**: use [`Verifier::verify`] to trust it). For tools that show or
+/// replay signed traffic without the key.
+///
+/// ```
+/// use bus::auth::{signed_payload, AuthKey, Signer};
+/// let key = AuthKey::from_bytes(&[3; 32]).unwrap();
+/// let packet = Signer::new(key, 1).sign("SHOAL_GOAL", b"payload", 5);
+/// assert_eq!(signed_payload(&packet), Some(&b"payload"[..]));
+/// assert_eq!(signed_payload(b"payload"), None);
+/// ```
+pub fn signed_payload(packet: &[u8]) -> Option<&[u8]> {
+    let split = packet.len().checked_sub(TRAILER_LEN)?;
+    let magic = packet.get(split..split + MAGIC.len())?;
+    (magic == MAGIC).then(|| &packet[..split])
+}
+
 /// Why a packet was dropped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AuthReject {

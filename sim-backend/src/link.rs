@@ -28,6 +28,10 @@
 //!
 //! **Bad input.** Undecodable packets, samples of another robot and non-finite samples are
 //! counted ([`LinkStats`]) and skipped; non-finite commands are refused before they are sent.
+//! A `SHOAL_CLOCK` tick that is no plausible next tick (`bus::stamp::TickGuard`: a forged +1 h)
+//! and a sample or report stamped more than 1 s past the stream's clock are counted
+//! (`ahead_of_clock`) and skipped, so one forged packet can neither hold back every later item
+//! nor make every real sample look out of order.
 //!
 //! ```
 //! use std::sync::Arc;
@@ -127,6 +131,10 @@ pub struct LinkStats {
     pub overflow: u64,
     /// Reads that failed because the IMU stream was stale.
     pub stale_reads: u64,
+    /// `SHOAL_CLOCK` ticks that were no plausible next tick, and samples or reports stamped
+    /// more than [`bus::stamp::DEFAULT_MAX_AHEAD_US`] past the stream's clock: ignored, so a
+    /// forged far-future packet never holds back or outdates the real stream.
+    pub ahead_of_clock: u64,
 }
 
 #[derive(Debug, Default)]
@@ -140,6 +148,7 @@ struct Counters {
     superseded: AtomicU64,
     overflow: AtomicU64,
     stale_reads: AtomicU64,
+    ahead_of_clock: AtomicU64,
 }
 
 fn bump(c: &AtomicU64) {
@@ -159,6 +168,7 @@ impl Counters {
             superseded: g(&self.superseded),
             overflow: g(&self.overflow),
             stale_reads: g(&self.stale_reads),
+            ahead_of_clock: g(&self.ahead_of_clock),
         }
     }
 }
@@ -207,6 +217,8 @@ struct Stream {
     /// Items after the last clock seen.
     untagged: VecDeque<Item>,
     last_clock_utime: Option<i64>,
+    /// Judges the clock ticks: only plausible next ticks tag items (`bus::stamp`).
+    clock: bus::stamp::TickGuard,
     last_imu_utime: Option<i64>,
     disconnected: bool,
 }
@@ -223,6 +235,9 @@ impl Stream {
             };
             if m.channel == CLOCK_CHANNEL {
                 match SimClock::decode(&m.msg) {
+                    Ok(c) if !self.clock.observe(c.utime).is_accepted() => {
+                        bump(&counters.ahead_of_clock)
+                    }
                     Ok(c) => {
                         self.last_clock_utime = Some(c.utime);
                         for item in self.untagged.drain(..) {
@@ -234,6 +249,7 @@ impl Stream {
             } else if m.channel == self.imu_channel {
                 match ImuSample::decode(&m.msg) {
                     Ok(s) if s.robot_id != robot_id => bump(&counters.bad_samples),
+                    Ok(s) if !self.within_clock(s.utime) => bump(&counters.ahead_of_clock),
                     Ok(s) => match imu_from_msg(&s) {
                         Ok(r) if self.last_imu_utime.is_some_and(|t| r.utime <= t) => {
                             bump(&counters.bad_samples)
@@ -249,6 +265,7 @@ impl Stream {
             } else if m.channel == self.obstacle_channel {
                 match ObstacleReport::decode(&m.msg) {
                     Ok(r) if r.robot_id != robot_id => bump(&counters.bad_samples),
+                    Ok(r) if !self.within_clock(r.utime) => bump(&counters.ahead_of_clock),
                     Ok(r) => self
                         .untagged
                         .push_back(Item::Obstacle(obstacle_from_msg(&r))),
@@ -262,6 +279,15 @@ impl Stream {
                 }
             }
         }
+    }
+
+    /// Whether an item stamped `utime` is plausible against the stream's clock.
+    fn within_clock(&self, utime: i64) -> bool {
+        bus::stamp::within_clock(
+            utime,
+            self.clock.last_utime(),
+            bus::stamp::DEFAULT_MAX_AHEAD_US,
+        )
     }
 
     /// Takes the items deliverable at `now`: tagged at or before it, and — when no clock at
@@ -457,6 +483,10 @@ impl SimLink {
                 tagged: VecDeque::new(),
                 untagged: VecDeque::new(),
                 last_clock_utime: None,
+                clock: bus::stamp::TickGuard::new(
+                    bus::stamp::DEFAULT_MAX_AHEAD_US,
+                    bus::stamp::DEFAULT_RESYNC_AFTER,
+                ),
                 last_imu_utime: None,
                 disconnected: false,
             },
@@ -509,6 +539,7 @@ impl LinkCounters for SimLink {
             ("sim_link_superseded", s.superseded),
             ("sim_link_overflow", s.overflow),
             ("sim_link_stale_reads", s.stale_reads),
+            ("sim_link_ahead_of_clock", s.ahead_of_clock),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
@@ -616,6 +647,35 @@ mod tests {
         let e = link.devices().imu.read_sample(260_001).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::Timeout);
         assert_eq!(link.stats().stale_reads, 2);
+    }
+
+    #[test]
+    fn a_forged_far_future_clock_or_sample_holds_nothing_back() {
+        let lcm = manual_bus();
+        let mut link = SimLink::open(lcm.clone(), LinkConfig::new(0)).unwrap();
+        lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, 20_000)).unwrap();
+        lcm.publish_raw(CLOCK_CHANNEL, &clock(20_000)).unwrap();
+        // One hour ahead, and 2^62: before the guard the first tagged every later sample for
+        // a time the driver never reaches, the second outdated every real sample.
+        lcm.publish_raw(CLOCK_CHANNEL, &clock(3_600_020_000))
+            .unwrap();
+        lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, 1 << 62))
+            .unwrap();
+        for t in [40_000, 60_000] {
+            lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, t)).unwrap();
+            lcm.publish_raw(CLOCK_CHANNEL, &clock(t)).unwrap();
+        }
+        lcm.drain().unwrap();
+        let d = link.devices();
+        assert_eq!(d.imu.read_sample(20_000).unwrap().unwrap().utime, 20_000);
+        assert_eq!(d.imu.read_sample(40_000).unwrap().unwrap().utime, 40_000);
+        assert_eq!(d.imu.read_sample(60_000).unwrap().unwrap().utime, 60_000);
+        let s = link.stats();
+        assert_eq!(
+            (s.ahead_of_clock, s.bad_samples, s.imu_samples),
+            (2, 0, 3),
+            "{s:?}"
+        );
     }
 
     #[test]

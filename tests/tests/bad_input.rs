@@ -55,6 +55,8 @@ const ERROR_COUNTERS: &[&str] = &[
     "formation_stale",
     "formation_bad_utimes",
     "formation_foreign_sources",
+    "imu_ahead_of_clock",
+    "obstacle_ahead_of_clock",
     "pose_decode_errors",
     "pose_invalid",
     "pose_stale",

@@ -335,3 +335,57 @@ fn a_run_with_injected_traffic_resims_with_the_same_injection() {
     );
     assert_eq!(n, evs.len());
 }
+
+#[test]
+fn a_log_recorded_from_a_signed_bus_replays_with_and_without_the_key() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let team_key: &[u8] = b"the team key of this replay test, 0123";
+    // As lcm-logger records a keyed bus: every event carries its sender's trailer.
+    let mut signer = bus::auth::Signer::new(bus::auth::AuthKey::from_bytes(team_key).unwrap(), 4);
+    let signed = dir.path().join("signed.lcmlog");
+    let mut w = LogWriter::create(&signed).unwrap();
+    let evs = events(&fixture("tank-short"));
+    for (k, e) in evs.iter().enumerate() {
+        let t = u64::try_from(k).unwrap() + 1;
+        w.write_event(e.utime, &e.channel, &signer.sign(&e.channel, &e.data, t))
+            .unwrap();
+    }
+    drop(w);
+    let key_file = |name: &str, bytes: &[u8]| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+        p
+    };
+    let team = key_file("team.key", team_key);
+    let other = key_file("other.key", b"somebody else's key, 0123456789");
+
+    let plain = identical(
+        &replay(&fixture("tank-short"), &["--module", "planner"]),
+        "plain",
+    );
+    // Without the key: the trailers are set aside unchecked, and said so.
+    let o = replay(&signed, &["--module", "planner"]);
+    assert_eq!(identical(&o, "signed, no key"), plain);
+    let note = format!("{} signed events: signatures removed unchecked", evs.len());
+    assert!(o.stderr.contains(&note), "{}", o.stderr);
+    // With the key: every event verified, none dropped.
+    let o = replay(
+        &signed,
+        &["--module", "planner", "--auth-key", team.to_str().unwrap()],
+    );
+    assert_eq!(identical(&o, "signed, team key"), plain);
+    assert!(o.stderr.contains("0 dropped"), "{}", o.stderr);
+    // With another key nothing is vouched for: every event is dropped, and the log is refused.
+    let o = replay(
+        &signed,
+        &["--module", "planner", "--auth-key", other.to_str().unwrap()],
+    );
+    assert_eq!(o.code, Some(2), "{}\n{}", o.stdout, o.stderr);
+    assert!(
+        o.stderr.contains(&format!("{} dropped", evs.len())),
+        "{}",
+        o.stderr
+    );
+}

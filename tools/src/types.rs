@@ -82,18 +82,11 @@ pub struct UrlArgs {
 pub fn decode_packet(reg: &TypeRegistry, data: &[u8]) -> (Option<String>, Value) {
     match reg.decode(data) {
         Ok((ty, v)) => (Some(ty), v),
-        Err(e) => match signed_payload(data).map(|p| reg.decode(p)) {
+        Err(e) => match bus::auth::signed_payload(data).map(|p| reg.decode(p)) {
             Some(Ok((ty, v))) => (Some(ty), v),
             _ => (None, json!({ "error": e.to_string(), "bytes": data.len() })),
         },
     }
-}
-
-/// The payload in front of a signature trailer, if `data` ends in one.
-fn signed_payload(data: &[u8]) -> Option<&[u8]> {
-    let split = data.len().checked_sub(bus::auth::TRAILER_LEN)?;
-    let magic = data.get(split..split + bus::auth::MAGIC.len())?;
-    (magic == bus::auth::MAGIC).then(|| &data[..split])
 }
 
 /// One JSON line as printed by `shoal echo` and `shoal log dump`.

@@ -438,6 +438,11 @@ impl<B: Backend> RobotDriver<B> {
     fn read_imu(&mut self, now: i64) {
         let result = self.backend.devices().imu.read_sample(now);
         match result {
+            // A sample from the future (a forged or corrupt stamp) would become the pose's
+            // time and make every real sample after it stale.
+            Ok(Some(reading)) if !self.stamp_within_clock(reading.utime) => {
+                self.counters.imu_ahead_of_clock += 1;
+            }
             Ok(Some(reading)) => match self.pose.update(&reading) {
                 SampleUse::Used => {
                     self.counters.imu_samples += 1;
@@ -478,6 +483,10 @@ impl<B: Backend> RobotDriver<B> {
         for r in readings {
             if !r.is_valid() {
                 self.counters.obstacle_invalid += 1;
+                continue;
+            }
+            if !self.stamp_within_clock(r.utime) {
+                self.counters.obstacle_ahead_of_clock += 1;
                 continue;
             }
             let due = self

@@ -11,6 +11,8 @@ use std::collections::VecDeque;
 #[derive(Debug, Default)]
 pub struct FakeImu {
     pub queue: VecDeque<ImuReading>,
+    /// Handed out at the next read whatever its stamp (a forged or corrupt packet).
+    pub now: Option<ImuReading>,
 }
 
 impl Imu for FakeImu {
@@ -20,19 +22,21 @@ impl Imu for FakeImu {
         while self.queue.front().is_some_and(|s| s.utime <= now_utime) {
             newest = self.queue.pop_front();
         }
-        Ok(newest)
+        Ok(self.now.take().or(newest))
     }
 }
 
 #[derive(Debug, Default)]
 pub struct FakeObstacles {
     pub queue: VecDeque<ObstacleReading>,
+    /// Handed out at the next poll whatever their stamps.
+    pub now: Vec<ObstacleReading>,
 }
 
 impl ObstacleFeed for FakeObstacles {
     type Error = ErrorKind;
     fn poll_reports(&mut self, now_utime: i64) -> Result<Vec<ObstacleReading>, ErrorKind> {
-        let mut out = Vec::new();
+        let mut out = std::mem::take(&mut self.now);
         while self.queue.front().is_some_and(|s| s.utime <= now_utime) {
             out.extend(self.queue.pop_front());
         }

@@ -40,6 +40,12 @@ pub struct Args {
     /// SHOAL_RUN).
     #[arg(long, value_name = "FILE.lcmlog", requires = "resim")]
     pub inject: Option<PathBuf>,
+    /// The team key (default: the scenario's `[security] auth_key_file`). A log recorded from a
+    /// signed bus (lcm-logger) is verified with it and what a keyed module would have dropped is
+    /// dropped; without a key its signatures are removed unchecked. With --resim the `--inject`
+    /// traffic is filtered as `shoal run --auth-key` did.
+    #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
+    pub auth_key: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -55,8 +61,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// True if identical.
 fn check(args: &Args) -> anyhow::Result<bool> {
-    let events = replay::read_log(&args.log)?;
-    let source = replay::run_source(&events, args.scenario.as_deref(), args.seed)?;
+    let mut events = replay::read_log(&args.log)?;
+    let first = replay::run_source(&events, args.scenario.as_deref(), args.seed);
+    let key_file = match &first {
+        Ok(s) => s.scenario.auth_key_file(args.auth_key.as_deref()),
+        Err(_) => args.auth_key.as_deref(),
+    };
+    // The key is read only where it is used: a signed log, or traffic to inject again.
+    let signed = events
+        .iter()
+        .any(|e| bus::auth::signed_payload(&e.data).is_some());
+    let key = match key_file {
+        Some(p) if signed || (args.resim && args.inject.is_some()) => {
+            Some(bus::auth::AuthKey::from_file(p)?)
+        }
+        _ => None,
+    };
+    let unsigned = crate::mission::signed_log::unsign(&mut events, key.as_ref());
+    if unsigned.signed > 0 {
+        let how = if key.is_some() {
+            format!(
+                "verified with the key, {} dropped as a keyed module would have",
+                unsigned.dropped
+            )
+        } else {
+            "signatures removed unchecked (no --auth-key)".to_string()
+        };
+        eprintln!("note: {} signed events: {how}", unsigned.signed);
+    }
+    // The log's own scenario record may have been signed: read it from the payloads.
+    let source = match first {
+        Ok(s) if unsigned.signed == 0 => s,
+        _ => replay::run_source(&events, args.scenario.as_deref(), args.seed)?,
+    };
     let what = replay::describe(&args.log, &source);
     let reg = TypeRegistry::shoal();
     if args.resim {
@@ -64,7 +101,7 @@ fn check(args: &Args) -> anyhow::Result<bool> {
             Some(p) => replay::read_log(p).with_context(|| format!("--inject {}", p.display()))?,
             None => Vec::new(),
         };
-        let v = resim::resim(&source, &events, inject)?;
+        let v = resim::resim(&source, &events, inject, key)?;
         return Ok(match v {
             resim::ResimVerdict::Identical { events, channels } => {
                 crate::outln!(

@@ -126,6 +126,8 @@ pub struct Recorder {
     pub(super) snapshot_period_us: i64,
     pub(super) plot: PlotData,
     pub(super) seen_obstacles: std::collections::BTreeSet<i32>,
+    /// What the judge believes of the bus ([`super::intake`]).
+    pub(super) intake: super::intake::Intake,
 }
 
 pub(super) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -205,6 +207,7 @@ impl Recorder {
             snapshot_period_us: (snapshot_period_s * 1e6) as i64,
             plot: PlotData::default(),
             seen_obstacles: std::collections::BTreeSet::new(),
+            intake: super::intake::Intake::default(),
         }
     }
 
@@ -217,37 +220,60 @@ impl Recorder {
     pub fn observe(&mut self, utime: i64, channel: &str, data: &[u8]) {
         self.last_utime = self.last_utime.max(utime);
         *self.counts.entry(channel.to_string()).or_default() += 1;
+        let mut believe =
+            |stamp: i64, source: Option<i64>| self.intake.accept(stamp, source, utime);
         match channel {
             "SHOAL_TRUTH" => {
-                if let Ok(m) = SimTruth::decode(data) {
+                if let Some(m) = SimTruth::decode(data)
+                    .ok()
+                    .filter(|m| believe(m.utime, None))
+                {
                     self.on_truth(&m);
                 }
             }
             "SHOAL_PATH" => {
-                if let Ok(m) = Path::decode(data) {
+                if let Some(m) = Path::decode(data).ok().filter(|m| believe(m.utime, None)) {
                     self.on_path(&m);
                 }
             }
             "SHOAL_FORMATION" => {
-                if let Ok(m) = FormationState::decode(data) {
+                if let Some(m) = FormationState::decode(data)
+                    .ok()
+                    .filter(|m| believe(m.utime, Some(m.source_id)))
+                {
                     self.on_formation(m);
                 }
             }
             "SHOAL_COLLISION" => {
-                if let Ok(m) = Collision::decode(data) {
+                if let Some(m) = Collision::decode(data)
+                    .ok()
+                    .filter(|m| believe(m.utime, None))
+                {
                     self.on_collision(&m);
                 }
             }
-            "SHOAL_GOAL" if Goal::decode(data).is_ok() && self.goal_first_us.is_none() => {
-                self.goal_first_us = Some(utime);
+            "SHOAL_GOAL" => {
+                let ok = Goal::decode(data)
+                    .ok()
+                    .filter(|m| believe(m.utime, None))
+                    .is_some();
+                if ok && self.goal_first_us.is_none() {
+                    self.goal_first_us = Some(utime);
+                }
             }
             "SHOAL_OBSTACLES" => {
-                if let Ok(m) = ObstacleList::decode(data) {
+                if let Some(m) = ObstacleList::decode(data)
+                    .ok()
+                    .filter(|m| believe(m.utime, None))
+                {
                     self.known = Some(m);
                 }
             }
             c if c.starts_with("SHOAL_STATUS_") => {
-                if let Ok(m) = RobotStatus::decode(data) {
+                if let Some(m) = RobotStatus::decode(data)
+                    .ok()
+                    .filter(|m| believe(m.utime, None))
+                {
                     self.safety.on_status(&m);
                     self.on_status(utime, &m);
                 }

@@ -227,6 +227,7 @@ impl Recorder {
             formation,
             faults,
             messages: self.counts.clone(),
+            ignored: self.intake.ignored.clone(),
             timing: None,
         }
     }

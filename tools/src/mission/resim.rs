@@ -65,6 +65,7 @@ pub fn resim(
     source: &RunSource,
     recorded: &[LogEvent],
     inject: Vec<LogEvent>,
+    auth: Option<bus::auth::AuthKey>,
 ) -> anyhow::Result<ResimVerdict> {
     let tmp = tempfile::Builder::new()
         .prefix("shoal-resim-")
@@ -74,6 +75,7 @@ pub fn resim(
     opts.seed = Some(source.seed);
     opts.plot = false;
     opts.inject = inject;
+    opts.auth = auth;
     let out = runner::run(&source.scenario, &opts).context("re-running the mission")?;
     let mut rerun = read_log(&out.log_path).context("reading the re-run's log")?;
     if !source.has_run_info {

@@ -422,7 +422,9 @@ impl Scenario {
         let mut s = Self::from_toml_str(&path.display().to_string(), &text)?;
         if let Some(key) = s.security.auth_key_file.as_mut() {
             if key.is_relative() {
-                *key = path.parent().unwrap_or(Path::new(".")).join(&*key);
+                let joined = path.parent().unwrap_or(Path::new(".")).join(&*key);
+                // Absolute, so a replay from another directory finds it again (SHOAL_RUN).
+                *key = std::path::absolute(&joined).unwrap_or(joined);
             }
         }
         Ok(s)

@@ -190,6 +190,10 @@ pub struct Summary {
     pub formation: Option<FormationSummary>,
     pub faults: Vec<FaultSummary>,
     pub messages: BTreeMap<String, u64>,
+    /// Messages the judge did not believe, by reason (`mission::intake`): stamped ahead of
+    /// the sim clock, formation states from a second source. Absent when none.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub ignored: BTreeMap<String, u64>,
     pub timing: Option<Timing>,
 }
 
