@@ -116,3 +116,26 @@ fn a_udpm_url_that_could_leave_the_host_is_refused() {
     assert!(err.contains("ttl=0"), "{err}");
     assert!(!dir.path().join("run").join("run.lcmlog").exists());
 }
+
+#[test]
+fn shoal_sim_says_which_robots_it_waits_for() {
+    netns::run_isolated("shoal_sim_says_which_robots_it_waits_for", || {
+        let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/three-robots.toml");
+        let out = Command::new(shoal_bin())
+            .arg("sim")
+            .arg(&scenario)
+            .args(["--lcm-url", TEST_UDPM_URL, "--wait-s", "0.5"])
+            .env("RUST_LOG", "error")
+            .output()
+            .unwrap();
+        // No robot runs: it says what it waits for at once, then what never linked.
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("waiting up to 0.5 s for robots [0, 1, 2] to link"),
+            "{err}"
+        );
+        assert!(err.contains("sim://link?robot=N"), "{err}");
+        assert!(err.contains("did not link within 0.5 s"), "{err}");
+    });
+}

@@ -6,8 +6,9 @@
 //! The run is real time (about 2.5 minutes): the robots' physics lives in the emulator and
 //! moves with the wall clock. The runner's own world only carries the sim clock there (its
 //! robots are never commanded), so the robots' true end positions come from the emulator
-//! (`--truth-out`), and completion from the runner's summary (planner and formation see
-//! only the drivers' messages).
+//! (`--truth-out`), and the runner's summary judges these robots from their own estimates
+//! (`SHOAL_POSE_<id>`) and says so (`robots[].position_source`): the README's serial recipe
+//! ends in SUCCESS.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use shoal_tests::shoal_bin::shoal_bin;
@@ -111,8 +112,26 @@ fn three_robot_mission_over_serial_matches_sim() {
     let _ = emu.wait();
     let truth = read_json(&truth_path);
 
-    // Completion and mission time (formation DONE: the leader at the goal).
+    // Completion and mission time (formation DONE: the leader at the goal). The runner's own
+    // world holds idle copies of these robots, so the judge takes their positions from their
+    // own estimates, says so, and calls the mission a success as the sim run does.
     assert_eq!(serial["complete"], true, "{serial}");
+    assert_eq!(serial["success"], true, "{serial}");
+    assert_eq!(sim["success"], true, "{sim}");
+    for r in serial["robots"].as_array().unwrap() {
+        assert_eq!(
+            r["position_source"], "robot's own estimate (SHOAL_POSE)",
+            "{r}"
+        );
+    }
+    for r in sim["robots"].as_array().unwrap() {
+        assert_eq!(r["position_source"], "simulated truth", "{r}");
+    }
+    // The followers arrived by their own estimates too, close to where the emulator's world
+    // has them (checked against that truth below).
+    for id in [1usize, 2] {
+        assert_eq!(serial["robots"][id]["goal_reached"], true, "{serial}");
+    }
     let t_sim = sim["mission_time_s"].as_f64().unwrap();
     let t_serial = serial["mission_time_s"].as_f64().unwrap();
     eprintln!("mission time: serial {t_serial:.1} s, sim {t_sim:.1} s");

@@ -32,6 +32,9 @@ pub struct NodeReport {
     pub dropped: u64,
     /// The node's own counters (decode errors, invalid values, ... by name).
     pub counters: std::collections::BTreeMap<String, u64>,
+    /// Packets the bus dropped before the node saw them, over all channels: with a key
+    /// (`--auth-key`) `unsigned`, `bad_signature` and `replayed` (`bus::auth`).
+    pub bus_rejected: std::collections::BTreeMap<String, u64>,
 }
 
 impl NodeReport {
@@ -50,6 +53,7 @@ impl NodeReport {
             outbox_rejected: stats.outbox_rejected,
             dropped: stats.dropped,
             counters: counters.into_iter().collect(),
+            bus_rejected: Default::default(),
         }
     }
 }
@@ -70,7 +74,7 @@ pub fn run_node(
     let stop = stop_flag()?;
     let name = node.name().to_string();
     let subscriptions = node.subscriptions();
-    let handle = bus::node::spawn_node(lcm, node)?;
+    let handle = bus::node::spawn_node(Arc::clone(&lcm), node)?;
     tracing::info!(node = %name, "running");
     while !handle.is_finished()
         && !stop.load(Ordering::Relaxed)
@@ -79,7 +83,16 @@ pub fn run_node(
         std::thread::sleep(Duration::from_millis(50));
     }
     let (stats, counters) = handle.stop_with_counters()?;
-    let report = NodeReport::new(&name, subscriptions, &stats, counters);
+    let mut report = NodeReport::new(&name, subscriptions, &stats, counters);
+    let total = lcm.stats().total();
+    report.bus_rejected = [
+        ("unsigned", total.unsigned),
+        ("bad_signature", total.bad_signature),
+        ("replayed", total.replayed),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
     tracing::info!(?report, "stopped");
     if let Some(path) = stats_out {
         write_report(path, &report)?;

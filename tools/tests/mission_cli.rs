@@ -106,6 +106,11 @@ fn scenario_errors_name_the_key() {
             format!("{tank}\n[[robots]]\nid = 0\nstart_m = [1.0, 0.3]\n"),
             vec!["robots[1].id", "duplicate robot id 0"],
         ),
+        // A negative seed, in user terms (not "expected u64").
+        (
+            tank.replace("seed = 1", "seed = -1"),
+            vec!["seed", "expected a whole number >= 0", "(line 9)"],
+        ),
     ];
     for (i, (text, needles)) in cases.iter().enumerate() {
         assert_ne!(text, &tank, "case {i} changes nothing in the tank scenario");

@@ -130,6 +130,22 @@ fn a_scenario_key_guards_the_run_like_auth_key() {
     assert_eq!(run.counters["injected"], 0);
     let errors: Vec<_> = run.errors().into_iter().filter(|(_, v)| *v != 0).collect();
     assert!(errors.is_empty(), "{errors:?}");
+    // The log's SHOAL_RUN names the key file, so the re-run filters the injection the same
+    // way without being told.
+    let log = run.dir.path().join("run.lcmlog");
+    let out = super::shoal(&[
+        "replay",
+        log.to_str().unwrap(),
+        "--resim",
+        "--inject",
+        inject.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.starts_with("identical:"),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     // A key file others may read is refused with its path, before anything runs.
     std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();

@@ -171,6 +171,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let sim_s = sim.world.utime() as f64 * 1e-6;
     let host = sim.host.stats();
     let recorder_drops = sim.all.stats().dropped;
+    let bus = sim.lcm.stats().total();
     tracing::info!(?host, recorder_drops, "sim stopped");
     if let Some(path) = &args.stats_out {
         let report = serde_json::json!({
@@ -185,6 +186,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "imu_errors": host.imu_errors,
             "obstacle_reports_sent": host.obstacle_reports_sent,
             "recorder_drops": recorder_drops,
+            "bus_rejected": {
+                "unsigned": bus.unsigned,
+                "bad_signature": bus.bad_signature,
+                "replayed": bus.replayed,
+            },
         });
         crate::node_run::write_report(path, &report)?;
     }
@@ -217,6 +223,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// The simulator process's state.
+/// How often `shoal sim` says which robots it still waits for.
+const WAIT_REPORT_EVERY: Duration = Duration::from_secs(5);
+
 struct LiveSim {
     lcm: Arc<Lcm>,
     world: World,
@@ -332,15 +341,42 @@ impl LiveSim {
     }
 
     /// Publishes step 0, then its clock every 100 ms until every robot has linked.
+    /// Waits for every robot's first command, saying on stderr what it waits for (at the
+    /// start and every [`WAIT_REPORT_EVERY`]), so a missing `shoal robot` is no silent hang.
     fn wait_for_robots(&mut self, limit: Duration, stop: &AtomicBool) -> anyhow::Result<bool> {
         let start = Instant::now();
         self.publish_step()?;
         let clock = messages::clock_msg(&self.world);
+        eprintln!(
+            "shoal sim: waiting up to {} s for robots {:?} to link (`shoal robot --id N \
+             --backend sim://link?robot=N --clock bus` for each)",
+            limit.as_secs_f64(),
+            self.ids
+        );
+        let mut next_report = WAIT_REPORT_EVERY;
         while start.elapsed() < limit && !stop.load(Ordering::Relaxed) {
             std::thread::sleep(Duration::from_millis(100));
             self.receive()?;
             if self.host.all_linked() {
+                eprintln!(
+                    "shoal sim: every robot linked after {:.1} s: running",
+                    start.elapsed().as_secs_f64()
+                );
                 return Ok(true);
+            }
+            if start.elapsed() >= next_report {
+                let linked = self.host.linked_ids();
+                let missing: Vec<i32> = self
+                    .ids
+                    .iter()
+                    .copied()
+                    .filter(|i| !linked.contains(i))
+                    .collect();
+                eprintln!(
+                    "shoal sim: still waiting after {:.0} s: linked {linked:?}, missing {missing:?}",
+                    start.elapsed().as_secs_f64()
+                );
+                next_report += WAIT_REPORT_EVERY;
             }
             self.publish(messages::CLOCK_CHANNEL, &clock)?;
         }

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use formation::breadcrumbs::Trail;
 use formation::geometry::{slot_target, Slot};
 use lcm_types::shoal::{
-    Collision, FormationState, Goal, ObstacleList, Path, RobotStatus, SimTruth,
+    Collision, FormationState, Goal, ObstacleList, Path, Pose, RobotStatus, SimTruth,
 };
 use lcm_types::Message;
 use nalgebra::Vector2;
@@ -207,7 +207,13 @@ impl Recorder {
             snapshot_period_us: (snapshot_period_s * 1e6) as i64,
             plot: PlotData::default(),
             seen_obstacles: std::collections::BTreeSet::new(),
-            intake: super::intake::Intake::default(),
+            intake: super::intake::Intake::with_external(
+                scenario
+                    .robots
+                    .iter()
+                    .filter(|r| !r.backend.starts_with("sim://"))
+                    .map(|r| r.id),
+            ),
         }
     }
 
@@ -220,6 +226,7 @@ impl Recorder {
     pub fn observe(&mut self, utime: i64, channel: &str, data: &[u8]) {
         self.last_utime = self.last_utime.max(utime);
         *self.counts.entry(channel.to_string()).or_default() += 1;
+        let has_external = !self.intake.external().is_empty();
         let mut believe =
             |stamp: i64, source: Option<i64>| self.intake.accept(stamp, source, utime);
         match channel {
@@ -228,7 +235,8 @@ impl Recorder {
                     .ok()
                     .filter(|m| believe(m.utime, None))
                 {
-                    self.on_truth(&m);
+                    let judged = self.intake.judged_truth(&m);
+                    self.on_truth(&judged);
                 }
             }
             "SHOAL_PATH" => {
@@ -249,7 +257,9 @@ impl Recorder {
                     .ok()
                     .filter(|m| believe(m.utime, None))
                 {
-                    self.on_collision(&m);
+                    if self.intake.believe_collision(&m) {
+                        self.on_collision(&m);
+                    }
                 }
             }
             "SHOAL_GOAL" => {
@@ -267,6 +277,11 @@ impl Recorder {
                     .filter(|m| believe(m.utime, None))
                 {
                     self.known = Some(m);
+                }
+            }
+            c if has_external && c.starts_with("SHOAL_POSE_") => {
+                if let Some(m) = Pose::decode(data).ok().filter(|m| believe(m.utime, None)) {
+                    self.intake.on_pose(&m);
                 }
             }
             c if c.starts_with("SHOAL_STATUS_") => {

@@ -156,6 +156,7 @@ impl Recorder {
                 final_distance_to_goal_m: final_d,
                 min_distance_to_goal_m: self.min_goal_distance.get(&id).copied().unwrap_or(final_d),
                 distance_travelled_m: self.travelled.get(&id).copied().unwrap_or(0.0),
+                position_source: self.intake.position_source(id).to_string(),
             });
         }
         let optimal = self.optimal_m();

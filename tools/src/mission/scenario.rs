@@ -376,6 +376,24 @@ pub fn check_name(name: &str) -> Result<(), String> {
     }
 }
 
+/// A deserializer's message with Rust type names in user terms ("expected u64" ->
+/// "expected a whole number >= 0").
+fn in_user_terms(msg: &str) -> String {
+    const TERMS: [(&str, &str); 8] = [
+        ("expected u64", "expected a whole number >= 0"),
+        ("expected u32", "expected a whole number >= 0"),
+        ("expected usize", "expected a whole number >= 0"),
+        ("expected u8", "expected a whole number 0..=255"),
+        ("expected i64", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+        ("expected f64", "expected a number"),
+        ("expected f32", "expected a number"),
+    ];
+    TERMS
+        .iter()
+        .fold(msg.to_string(), |m, (rust, user)| m.replace(rust, user))
+}
+
 impl Scenario {
     /// Parses TOML text; `file` names the source in errors and gives the default name.
     pub fn from_toml_str(file: &str, text: &str) -> anyhow::Result<Self> {
@@ -383,7 +401,7 @@ impl Scenario {
         let mut s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             let inner = e.into_inner();
-            let msg = inner.message().to_string();
+            let msg = in_user_terms(inner.message());
             let at = inner
                 .span()
                 .map(|span| {

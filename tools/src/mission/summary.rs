@@ -60,6 +60,15 @@ pub struct RobotSummary {
     pub final_distance_to_goal_m: f64,
     pub min_distance_to_goal_m: f64,
     pub distance_travelled_m: f64,
+    /// Where the judge took this robot's positions from: the simulated truth (`sim://`), or
+    /// the robot's own estimate (robots that move in another world: `serial://`,
+    /// `replay://`; their collisions are not observed, only their clearances).
+    #[serde(default = "sim_source")]
+    pub position_source: String,
+}
+
+fn sim_source() -> String {
+    super::intake::SOURCE_SIM.to_string()
 }
 
 /// Path lengths.
@@ -231,7 +240,7 @@ impl Summary {
             row(
                 &format!("robot {} ({})", r.id, r.final_role),
                 format!(
-                    "goal reached: {}{}, final distance {:.3} m, travelled {:.2} m",
+                    "goal reached: {}{}, final distance {:.3} m, travelled {:.2} m{}",
                     if r.goal_reached { "yes" } else { "no" },
                     if r.expected {
                         ""
@@ -239,7 +248,12 @@ impl Summary {
                         " (faulty, not expected)"
                     },
                     r.final_distance_to_goal_m,
-                    r.distance_travelled_m
+                    r.distance_travelled_m,
+                    if r.position_source == super::intake::SOURCE_SIM {
+                        String::new()
+                    } else {
+                        format!(" (positions: {})", r.position_source)
+                    }
                 ),
             );
         }
