@@ -1,6 +1,7 @@
 //! Signed traffic (`--auth-key`, `bus::auth`) against the real LCM ecosystem: Python `lcm`
 //! decodes what `shoal pub --auth-key` sends (LCM decoders ignore the trailer), lcm-logger
-//! records it with the trailer intact (every logged packet verifies), and a keyed receiver drops
+//! records it with the trailer intact (every logged packet verifies), lcm-logplayer plays it
+//! back still verifiable, and a keyed receiver drops
 //! and counts unsigned and forged packets while taking the signed ones.
 //!
 //! Every udpm test runs in its own private network namespace (`shoal_tests::netns`), ttl=0.
@@ -98,6 +99,28 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
                 assert_eq!(e.data.len(), plain.len() + TRAILER_LEN);
                 assert_eq!(v.verify("SHOAL_GOAL", &e.data), Ok(&plain[..]));
             }
+
+            // lcm-logplayer plays the recording back with the signatures intact: a keyed
+            // receiver takes the goals (they verify) and counts nothing as forged.
+            let receiver = Lcm::builder(TEST_UDPM_URL)
+                .auth(AuthKey::from_bytes(KEY).unwrap(), 1)
+                .build()
+                .unwrap();
+            let sub = receiver.subscribe::<Goal>("SHOAL_GOAL", 10_000).unwrap();
+            let mut player = Command::new("lcm-logplayer")
+                .arg(format!("--lcm-url={TEST_UDPM_URL}"))
+                .arg("--speed=5")
+                .arg(&log)
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("lcm-logplayer (package liblcm-bin) runs");
+            let got = sub.recv_timeout(WAIT).expect("a played-back goal");
+            let _ = player.kill();
+            let _ = player.wait();
+            assert_eq!(got.msg.encode().unwrap(), plain);
+            let c = receiver.stats().channel("SHOAL_GOAL");
+            assert_eq!((c.unsigned, c.bad_signature), (0, 0), "{c:?}");
         },
     );
 }
