@@ -52,6 +52,10 @@ pub trait Node: Send {
     fn named_counters(&self) -> NamedCounters {
         Vec::new()
     }
+    /// What the bus did with this node's subscription so far (packets dropped by signature
+    /// checks, queue overflows), given before each message by [`spawn_node`], so a node with a
+    /// status message can show it there. Default: ignored.
+    fn on_bus_stats(&mut self, _stats: &crate::stats::SubscriptionStats) {}
 }
 
 /// A node's own counters by name ([`Node::named_counters`]).
@@ -291,6 +295,9 @@ pub fn spawn_node_with_capacity(
                     recv(stop_rx) -> _ => return Ok(node.named_counters()),
                 };
                 let handled = catch_unwind(AssertUnwindSafe(|| {
+                    if let Some(s) = &sub {
+                        node.on_bus_stats(&s.stats());
+                    }
                     node.on_message(&received.channel, &received.msg, &mut out);
                 }));
                 if let Err(p) = handled {

@@ -207,6 +207,11 @@ fn with_a_scenario_key_forged_streams_across_processes_are_dropped_and_the_missi
                     .map(|k| r[*k].as_u64().unwrap_or(0))
                     .sum();
                 assert!(total <= sent.iter().sum::<u64>(), "{name}: {v}");
+                if name.starts_with("robot") {
+                    // ... and a robot shows it in its own status (robot_status_t counters).
+                    let in_status = v["counters"]["bus_auth_rejected"].as_u64().unwrap();
+                    assert!(in_status >= 1 && in_status <= total, "{name}: {v}");
+                }
             }
         },
     );

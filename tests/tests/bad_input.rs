@@ -56,6 +56,7 @@ const ERROR_COUNTERS: &[&str] = &[
     "formation_bad_utimes",
     "formation_foreign_sources",
     "imu_ahead_of_clock",
+    "bus_auth_rejected",
     "obstacle_ahead_of_clock",
     "pose_decode_errors",
     "pose_invalid",

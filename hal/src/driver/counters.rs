@@ -57,6 +57,11 @@ pub struct Counters {
     pub obstacle_list_bad_utimes: u64,
     /// Times the propulsion watch raised its alarm.
     pub propulsion_alarms: u64,
+    /// Packets the bus dropped on the driver's subscription by signature checks (unsigned,
+    /// badly signed, replayed; with a key only).
+    pub bus_auth_rejected: u64,
+    /// Messages dropped because the driver's bus queue was full.
+    pub bus_queue_dropped: u64,
 }
 
 impl Counters {
@@ -102,6 +107,8 @@ impl Counters {
                 self.obstacle_list_decode_errors,
             ),
             ("propulsion_alarms", self.propulsion_alarms),
+            ("bus_auth_rejected", self.bus_auth_rejected),
+            ("bus_queue_dropped", self.bus_queue_dropped),
         ]
     }
 }

@@ -259,6 +259,14 @@ impl<B: Backend> Node for DriverNode<B> {
         subs
     }
 
+    /// The bus's drops on this driver's subscription appear in its status (`bus_auth_rejected`:
+    /// unsigned, badly signed or replayed packets with a key; `bus_queue_dropped`).
+    fn on_bus_stats(&mut self, stats: &bus::SubscriptionStats) {
+        let c = &mut self.driver.counters;
+        c.bus_auth_rejected = stats.auth_rejected;
+        c.bus_queue_dropped = stats.dropped;
+    }
+
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
         if channel == self.setpoint_channel {
             self.driver.handle_setpoint_bytes(data);

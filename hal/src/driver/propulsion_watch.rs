@@ -100,6 +100,11 @@ pub struct PropulsionWatchConfig {
     pub min_force_n: f64,
     /// CUSUM drift `k`: halfway between healthy (0) and dead (1). Default 0.5.
     pub drift: f64,
+    /// Largest residual that is evidence. A dead robot reads 1 (its drag is all that moves
+    /// it); a reading well beyond means the hull accelerated against the force, which no
+    /// hypothesis explains (servos slewing behind a chattering command in a multi-process run,
+    /// a collision): such a tick counts neither way. Default 2.
+    pub max_evidence: f64,
     /// CUSUM alarm level, s of full evidence above the drift. Default 0.6: a dead robot is
     /// flagged after about 1.2 s of commanded force, past the pumps' and filters' lags.
     pub alarm_s: f64,
@@ -131,6 +136,7 @@ impl Default for PropulsionWatchConfig {
             filter_time_constant_s: 0.3,
             min_force_n: 1.0,
             drift: 0.5,
+            max_evidence: 2.0,
             alarm_s: 0.6,
             clear_s: 5.0,
             bias_time_constant_s: 10.0,
@@ -170,6 +176,7 @@ impl PropulsionWatchConfig {
             ),
             ("driver.propulsion.min_force_n", self.min_force_n),
             ("driver.propulsion.drift", self.drift),
+            ("driver.propulsion.max_evidence", self.max_evidence),
             ("driver.propulsion.alarm_s", self.alarm_s),
             ("driver.propulsion.clear_s", self.clear_s),
             (
@@ -368,9 +375,16 @@ impl PropulsionWatch {
         let f_norm = f.norm();
         let gated = f_norm >= c.min_force_n;
         let mut raised = false;
-        if gated {
+        let x = if gated {
             let f_hat = f / f_norm;
-            let x = (-residual.dot(&f_hat) * c.effective_mass_kg / f_norm).clamp(-3.0, 3.0);
+            (-residual.dot(&f_hat) * c.effective_mass_kg / f_norm).clamp(-3.0, 3.0)
+        } else {
+            0.0
+        };
+        // Beyond `max_evidence` the hull accelerates against the force faster than a dead
+        // robot's drag allows: neither hypothesis explains it (servos slewing behind a
+        // chattering command, a collision), so it is no evidence either way.
+        if gated && x <= c.max_evidence {
             self.cusum_s = (self.cusum_s + (x - c.drift) * dt_s).clamp(0.0, 2.0 * c.alarm_s);
             if !self.faulty && self.cusum_s >= c.alarm_s {
                 self.faulty = true;
@@ -535,8 +549,10 @@ mod tests {
         // Braking from 0.3 m/s while the pose estimate's velocity is 0.3 m/s off for 1 s
         // (an acoustic fix moving the position by centimetres).
         let run = |velocity_time_constant_s: f64| {
+            // Every residual counts (no `max_evidence`): this rule alone must hold.
             let mut w = PropulsionWatch::new(PropulsionWatchConfig {
                 velocity_time_constant_s,
+                max_evidence: 3.0,
                 ..PropulsionWatchConfig::default()
             });
             let mut tr = Trace::new();
@@ -578,6 +594,8 @@ mod tests {
         let run = |impact_rule: bool| {
             let mut w = PropulsionWatch::new(PropulsionWatchConfig {
                 impact_m_s2: if impact_rule { 0.5 } else { 1e9 },
+                // Every residual counts: the impact rule alone must hold.
+                max_evidence: 3.0,
                 ..PropulsionWatchConfig::default()
             });
             let mut alarms = 0;

@@ -178,6 +178,13 @@ fn run_wall_clock<B: hal::Backend>(
     let mut next = Instant::now();
     let mut publish_errors = 0u64;
     while deadline.is_none_or(|d| Instant::now() < d) {
+        let mut stats = bus::SubscriptionStats::default();
+        for sub in &subs {
+            let s = sub.stats();
+            stats.auth_rejected += s.auth_rejected;
+            stats.dropped += s.dropped;
+        }
+        node.on_bus_stats(&stats);
         for sub in &subs {
             for m in sub.try_iter() {
                 node.on_message(&m.channel, &m.msg, &mut out);
