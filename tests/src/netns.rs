@@ -249,6 +249,26 @@ pub fn run_isolated_with_setup(test_name: &str, setup: &str, body: impl FnOnce()
     );
 }
 
+/// Datagrams this network namespace's kernel dropped on receive so far (`/proc/net/snmp`,
+/// `Udp: InErrors`, which includes `RcvbufErrors`: a full socket buffer). A test over udpm
+/// that compares what a peer received with what was sent may only accept a shortfall the
+/// kernel accounts for; 0 when the counters cannot be read.
+pub fn udp_receive_drops() -> u64 {
+    let Ok(text) = std::fs::read_to_string("/proc/net/snmp") else {
+        return 0;
+    };
+    let mut udp = text.lines().filter(|l| l.starts_with("Udp:"));
+    let (Some(names), Some(values)) = (udp.next(), udp.next()) else {
+        return 0;
+    };
+    names
+        .split_whitespace()
+        .zip(values.split_whitespace())
+        .find(|(n, _)| *n == "InErrors")
+        .and_then(|(_, v)| v.parse().ok())
+        .unwrap_or(0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

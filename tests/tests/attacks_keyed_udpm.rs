@@ -25,7 +25,11 @@ use shoal_tests::netns::{self, TEST_UDPM_URL};
 use shoal_tests::peers::workspace_root;
 use shoal_tests::team::Team;
 
-const SPEED: f64 = 5.0;
+/// Sim time per wall time. Lower than the unkeyed tests' 5x: the attacker triples the
+/// traffic every process reads on a 2-core machine, and at 5x a 300 ms setpoint timeout is only
+/// 60 ms of wall time: 2 of 6 runs at 5x failed under that load (a collision between
+/// teammates, healthy robots taken out); 2 of 2 at 2x passed.
+const SPEED: f64 = 2.0;
 const SEED: u64 = 1;
 const SIM_LIMIT: Duration = Duration::from_secs(400);
 

@@ -1,6 +1,7 @@
 //! `shoal run --lcm-url udpm://...?ttl=0`: the lockstep run is visible on the multicast bus —
-//! Debian's `lcm-logger` records exactly the messages of the run's own `run.lcmlog`, in the
-//! same order. Runs in a private network namespace (`shoal_tests::netns`).
+//! Debian's `lcm-logger` records the messages of the run's own `run.lcmlog`, in the same order:
+//! all of them, or all but the datagrams the kernel counted as dropped (udpm is lossy; a test
+//! may not require it to deliver everything). Runs in a private network namespace (`shoal_tests::netns`).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
@@ -40,6 +41,7 @@ fn lcm_logger_sees_the_whole_run() {
         let scenario = short_tank(dir.path(), 4.0);
         let logger_log = dir.path().join("logger.lcmlog");
         let logger = LcmLogger::start(TEST_UDPM_URL, &logger_log).unwrap();
+        let drops_before = netns::udp_receive_drops();
         let out_dir = dir.path().join("run");
         // Paced to the wall clock so the receiver keeps up (about 400 messages per second).
         let out = Command::new(shoal_bin())
@@ -64,7 +66,15 @@ fn lcm_logger_sees_the_whole_run() {
         logger.wait_for(ours.len(), WAIT);
         logger.stop().unwrap();
         let theirs = real_events(&logger_log);
-        if theirs.len() != ours.len() {
+        // udpm may lose datagrams: only a shortfall the kernel counted is accepted, and what
+        // arrived must be the run's messages in the run's order.
+        let dropped = usize::try_from(netns::udp_receive_drops() - drops_before).unwrap();
+        let mut rest = ours.iter();
+        assert!(
+            theirs.iter().all(|e| rest.any(|o| o == e)),
+            "lcm-logger's events are not the run's, in order"
+        );
+        if ours.len() - theirs.len() > dropped {
             let first_diff = theirs.iter().zip(&ours).position(|(a, b)| a != b);
             let count = |v: &[(String, Vec<u8>)], c: &str| v.iter().filter(|e| e.0 == c).count();
             let report: Vec<String> = [
@@ -77,12 +87,17 @@ fn lcm_logger_sees_the_whole_run() {
             .map(|c| format!("{c}: {} of {}", count(&theirs, c), count(&ours, c)))
             .collect();
             panic!(
-                "lcm-logger saw {} of {} messages (first difference at {first_diff:?}); {report:?}",
+                "lcm-logger saw {} of {} messages, the kernel dropped {dropped} (first difference \
+                 at {first_diff:?}); {report:?}",
                 theirs.len(),
                 ours.len()
             );
         }
-        assert!(theirs == ours, "same channels, bytes and order");
+        if theirs.len() == ours.len() {
+            assert!(theirs == ours, "same channels, bytes and order");
+        } else {
+            println!("the kernel dropped {dropped} datagrams; lcm-logger has the rest, in order");
+        }
         let channels: std::collections::BTreeSet<&str> =
             ours.iter().map(|e| e.0.as_str()).collect();
         for c in [
@@ -137,5 +152,57 @@ fn shoal_sim_says_which_robots_it_waits_for() {
         );
         assert!(err.contains("sim://link?robot=N"), "{err}");
         assert!(err.contains("did not link within 0.5 s"), "{err}");
+    });
+}
+
+#[test]
+fn with_a_key_the_runs_udpm_copy_is_signed() {
+    netns::run_isolated("with_a_key_the_runs_udpm_copy_is_signed", || {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let scenario = short_tank(dir.path(), 2.0);
+        let team_key: &[u8] = b"the team key of the udpm run test, 0123";
+        let key = dir.path().join("team.key");
+        std::fs::write(&key, team_key).unwrap();
+        std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+        let logger_log = dir.path().join("logger.lcmlog");
+        let logger = LcmLogger::start(TEST_UDPM_URL, &logger_log).unwrap();
+        let out_dir = dir.path().join("run");
+        let out = Command::new(shoal_bin())
+            .arg("run")
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&out_dir)
+            .args([
+                "--lcm-url",
+                TEST_UDPM_URL,
+                "--realtime",
+                "--no-plot",
+                "--auth-key",
+            ])
+            .arg(&key)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let ours = real_events(&out_dir.join("run.lcmlog"));
+        logger.wait_for(ours.len(), WAIT);
+        logger.stop().unwrap();
+        let theirs = real_events(&logger_log);
+        assert!(theirs.len() > 100, "{} events", theirs.len());
+        // Every packet on the bus is signed with the team key and carries one of the run's
+        // own messages (the run's log holds the payloads), in order.
+        let mut v = bus::auth::Verifier::new(bus::auth::AuthKey::from_bytes(team_key).unwrap());
+        let mut rest = ours.iter();
+        for (channel, packet) in &theirs {
+            let payload = v.verify(channel, packet).expect("signed with the team key");
+            assert!(
+                rest.any(|(c, d)| c == channel && d == payload),
+                "{channel}: not the run's next message"
+            );
+        }
     });
 }

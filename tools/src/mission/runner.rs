@@ -73,7 +73,8 @@ pub struct RunOptions {
     pub inject: Vec<LogEvent>,
     /// With a team key: injected events are external traffic and must be signed with it
     /// ([`bus::auth`]); unsigned, badly signed and replayed ones are dropped and counted in
-    /// `counters.json` (`inject_rejected`). The modules' own traffic stays in-process.
+    /// `counters.json` (`inject_rejected`). The modules' own traffic stays in-process; with a
+    /// `udpm://` `lcm_url` the copy published on the bus is signed with it.
     pub auth: Option<bus::auth::AuthKey>,
 }
 
@@ -322,7 +323,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     inject.sort_by_key(|e| e.utime);
     inject.reverse();
     let mut m = Mission {
-        transport: Transport::open(&opts.lcm_url)?,
+        transport: Transport::open_keyed(&opts.lcm_url, opts.auth.clone())?,
         log: LogWriter::from_file(dir.create_file("run.lcmlog")?, &log_path),
         recorder: Recorder::new(scenario),
         world,

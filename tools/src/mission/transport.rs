@@ -5,7 +5,9 @@
 //!   message. Nothing else can publish on it, so delivery is deterministic.
 //! - `udpm://...?ttl=0`: every message is also published on the multicast bus (for lcm-spy,
 //!   `shoal spy`, lcm-logger), but delivery inside the run stays in-process, in publish order:
-//!   multicast loop-back timing never enters the lockstep. Only `ttl=0` is accepted.
+//!   multicast loop-back timing never enters the lockstep. Only `ttl=0` is accepted. With a
+//!   team key ([`Transport::open_keyed`]) what goes out is signed (`bus::auth`), so keyed
+//!   listeners take it and nobody else's packets look like the run's.
 
 use anyhow::{bail, Context};
 use bus::{Lcm, LcmUrl, Subscription};
@@ -28,6 +30,12 @@ pub enum Transport {
 impl Transport {
     /// Opens `url` (`memq://` or `udpm://...`).
     pub fn open(url: &str) -> anyhow::Result<Self> {
+        Self::open_keyed(url, None)
+    }
+
+    /// [`Transport::open`], signing what a `udpm://` transport publishes with `key` (the
+    /// in-process `memq://` bus has no outside to guard).
+    pub fn open_keyed(url: &str, key: Option<bus::auth::AuthKey>) -> anyhow::Result<Self> {
         let parsed: LcmUrl = url.parse().with_context(|| format!("LCM URL {url}"))?;
         match parsed {
             LcmUrl::Memq => {
@@ -41,7 +49,13 @@ impl Transport {
                         "--lcm-url {url}: only ttl=0 is allowed (traffic must stay on this host)"
                     );
                 }
-                let lcm = Lcm::new_manual(&parsed.to_string())
+                let mut builder = Lcm::builder(&parsed.to_string()).manual();
+                if let Some(key) = key {
+                    // One sender per run; the id only has to differ from the listeners'.
+                    builder = builder.auth(key, std::process::id());
+                }
+                let lcm = builder
+                    .build()
                     .with_context(|| format!("opening LCM bus {parsed}"))?;
                 Ok(Transport::Udpm {
                     lcm,
