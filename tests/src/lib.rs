@@ -3,6 +3,7 @@
 
 pub mod child;
 pub mod flood;
+pub mod forge;
 pub mod logger;
 pub mod netns;
 pub mod peers;

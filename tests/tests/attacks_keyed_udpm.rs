@@ -18,7 +18,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use bus::Lcm;
-use lcm_types::shoal::{Goal, SimClock};
+use lcm_types::shoal::SimClock;
 use lcm_types::Message;
 use serde_json::Value;
 use shoal_tests::netns::{self, TEST_UDPM_URL};
@@ -37,28 +37,6 @@ fn read_json(path: &Path) -> Value {
     let text =
         std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()))
-}
-
-/// A forged copy of a real setpoint, goal or obstacle report (4 m off), or `None`.
-fn forge_stream(channel: &str, payload: &[u8]) -> Option<Vec<u8>> {
-    use lcm_types::shoal::{ObstacleReport, Setpoint};
-    if channel.starts_with("SHOAL_SETPOINT_") {
-        let mut m = Setpoint::decode(payload).ok()?;
-        m.position_in_world_m[1] += 4.0;
-        return m.encode().ok();
-    }
-    if channel == "SHOAL_GOAL" {
-        let mut m = Goal::decode(payload).ok()?;
-        m.position_in_world_m[1] += 4.0;
-        return m.encode().ok();
-    }
-    if channel.starts_with("SHOAL_OBSTACLE_") {
-        let mut m = ObstacleReport::decode(payload).ok()?;
-        m.obstacle_id += 1000;
-        m.position_in_world_m[1] += 1.0;
-        return m.encode().ok();
-    }
-    None
 }
 
 /// From 20 s to 50 s of sim time, every real setpoint, goal and obstacle report heard is
@@ -106,7 +84,7 @@ fn stream_attacker(stop: &AtomicBool) -> ([u64; 3], Value) {
                     .unwrap(),
             );
         }
-        let Some(forged) = forge_stream(&m.channel, payload) else {
+        let Some(forged) = shoal_tests::forge::forged_copy(&m.channel, payload) else {
             continue;
         };
         let t = u64::try_from(now_us).unwrap();

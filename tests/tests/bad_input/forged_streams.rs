@@ -7,35 +7,13 @@
 use std::os::unix::fs::PermissionsExt;
 
 use bus::auth::{AuthKey, Signer};
-use lcm_types::shoal::{Goal, ObstacleReport, Setpoint};
-use lcm_types::Message;
+use shoal_tests::forge::forged_copy;
 
 use super::{baseline, fixture, run_mission_with, run_scenario_with, scenario};
 
 const FROM_US: i64 = 20_000_000;
 const TO_US: i64 = 50_000_000;
 const TEAM_KEY: &[u8] = b"the team's key for this test, 0123456789";
-
-/// A forged version of a real message, or `None` for channels not attacked.
-fn forge(channel: &str, data: &[u8]) -> Option<Vec<u8>> {
-    if channel.starts_with("SHOAL_SETPOINT_") {
-        let mut m = Setpoint::decode(data).ok()?;
-        m.position_in_world_m[1] += 4.0;
-        return m.encode().ok();
-    }
-    if channel == "SHOAL_GOAL" {
-        let mut m = Goal::decode(data).ok()?;
-        m.position_in_world_m[1] += 4.0;
-        return m.encode().ok();
-    }
-    if channel.starts_with("SHOAL_OBSTACLE_") {
-        let mut m = ObstacleReport::decode(data).ok()?;
-        m.obstacle_id += 1000;
-        m.position_in_world_m[1] += 1.0;
-        return m.encode().ok();
-    }
-    None
-}
 
 #[test]
 fn with_a_key_forged_streams_are_dropped_and_the_mission_succeeds() {
@@ -52,7 +30,7 @@ fn with_a_key_forged_streams_are_dropped_and_the_mission_succeeds() {
         .iter()
         .filter(|e| e.utime >= FROM_US && e.utime <= TO_US)
     {
-        if let Some(bytes) = forge(&e.channel, &e.data) {
+        if let Some(bytes) = forged_copy(&e.channel, &e.data) {
             events.push((e.utime, e.channel.clone(), bytes.clone()));
             let t = u64::try_from(e.utime).unwrap();
             events.push((
@@ -101,7 +79,7 @@ fn a_scenario_key_guards_the_run_like_auth_key() {
         .iter()
         .filter(|e| e.utime >= FROM_US && e.utime <= TO_US)
     {
-        if let Some(bytes) = forge(&e.channel, &e.data) {
+        if let Some(bytes) = forged_copy(&e.channel, &e.data) {
             events.push((e.utime, e.channel.clone(), bytes));
         }
     }
