@@ -136,6 +136,7 @@ impl FormationConfig {
             ("faults.stall_distance_m", self.faults.stall_distance_m),
             ("faults.stall_time_s", self.faults.stall_time_s),
             ("faults.target_tolerance_m", self.faults.target_tolerance_m),
+            ("faults.rejoin_after_s", self.faults.rejoin_after_s),
             (
                 "faults.heartbeat_timeout_s",
                 self.faults.heartbeat_timeout_s,

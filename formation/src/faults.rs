@@ -55,6 +55,12 @@ pub struct FaultConfig {
     pub target_tolerance_m: f64,
     /// No status message for this long is a heartbeat loss, s (message time).
     pub heartbeat_timeout_s: f64,
+    /// A robot taken out rejoins, at the end of the ranks, once its own driver has vouched
+    /// for it (status `Driving`: propulsion watch clear, no failsafe, IMU or link fault,
+    /// heartbeat alive) for this long without a break, s; 0 never. Default 10: twice the
+    /// propulsion watch's own 5 s of healthy evidence before it clears, so one good stretch
+    /// of a flickering fault does not bring a robot back.
+    pub rejoin_after_s: f64,
 }
 
 impl Default for FaultConfig {
@@ -64,6 +70,7 @@ impl Default for FaultConfig {
             stall_time_s: 5.0,
             target_tolerance_m: 0.3,
             heartbeat_timeout_s: 1.0,
+            rejoin_after_s: 10.0,
         }
     }
 }

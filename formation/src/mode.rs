@@ -267,6 +267,19 @@ impl Ranks {
         r.checked_sub(1).and_then(|p| self.healthy.get(p).copied())
     }
 
+    /// Brings a faulty `id` back at the end of the healthy ranks (a robot that recovered).
+    /// Returns false if `id` was not faulty.
+    pub fn rejoin(&mut self, id: i32) -> bool {
+        match self.faulty.iter().position(|&r| r == id) {
+            Some(k) => {
+                self.faulty.remove(k);
+                self.healthy.push(id);
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Take `id` out of the chain: everyone behind it moves up one rank (F(i) <- F(i+1)), so
     /// when the leader fails follower 1 leads. Returns false if `id` was not healthy.
     pub fn mark_faulty(&mut self, id: i32) -> bool {

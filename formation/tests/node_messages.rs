@@ -482,3 +482,38 @@ fn the_last_healthy_robot_is_never_taken_out() {
     let s = sim.st().clone();
     assert_eq!(s.fault_flags.iter().filter(|f| **f & FS != 0).count(), 2);
 }
+
+#[test]
+fn a_robot_whose_driver_vouches_for_it_again_rejoins_at_the_end_of_the_ranks() {
+    let mut sim = to_line([0, 1, 2]);
+    sim.watched = true;
+    sim.run_s(2.0);
+    // Robot 1's pumps stop: its driver says so, and it is taken out.
+    sim.dead.push(1);
+    sim.status_flags.insert(1, RobotStatus::FAULT_PROPULSION);
+    assert!(sim.run_until(1.0, |s| s.flags_of(1) & FS != 0));
+    assert_eq!(sim.st().ranks, vec![0, 2, 1]);
+    // They come back and the driver's watch clears: not yet 10 s of its word, still out
+    // (and a flicker of the fault starts the count again).
+    sim.dead.retain(|&id| id != 1);
+    sim.status_flags.remove(&1);
+    sim.run_s(6.0);
+    sim.status_flags.insert(1, RobotStatus::FAULT_PROPULSION);
+    sim.run_s(0.5);
+    sim.status_flags.remove(&1);
+    sim.run_s(9.0);
+    assert_ne!(sim.flags_of(1), 0, "back before 10 s of its driver's word");
+    assert!(sim.run_until(2.0, |s| s.flags_of(1) == 0));
+    let s = sim.st().clone();
+    assert_eq!(s.ranks, vec![0, 2, 1], "rejoined at the end");
+    assert_eq!(s.fault_flags, vec![0, 0, 0]);
+    assert!(s.reason.contains("robot 1 recovered"), "{}", s.reason);
+    // Without a driver's word (no watch in its statuses) a robot taken out stays out.
+    let mut sim = to_line([0, 1, 2]);
+    sim.run_s(2.0);
+    sim.dead.push(1);
+    assert!(sim.run_until(20.0, |s| s.flags_of(1) & FS != 0));
+    sim.dead.clear();
+    sim.run_s(15.0);
+    assert_ne!(sim.flags_of(1), 0);
+}

@@ -48,6 +48,8 @@ impl FormationEngine {
             .unwrap_or_default();
         let faults = self.cfg.faults;
         let mut newly_faulty = Vec::new();
+        let mut recovered = Vec::new();
+        let rejoin_us = (faults.rejoin_after_s * 1e6) as i64;
         // Never take out the last healthy robot: it is all the team has left.
         let mut remaining = healthy.len();
         for &id in &all {
@@ -72,14 +74,26 @@ impl FormationEngine {
                 }
                 None => {}
             }
-            if !healthy.contains(&id) {
-                continue;
-            }
             let report = if r.heartbeat.is_lost() {
                 DriverReport::Unknown
             } else {
                 r.report
             };
+            if !healthy.contains(&id) {
+                // Taken out: back once its own driver has vouched for it long enough.
+                r.driving_since_utime = match report {
+                    DriverReport::Driving => r.driving_since_utime.or(Some(now)),
+                    _ => None,
+                };
+                if rejoin_us > 0
+                    && r
+                        .driving_since_utime
+                        .is_some_and(|t| now.saturating_sub(t) >= rejoin_us)
+                {
+                    recovered.push(id);
+                }
+                continue;
+            }
             if report == DriverReport::PropulsionFault && remaining > 1 {
                 r.motion.declare_faulty(now);
                 r.propulsion_out = true;
@@ -112,6 +126,24 @@ impl FormationEngine {
                     remaining -= 1;
                 }
             }
+        }
+        for id in recovered {
+            let Some(ranks) = self.ranks.as_mut() else {
+                break;
+            };
+            if !ranks.rejoin(id) {
+                continue;
+            }
+            let rank = ranks.rank_of(id).unwrap_or(0);
+            self.holds.remove(&id);
+            if let Some(r) = self.robots.get_mut(&id) {
+                r.propulsion_out = false;
+                r.driving_since_utime = None;
+                r.motion = crate::faults::MotionMonitor::default();
+                r.motion.grant_grace();
+            }
+            self.reason = format!("robot {id} recovered: rejoins as follower {rank}");
+            tracing::info!(robot = id, rank, "recovered: rejoins at the end of the ranks");
         }
         for id in newly_faulty {
             let was_leader = Some(id) == leader;

@@ -39,6 +39,8 @@ struct RobotState {
     report: DriverReport,
     /// Taken out on its driver's propulsion fault.
     propulsion_out: bool,
+    /// While taken out: since when its driver has vouched for it without a break.
+    driving_since_utime: Option<i64>,
     trail: Trail,
 }
 
@@ -177,6 +179,7 @@ impl FormationEngine {
             heartbeat: HeartbeatMonitor::default(),
             report: DriverReport::Unknown,
             propulsion_out: false,
+            driving_since_utime: None,
             trail: Trail::new(cfg.crumb_spacing_m, cfg.trail_length_m),
         })
     }
