@@ -160,9 +160,14 @@ fn three_robot_mission_over_serial_matches_sim() {
             dist(got, goal) < 1.5,
             "robot {id} ended at {got:?}, far from the goal"
         );
+        // Which side of the leader a follower settles on depends on timing (a real-time run
+        // is not deterministic: once robot 2 ended mirrored, 1.2 m from the sim run's spot and
+        // as close to the goal): compare how far from the goal each ended, not where.
+        let (d_got, d_want) = (dist(got, goal), dist(want, goal));
         assert!(
-            dist(got, want) < tol,
-            "robot {id} ended at {got:?} over serial, {want:?} on sim"
+            (d_got - d_want).abs() < tol,
+            "robot {id} ended {d_got:.2} m from the goal over serial ({got:?}), {d_want:.2} m on \
+             sim ({want:?})"
         );
     }
     // The leader's propulsion failed in both worlds (the scenario's fault, in the emulator),

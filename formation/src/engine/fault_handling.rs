@@ -86,8 +86,7 @@ impl FormationEngine {
                     _ => None,
                 };
                 if rejoin_us > 0
-                    && r
-                        .driving_since_utime
+                    && r.driving_since_utime
                         .is_some_and(|t| now.saturating_sub(t) >= rejoin_us)
                 {
                     recovered.push(id);
@@ -143,7 +142,11 @@ impl FormationEngine {
                 r.motion.grant_grace();
             }
             self.reason = format!("robot {id} recovered: rejoins as follower {rank}");
-            tracing::info!(robot = id, rank, "recovered: rejoins at the end of the ranks");
+            tracing::info!(
+                robot = id,
+                rank,
+                "recovered: rejoins at the end of the ranks"
+            );
         }
         for id in newly_faulty {
             let was_leader = Some(id) == leader;
