@@ -2,8 +2,8 @@
 //! multiprocess-leader-0.lcmlog`: robot 0, the leader of `scenarios/three-robots.toml` under
 //! `shoal sim` + `shoal robot --backend sim://link`, seed 1): what its driver commanded
 //! (`SHOAL_THRUST_0`, `SHOAL_SERVO_0`), measured (`SHOAL_IMU_0`) and estimated
-//! (`SHOAL_POSE_0`) from 66 to 76 s (healthy, among the pillars, its controller chattering
-//! behind the teammates' late poses) and from 96 to 104 s (its propulsion stops at 100 s).
+//! (`SHOAL_POSE_0`) from 66 to 76 s (healthy, among the pillars, its thrust command reversing
+//! every 100-200 ms) and from 96 to 104 s (its propulsion stops at 100 s).
 //!
 //! Regression: with every residual counted as evidence the watch took this healthy leader out
 //! at 73.9 s (the hull accelerated against a chattering command while the servos slewed).
