@@ -206,7 +206,7 @@ fn teammate_poses_and_fused_obstacles_reach_the_safety_layer_and_bad_ones_are_co
     let mut safety = node.driver().safety().clone();
     let v = safety.filter(
         1_000_000,
-        nalgebra::Vector2::zeros(),
+        &hal::safety::OwnState::default(),
         nalgebra::Vector3::new(0.2, 0.2, 0.0),
     );
     assert!(v.x < 0.05 && v.y < 0.2, "{v}");

@@ -297,8 +297,9 @@ impl<B: Backend> RobotDriver<B> {
             .position_in_world_m
             .iter()
             .chain(&p.velocity_in_world_m_s)
-            .chain([&p.heading_rad, &p.yaw_rate_rad_s])
-            .all(|v| v.is_finite());
+            .chain([&p.heading_rad, &p.yaw_rate_rad_s, &p.position_std_m])
+            .all(|v| v.is_finite())
+            && p.position_std_m >= 0.0;
         if !finite {
             self.counters.pose_invalid += 1;
             return;
@@ -324,6 +325,7 @@ impl<B: Backend> RobotDriver<B> {
             p.utime,
             Vector2::new(p.position_in_world_m[0], p.position_in_world_m[1]),
             Vector2::new(p.velocity_in_world_m_s[0], p.velocity_in_world_m_s[1]),
+            p.position_std_m,
         );
     }
 
@@ -600,9 +602,13 @@ impl<B: Backend> RobotDriver<B> {
         dt_s: f64,
     ) -> Result<crate::control::ControlOutput> {
         let safety = &mut self.safety;
-        let at = Vector2::new(pose.position_in_world_m.x, pose.position_in_world_m.y);
+        let own = crate::safety::OwnState {
+            position_m: Vector2::new(pose.position_in_world_m.x, pose.position_in_world_m.y),
+            velocity_m_s: Vector2::new(pose.velocity_in_world_m_s.x, pose.velocity_in_world_m_s.y),
+            position_std_m: self.pose.position_std_m(),
+        };
         self.controller
-            .update_with(Some(sp), pose, dt_s, |v| safety.filter(now, at, v))
+            .update_with(Some(sp), pose, dt_s, |v| safety.filter(now, &own, v))
     }
 
     /// Compares the thrust commanded last tick with the feedback (see [`thruster_watch`]).

@@ -11,15 +11,45 @@
 //! `h_k / τ` (`time_constant_s`): `h_k` decays at most exponentially and never crosses zero.
 //! With `n_k` the unit vector toward the neighbour and `v_k` its velocity:
 //!
-//! - **pillar** (own feed and the planner's fused list): `n_k · v <= h_k / τ`;
+//! - **pillar** (own feed and the planner's fused list) and, in a tank, each **wall**
+//!   (`walls_m`): `n_k · v <= h_k / τ`;
 //! - **cooperating teammate** (fresh `SHOAL_POSE_<id>`, no fault flag):
-//!   `n_k · v <= n_k · v_k + ½ h_k / τ`: each of the two takes half of the allowed closing
-//!   speed (the reciprocal split of ORCA, van den Berg et al. 2011, in the barrier form of
-//!   Wang, Ames and Egerstedt, "Safety barrier certificates for collisions-free multirobot
-//!   systems", IEEE T-RO 2017);
+//!   `n_k · v <= max(n_k · v_k, 0) + ½ h_k / τ`: each of the two takes half of the allowed
+//!   closing speed (the reciprocal split of ORCA, van den Berg et al. 2011, in the barrier
+//!   form of Wang, Ames and Egerstedt, "Safety barrier certificates for collisions-free
+//!   multirobot systems", IEEE T-RO 2017), and each answers for its own approach: a teammate
+//!   moving away lends its speed (a line follows its leader closely), one coming closer does
+//!   not push the robot away while the gap is outside the margin — it runs the same rule and
+//!   slows itself. With `n_k · v_k` alone (ORCA's split of the relative velocity) a follower
+//!   closing in from behind pushed its leader on past the goal it had stopped at (generated
+//!   mission 237; 11 of 500 ended with the leader 0.3-0.6 m off its goal before this rule and
+//!   the planner's arrival heading). The pair still closes no
+//!   faster than `h / τ` in every case: if either recedes, the other's bound carries it; if
+//!   both approach, each is held to `½ h / τ`;
 //! - **non-cooperating teammate** (a fault flag from the formation, or a pose older than
 //!   `pose_timeout_s`): the full share, `n_k · v <= n_k · v_k + h_k / τ`, with `v_k = 0` for a
 //!   stale pose.
+//!
+//! **Braking.** The velocity loop needs time to take a new velocity (the thrusters give the
+//! 50 kg robot about 0.3 m/s² at most, less while the servos slew), so a barrier on the desired
+//! velocity alone let a follower catching up at 0.4 m/s run into a pillar it had been told to
+//! stop short of. The gap each bound uses is therefore the gap left after braking the present
+//! approach: `h_k` less `a² / (2 b)` with `a` the robot's own measured approach speed
+//! (beyond what the neighbour's bound already credits it) and `b` = `braking_decel_m_s2`
+//! (0.15 m/s²), over the robot's share for a teammate (half the gap is its own). A robot passing beside a pillar, or
+//! at rest, has no approach and is not affected.
+//!
+//! **Uncertainty.** `h_k` is the gap the robot is sure of: the estimated gap minus the margin
+//! and `uncertainty_sigmas` (2) standard deviations of the position error (the robot's own
+//! `position_std_m`, for a teammate combined with the one in its pose: `√(σ² + σ_k²)`), the
+//! inflation capped at `max_uncertainty_m`. In a recorded generated mission (seed 185, 8,490
+//! pose estimates of six robots against the simulated truth) the estimate was off by 1.2 σ at the
+//! median and 2.9 σ at the 99th percentile (σ ≈ 2 cm): an honest σ, but a bare 5 cm margin is
+//! used up by 2.4 σ, and there the leader touched a pillar it was skirting at the margin (42 of
+//! 500 generated missions had a powered collision with a pillar before this rule and the braking
+//! one below). With 2 σ the hull touches only when the error along the normal exceeds the margin
+//! plus 2 σ (4.4 σ at σ = 2 cm), and the layer's 0.09 m stays inside the planner's 0.1 m margin,
+//! so a path at the planner's margin is still untouched.
 //!
 //! Inside a margin (`h_k < 0`) the bound is negative: the robot backs away, no faster than
 //! `max_escape_m_s`. The velocity closest to the desired one that meets every constraint is
@@ -38,14 +68,16 @@
 //! reason logged at debug level (`RUST_LOG=hal::safety=debug`).
 //!
 //! ```
-//! use hal::safety::{SafetyConfig, SafetyLayer};
+//! use hal::safety::{OwnState, SafetyConfig, SafetyLayer};
 //! use nalgebra::{Vector2, Vector3};
 //! let mut s = SafetyLayer::new(0, SafetyConfig::default());
 //! // A pillar of 0.5 m radius 1 m east of the robot's centre: 0.3 m of water to the hull.
 //! s.observe_obstacle(7, Vector2::new(1.0, 0.0), 0.5, 0);
-//! let toward = s.filter(0, Vector2::zeros(), Vector3::new(0.3, 0.0, 0.0));
+//! // At rest at the origin, its estimate good to 2 cm (one standard deviation).
+//! let own = OwnState { position_std_m: 0.02, ..OwnState::default() };
+//! let toward = s.filter(0, &own, Vector3::new(0.3, 0.0, 0.0));
 //! assert!(toward.x < 0.3 && toward.x > 0.0); // slowed, not stopped, 0.3 m away
-//! let past = s.filter(0, Vector2::zeros(), Vector3::new(0.0, 0.3, 0.0));
+//! let past = s.filter(0, &own, Vector3::new(0.0, 0.3, 0.0));
 //! assert_eq!(past, Vector3::new(0.0, 0.3, 0.0)); // passing beside it: untouched
 //! ```
 
@@ -81,6 +113,20 @@ pub struct SafetyConfig {
     pub max_escape_m_s: f64,
     /// Collision monitor: no approach at all once a hull gap is below this, m. Default 0.02.
     pub stop_gap_m: f64,
+    /// Standard deviations of the position error added to every margin (module docs).
+    /// Default 2.0.
+    pub uncertainty_sigmas: f64,
+    /// The most the uncertainty adds to a margin, m. Default 0.25: a teammate that reports
+    /// it is lost is kept a hull apart, not fled from across the tank.
+    pub max_uncertainty_m: f64,
+    /// Deceleration the robot is counted on for braking, m/s² (module docs). Default 0.15:
+    /// half of what four aligned 4 N thrusters give the 50 kg robot, the rest left for servo
+    /// slew, yaw and current.
+    pub braking_decel_m_s2: f64,
+    /// The walls of a tank, as its lower-left and upper-right corners (x, y), m, world
+    /// frame: four more neighbours, kept `obstacle_margin_m` off like pillars. `None` (the
+    /// default) in open water.
+    pub walls_m: Option<([f64; 2], [f64; 2])>,
 }
 
 impl Default for SafetyConfig {
@@ -95,6 +141,10 @@ impl Default for SafetyConfig {
             pose_timeout_s: 1.0,
             max_escape_m_s: 0.1,
             stop_gap_m: 0.02,
+            uncertainty_sigmas: 2.0,
+            max_uncertainty_m: 0.25,
+            braking_decel_m_s2: 0.15,
+            walls_m: None,
         }
     }
 }
@@ -111,15 +161,41 @@ impl SafetyConfig {
             ("safety.pose_timeout_s", self.pose_timeout_s, false),
             ("safety.max_escape_m_s", self.max_escape_m_s, false),
             ("safety.stop_gap_m", self.stop_gap_m, true),
+            ("safety.uncertainty_sigmas", self.uncertainty_sigmas, true),
+            ("safety.max_uncertainty_m", self.max_uncertainty_m, true),
+            ("safety.braking_decel_m_s2", self.braking_decel_m_s2, false),
         ];
-        crate::control::check_fields(&fields)
+        crate::control::check_fields(&fields)?;
+        if let Some((lo, hi)) = self.walls_m {
+            let ok = lo.iter().chain(&hi).all(|v| v.is_finite()) && lo[0] < hi[0] && lo[1] < hi[1];
+            if !ok {
+                return Err(crate::error::Error::Config {
+                    field: "safety.walls_m",
+                    value: format!("{lo:?} .. {hi:?}"),
+                    reason: "the corners must be finite, lower-left below upper-right".into(),
+                });
+            }
+        }
+        Ok(())
     }
+}
+
+/// What the robot knows of itself when its desired velocity is filtered (world frame).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct OwnState {
+    /// Estimated position, m.
+    pub position_m: Vector2<f64>,
+    /// Estimated velocity, m/s: what it closes in with before any new command takes hold.
+    pub velocity_m_s: Vector2<f64>,
+    /// Standard deviation of the position estimate, m (non-finite or negative: unknown,
+    /// the largest inflation).
+    pub position_std_m: f64,
 }
 
 /// What the layer changed, counted per control tick.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SafetyCounters {
-    /// Ticks where a pillar's constraint changed the desired velocity.
+    /// Ticks where a pillar's or a wall's constraint changed the desired velocity.
     pub obstacle_limited: u64,
     /// Ticks where a teammate's constraint changed it.
     pub teammate_limited: u64,
@@ -152,6 +228,7 @@ struct Teammate {
     utime: i64,
     position_m: Vector2<f64>,
     velocity_m_s: Vector2<f64>,
+    position_std_m: f64,
 }
 
 /// Who a constraint is for.
@@ -159,6 +236,7 @@ struct Teammate {
 enum Kind {
     Obstacle(i32),
     Teammate(i32),
+    Wall,
 }
 
 /// One neighbour's constraint and the numbers the monitor needs.
@@ -222,19 +300,23 @@ impl SafetyLayer {
         }
     }
 
-    /// A teammate's pose (its own `SHOAL_POSE_<id>`); older than the last one, or not
-    /// finite: ignored.
+    /// A teammate's pose (its own `SHOAL_POSE_<id>`, with the standard deviation of its
+    /// position, m); older than the last one, not finite, or with a negative deviation:
+    /// ignored.
     pub fn observe_teammate(
         &mut self,
         id: i32,
         utime: i64,
         position_m: Vector2<f64>,
         velocity_m_s: Vector2<f64>,
+        position_std_m: f64,
     ) {
         let finite = position_m
             .iter()
             .chain(velocity_m_s.iter())
-            .all(|v| v.is_finite());
+            .all(|v| v.is_finite())
+            && position_std_m.is_finite()
+            && position_std_m >= 0.0;
         let newer = self.teammates.get(&id).is_none_or(|t| utime >= t.utime);
         if id != self.robot_id && finite && newer {
             self.teammates.insert(
@@ -243,6 +325,7 @@ impl SafetyLayer {
                     utime,
                     position_m,
                     velocity_m_s,
+                    position_std_m,
                 },
             );
         }
@@ -258,54 +341,105 @@ impl SafetyLayer {
         self.faulty = ids.into_iter().collect();
     }
 
-    fn neighbours(&self, now: i64, p: Vector2<f64>) -> Vec<Neighbour> {
+    /// The margin plus the position uncertainty (a standard deviation, m) it must also cover.
+    fn margin_with(&self, margin_m: f64, std_m: f64) -> f64 {
+        let c = &self.config;
+        let inflation = c.uncertainty_sigmas * std_m;
+        // NaN only for 0 sigmas of an unknown deviation: no inflation asked for.
+        if inflation > 0.0 {
+            margin_m + inflation.min(c.max_uncertainty_m)
+        } else {
+            margin_m
+        }
+    }
+
+    fn neighbours(&self, now: i64, own: &OwnState, std_m: f64) -> Vec<Neighbour> {
         let c = &self.config;
         let r = c.hull_radius_m;
+        let p = own.position_m;
         let mut out = Vec::new();
+        // `sure_gap_m`: the estimated hull gap less the uncertainty it must cover; `closing`:
+        // how the neighbour's own velocity along `n` enters the bound.
         let mut push = |kind: Kind,
                         d: Vector2<f64>,
-                        gap_m: f64,
+                        sure_gap_m: f64,
                         margin: f64,
-                        v_k: Vector2<f64>,
+                        closing: f64,
                         share: f64| {
             let dist = d.norm();
-            if gap_m > c.range_m || dist < 1e-9 {
+            if sure_gap_m > c.range_m || dist < 1e-9 {
                 return;
             }
             let n = d / dist;
-            let h = gap_m - margin;
+            // The gap left once the present approach is braked away (module docs).
+            let approach = (n.dot(&own.velocity_m_s) - closing).max(0.0);
+            // Over the robot's share: it may use only that share of the gap.
+            let braking_m = approach * approach / (2.0 * c.braking_decel_m_s2 * share);
+            let h = sure_gap_m - margin - braking_m;
             let bound = (share * h / c.time_constant_s).max(-c.max_escape_m_s);
             out.push(Neighbour {
                 kind,
-                plane: HalfPlane::new(n, n.dot(&v_k) + bound),
-                gap_m,
+                plane: HalfPlane::new(n, closing + bound),
+                gap_m: sure_gap_m,
             });
         };
+        let own = self.margin_with(0.0, std_m);
         for (&id, o) in &self.obstacles {
             let d = o.position_m - p;
             let gap = d.norm() - o.radius_m - r;
             push(
                 Kind::Obstacle(id),
                 d,
-                gap,
+                gap - own,
                 c.obstacle_margin_m,
-                Vector2::zeros(),
+                0.0,
                 1.0,
             );
+        }
+        if let Some((lo, hi)) = c.walls_m {
+            // Each wall as the nearest point of a plane: the same bound as a pillar's.
+            let walls = [
+                (Vector2::new(-1.0, 0.0), p.x - lo[0]),
+                (Vector2::new(1.0, 0.0), hi[0] - p.x),
+                (Vector2::new(0.0, -1.0), p.y - lo[1]),
+                (Vector2::new(0.0, 1.0), hi[1] - p.y),
+            ];
+            for (n, dist) in walls {
+                push(
+                    Kind::Wall,
+                    n * dist.max(1e-6),
+                    dist - r - own,
+                    c.obstacle_margin_m,
+                    0.0,
+                    1.0,
+                );
+            }
         }
         let timeout_us = (c.pose_timeout_s * 1e6) as i64;
         for (&id, t) in &self.teammates {
             let stale = now.saturating_sub(t.utime) > timeout_us;
             let cooperating = !stale && !self.faulty.contains(&id);
-            let v_k = if stale {
-                Vector2::zeros()
-            } else {
-                t.velocity_m_s
-            };
             let d = t.position_m - p;
-            let gap = d.norm() - 2.0 * r;
-            let share = if cooperating { 0.5 } else { 1.0 };
-            push(Kind::Teammate(id), d, gap, c.teammate_margin_m, v_k, share);
+            let dist = d.norm();
+            let n = if dist > 1e-9 { d / dist } else { d };
+            let along = if stale { 0.0 } else { n.dot(&t.velocity_m_s) };
+            // A cooperating teammate answers for its own approach (module docs); a faulty or
+            // silent one does not, so its full closing speed is this robot's to avoid.
+            let (closing, share) = if cooperating {
+                (along.max(0.0), 0.5)
+            } else {
+                (along, 1.0)
+            };
+            let std_pair = std_m.hypot(t.position_std_m);
+            let gap = dist - 2.0 * r - self.margin_with(0.0, std_pair);
+            push(
+                Kind::Teammate(id),
+                d,
+                gap,
+                c.teammate_margin_m,
+                closing,
+                share,
+            );
         }
         out
     }
@@ -338,19 +472,24 @@ impl SafetyLayer {
             .collect()
     }
 
-    /// The desired velocity made safe, at time `now_utime` (own clock) for a robot at
-    /// `position_m`. Only the horizontal part is changed.
+    /// The desired velocity made safe, at time `now_utime` (own clock), for the robot as it
+    /// knows itself (`own`). Only the horizontal part is changed.
     pub fn filter(
         &mut self,
         now_utime: i64,
-        position_m: Vector2<f64>,
+        own: &OwnState,
         desired_m_s: Vector3<f64>,
     ) -> Vector3<f64> {
         if !self.config.enabled {
             return desired_m_s;
         }
         let u = Vector2::new(desired_m_s.x, desired_m_s.y);
-        let ns = self.neighbours(now_utime, position_m);
+        let std_m = if own.position_std_m.is_finite() && own.position_std_m >= 0.0 {
+            own.position_std_m
+        } else {
+            f64::INFINITY
+        };
+        let ns = self.neighbours(now_utime, own, std_m);
         if ns.is_empty() {
             return desired_m_s;
         }
@@ -371,7 +510,7 @@ impl SafetyLayer {
             let binding = |k: &Neighbour| k.plane.violation(u) > 1e-9;
             let obstacle = ns
                 .iter()
-                .any(|k| binding(k) && matches!(k.kind, Kind::Obstacle(_)));
+                .any(|k| binding(k) && matches!(k.kind, Kind::Obstacle(_) | Kind::Wall));
             let teammate = ns
                 .iter()
                 .any(|k| binding(k) && matches!(k.kind, Kind::Teammate(_)));

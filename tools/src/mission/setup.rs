@@ -116,6 +116,9 @@ pub fn driver_config(s: &Scenario, id: i32) -> DriverConfig {
     c.setpoint_timeout_us = (s.robot.setpoint_timeout_s * 1e6).round() as i64;
     c.geometry.mount_radius_m = s.robot.radius_m;
     c.safety.hull_radius_m = s.robot.radius_m;
+    if s.world.kind == super::scenario::WorldKind::Tank {
+        c.safety.walls_m = Some((s.world.min_m, s.world.max_m));
+    }
     c.control.mass_kg = p.mass_kg * (1.0 + p.added_mass_coefficient);
     c.control.yaw_inertia_kg_m2 = p.yaw_inertia_kg_m2 + p.yaw_added_inertia_kg_m2;
     if let Some(g) = s.robot.position_gain_1_s {
