@@ -91,6 +91,7 @@ impl NodeCounters {
 struct RobotPose {
     utime: i64,
     position_m: [f64; 3],
+    heading_rad: f64,
 }
 
 /// The planner node (see the module docs).
@@ -113,6 +114,9 @@ pub struct PlannerNode {
     clock: bus::stamp::MessageClock,
     next_path_utime: i64,
     next_setpoint_utime: i64,
+    /// (leader, heading) of the last setpoint on a path: the heading the leader keeps at
+    /// the goal.
+    path_heading: Option<(i32, f64)>,
     counters: NodeCounters,
 }
 
@@ -151,6 +155,7 @@ impl PlannerNode {
             clock,
             next_path_utime: 0,
             next_setpoint_utime: 0,
+            path_heading: None,
             counters: NodeCounters::default(),
         })
     }
@@ -233,6 +238,7 @@ impl PlannerNode {
                 RobotPose {
                     utime: m.utime,
                     position_m: m.position_in_world_m,
+                    heading_rad: m.heading_rad,
                 },
             );
             if self.faulty.contains(&id) {
@@ -556,6 +562,13 @@ impl PlannerNode {
             ..Setpoint::default()
         };
         let cfg = &self.cfg;
+        // At the goal the leader keeps the heading it arrived with (or, never having had a
+        // path, its own): a heading toward the goal point turns the robot about whenever its
+        // estimate crosses the goal, and the turn disturbs the hold.
+        let arrival_heading_rad = match self.path_heading {
+            Some((id, h)) if id == self.leader_id => h,
+            _ => pose.heading_rad,
+        };
         let target = self
             .plan
             .as_ref()
@@ -571,12 +584,19 @@ impl PlannerNode {
                 PlanStatus::AtGoal => p.waypoints_m.last().map(|&g| tracking::Target {
                     position_m: g,
                     velocity_m_s: [0.0, 0.0],
-                    heading_rad: (g[1] - pos[1]).atan2(g[0] - pos[0]),
+                    heading_rad: arrival_heading_rad,
                 }),
                 _ => None,
             });
+        let on_path = self
+            .plan
+            .as_ref()
+            .is_some_and(|p| p.robot_id == self.leader_id && p.status == PlanStatus::Ok);
         match target {
             Some(t) => {
+                if on_path {
+                    self.path_heading = Some((self.leader_id, t.heading_rad));
+                }
                 sp.mode = Setpoint::POSITION;
                 sp.position_in_world_m = [t.position_m[0], t.position_m[1], z];
                 sp.velocity_in_world_m_s = [t.velocity_m_s[0], t.velocity_m_s[1], 0.0];

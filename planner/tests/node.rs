@@ -583,6 +583,75 @@ fn setpoint_feed_forward_follows_the_chord_and_stops_at_the_goal() {
 }
 
 #[test]
+fn at_the_goal_the_leader_keeps_the_heading_it_arrived_with() {
+    let (mut n, _) = started();
+    // Arriving from the west along the path: the last path setpoint heads along its last
+    // segment into the goal (east or a diagonal of the grid).
+    let mut arrived = None;
+    for k in 0..8 {
+        let o = send(
+            &mut n,
+            pose(0, 1_200_000 + 200_000 * k, 17.1 + 0.2 * k as f64, 5.0),
+        );
+        if let Some((_, sp)) = o.setpoints.last() {
+            arrived = Some(sp.heading_rad);
+        }
+    }
+    let arrived = arrived.unwrap();
+    assert!(arrived.cos() > 0.5, "{arrived}");
+    // Overshooting the goal by a little, then drifting to its side: a heading toward the
+    // goal point would swing round by up to 180°; the setpoint keeps the arrival heading.
+    let mut at_goal = false;
+    let mut headings = Vec::new();
+    for (k, (x, y)) in [(18.9, 5.0), (19.1, 5.0), (19.05, 5.1), (18.95, 4.9)]
+        .into_iter()
+        .enumerate()
+    {
+        let o = send(&mut n, pose(0, 2_900_000 + 200_000 * k as i64, x, y));
+        at_goal |= o.paths.iter().any(|p| p.status == Path::AT_GOAL);
+        headings.extend(o.setpoints.iter().map(|(_, sp)| sp.heading_rad));
+    }
+    assert!(at_goal);
+    assert!(headings.len() >= 3, "{headings:?}");
+    assert!(
+        headings.iter().all(|h| *h == arrived),
+        "{headings:?} vs {arrived}"
+    );
+}
+
+#[test]
+fn a_leader_that_starts_at_the_goal_keeps_its_own_heading() {
+    let mut n = PlannerNode::new(cfg()).unwrap();
+    let at = |utime: i64| {
+        let p = Pose {
+            utime,
+            robot_id: 0,
+            position_in_world_m: [19.0, 5.1, -1.0],
+            heading_rad: 2.0,
+            ..Pose::default()
+        };
+        ("SHOAL_POSE_0".to_string(), p.encode().unwrap())
+    };
+    send(&mut n, at(1_000_000));
+    let mut outs = vec![send(&mut n, goal(1_000_100, 19.0, 5.0))];
+    for k in 1..5 {
+        outs.push(send(&mut n, at(1_000_000 + 200_000 * k)));
+    }
+    assert!(outs
+        .iter()
+        .flat_map(|o| &o.paths)
+        .any(|p| p.status == Path::AT_GOAL));
+    let headings: Vec<f64> = outs
+        .iter()
+        .flat_map(|o| o.setpoints.iter().map(|(_, sp)| sp.heading_rad))
+        .collect();
+    assert!(
+        !headings.is_empty() && headings.iter().all(|h| *h == 2.0),
+        "{headings:?}"
+    );
+}
+
+#[test]
 fn a_formation_state_from_a_second_source_does_not_change_the_leader() {
     let (mut n, _) = started();
     send(&mut n, pose(1, 1_300_000, 2.0, 2.0));
