@@ -150,9 +150,10 @@ fn v_of_five_switch_is_collision_free() {
 }
 
 #[test]
-fn targets_keep_min_separation_from_current_positions() {
-    // Every commanded position of every step keeps min_separation from the other robots'
-    // positions at that step (up to the robot's own position when it is already closer).
+fn targets_keep_min_separation_from_the_robots_ahead() {
+    // Every commanded position of every step keeps min_separation from the positions, at that
+    // step, of the robots ahead in the ranks (up to the robot's own position when it is
+    // already closer); those behind it are steered round.
     let sim = switch_scenario(
         Shape::V {
             count: 5,
@@ -166,13 +167,16 @@ fn targets_keep_min_separation_from_current_positions() {
     let sep = sim.engine.config().min_separation_m;
     let mut checked = 0;
     for (k, out) in sim.history.iter().enumerate() {
+        let ranks = &out.snapshot.ranks;
+        let rank = |id: i32| ranks.iter().position(|r| *r == id);
         for (&id, cmd) in &out.commands {
             let Command::Position { target_m, .. } = cmd else {
                 continue;
             };
             let me = sim.tracks[&id][k];
             for (&other, tr) in &sim.tracks {
-                if other == id {
+                // Robots behind in the ranks are steered round, not given way to.
+                if other == id || rank(other) > rank(id) {
                     continue;
                 }
                 let d_target = (target_m - tr[k]).norm();
@@ -186,4 +190,46 @@ fn targets_keep_min_separation_from_current_positions() {
         }
     }
     assert!(checked > 1000, "only {checked} checks");
+}
+
+#[test]
+fn robots_started_within_the_separation_of_each_other_all_get_going() {
+    // The start of generated mission 76: five robots within 0.6-1.1 m of each other. Each
+    // gave way to every other, so follower 1 held for one behind it that waited for it, and
+    // the whole line stayed at the start for the rest of the mission.
+    let ids = vec![0, 1, 2, 3, 4];
+    let c = cfg(
+        ids.clone(),
+        Shape::V {
+            count: 5,
+            arm_angle_rad: 0.6,
+            spacing_m: 1.2,
+        },
+    );
+    let start = vec![
+        (0, (0.601, -0.601)),
+        (1, (0.7, 0.414)),
+        (2, (-0.416, -0.531)),
+        (3, (0.799, 1.43)),
+        (4, (-1.434, -0.462)),
+    ];
+    let mut sim = Sim::new(c, &start);
+    sim.goal(0.0, 40.0, 0.5);
+    // An obstacle in the way from the start: line behind robot 0 as soon as the team forms.
+    sim.engine.observe_obstacle(42, Vector2::new(0.3, 4.0), 0.6);
+    sim.leader_path = vec![
+        Vector2::new(0.6, -0.6),
+        Vector2::new(-1.5, 4.0),
+        Vector2::new(0.0, 40.0),
+    ];
+    sim.run_s(200.0);
+    for id in ids {
+        let tr = &sim.tracks[&id];
+        let moved = (tr[tr.len() - 1] - tr[0]).norm();
+        assert!(moved > 10.0, "robot {id} moved {moved:.2} m in 200 s");
+    }
+    // Point robots with the formation alone: a follower steering round a waiting one closes in
+    // to 0.38 m here (its feed-forward follows the trail); the drivers' safety layers keep
+    // real hulls a margin apart (hal::safety). Far from touching all the same.
+    assert!(sim.min_pair_m > 0.35, "{}", sim.min_pair_m);
 }

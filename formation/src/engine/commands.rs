@@ -91,6 +91,12 @@ impl FormationEngine {
             center_m: o.center_m,
             radius_m: o.radius_m.max(0.0) + 0.5 * sep,
         }));
+        let rank_of: BTreeMap<i32, usize> = ranks
+            .healthy()
+            .iter()
+            .enumerate()
+            .map(|(k, &id)| (id, k))
+            .collect();
         for (&id, &(want, heading)) in &desired {
             let Some(me) = positions.get(&id).copied() else {
                 continue;
@@ -100,8 +106,31 @@ impl FormationEngine {
                 commands.insert(id, Command::Hold { at_m: at });
                 continue;
             };
-            let via = detour_around(&me, &want, &disks);
-            let others = positions.iter().filter(|(o, _)| **o != id).map(|(_, p)| *p);
+            // Priority by rank: a robot stops for the robots ahead of it in the ranks (and any
+            // outside them) and steers round those behind it, as static disks at their
+            // present positions; they stop for it in turn. Giving way to everyone, robots
+            // started within the separation of each other held for good, each waiting on one
+            // that waited on it (generated mission 76). The drivers' safety layers keep every
+            // pair apart either way.
+            let my_rank = rank_of.get(&id);
+            let waits_on_me = |o: &i32| matches!((rank_of.get(o), my_rank), (Some(theirs), Some(mine)) if theirs > mine);
+            let mut around = disks.clone();
+            around.extend(
+                positions
+                    .iter()
+                    .filter(|(o, _)| **o != id && waits_on_me(o))
+                    .map(|(_, p)| Disk {
+                        center_m: *p,
+                        // Already closer than the separation: the disk through this robot,
+                        // so the way round slides along it and never leads closer.
+                        radius_m: sep.min((p - me).norm()),
+                    }),
+            );
+            let via = detour_around(&me, &want, &around);
+            let others = positions
+                .iter()
+                .filter(|(o, _)| **o != id && !waits_on_me(o))
+                .map(|(_, p)| *p);
             let sp = limit_to_clearance(&me, &via, others, sep);
             if (sp - me).norm() < 1e-9 && (want - me).norm() > self.cfg.faults.target_tolerance_m {
                 // Blocked by a neighbour: hold until the way clears.
