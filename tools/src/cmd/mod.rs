@@ -13,4 +13,5 @@ pub mod replay;
 pub mod robot;
 pub mod run;
 pub mod sim;
+pub mod sim_lag;
 pub mod spy;

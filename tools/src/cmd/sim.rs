@@ -15,8 +15,8 @@
 //!
 //! Before the first step it publishes `SHOAL_CLOCK` at t = 0 (every 100 ms) until every
 //! robot's link has sent a command, so robots started in any order all see the whole run.
-//! It ends when the mission is complete plus `run.end_after_goal_s`, at `run.duration_s`, or
-//! on Ctrl-C, and then writes `summary.json` (+ plot) with the mission recorder.
+//! It ends as `shoal run` does (the mission complete plus `run.end_after_goal_s`, and the
+//! team at its places or `run.arrival_timeout_s` passed), at `run.duration_s`, or on Ctrl-C, and then writes `summary.json` (+ plot) with the mission recorder.
 //!
 //! `--analyze LOG` instead analyses a log recorded on the bus by anyone (lcm-logger) the same
 //! way, sim time again from its `SHOAL_CLOCK`s.
@@ -171,8 +171,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let sim_s = sim.world.utime() as f64 * 1e-6;
     let host = sim.host.stats();
     let recorder_drops = sim.all.stats().dropped;
+    let lag = sim.lag.stats();
     let bus = sim.lcm.stats().total();
-    tracing::info!(?host, recorder_drops, "sim stopped");
+    tracing::info!(?host, recorder_drops, ?lag, "sim stopped");
     if let Some(path) = &args.stats_out {
         let report = serde_json::json!({
             "node": "sim",
@@ -186,6 +187,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "imu_errors": host.imu_errors,
             "obstacle_reports_sent": host.obstacle_reports_sent,
             "recorder_drops": recorder_drops,
+            "held_for_modules": {
+                "steps": lag.held_steps,
+                "wall_s": lag.held_wall_s,
+                "gave_up": lag.gave_up,
+            },
             "bus_rejected": {
                 "unsigned": bus.unsigned,
                 "bad_signature": bus.bad_signature,
@@ -242,13 +248,16 @@ struct LiveSim {
     truth_every: u64,
     duration_us: i64,
     linger_us: i64,
+    arrival_us: i64,
     publish_errors: u64,
+    lag: super::sim_lag::ModuleLag,
 }
 
 impl LiveSim {
     fn new(s: &Scenario, seed: u64, args: &Args) -> anyhow::Result<Self> {
         let world = World::new(setup::sim_config(s, seed)).context("building the world")?;
         let ids: Vec<i32> = s.robots_by_id().iter().map(|r| r.id).collect();
+        let lag = super::sim_lag::ModuleLag::new(&ids);
         let host = LinkHost::new(ids.clone(), args.command_timeout_ms.saturating_mul(1000))?;
         let lcm = Arc::new(crate::net::open_lcm(
             &args.lcm_url,
@@ -282,7 +291,9 @@ impl LiveSim {
             truth_every: setup::truth_every_steps(s),
             duration_us: (s.run.duration_s * 1e6).round() as i64,
             linger_us: (s.run.end_after_goal_s * 1e6).round() as i64,
+            arrival_us: (s.run.arrival_timeout_s * 1e6).round() as i64,
             publish_errors: 0,
+            lag,
         })
     }
 
@@ -330,7 +341,9 @@ impl LiveSim {
         for m in self.cmds.try_iter() {
             self.host.on_command(&mut self.world, &m.channel, &m.msg);
         }
+        let now = Instant::now();
         for m in self.all.try_iter() {
+            self.lag.observe(&m.channel, &m.msg, now);
             let t = self.time.stamp(&m.channel, &m.msg);
             if let Some(log) = &mut self.log {
                 log.write_event(t, &m.channel, &m.msg)?;
@@ -394,19 +407,45 @@ impl LiveSim {
             }
             if self
                 .recorder
-                .complete_utime()
-                .is_some_and(|c| utime >= c + self.linger_us)
+                .run_over(utime, self.linger_us, self.arrival_us)
             {
                 return Ok("mission complete");
             }
             if utime >= self.duration_us {
                 return Ok("duration reached");
             }
+            self.wait_for_modules(stop)?;
             self.host.enforce_timeouts(&mut self.world);
             self.world.step();
             self.publish_step()?;
             pacer.pace(self.world.utime());
         }
+    }
+
+    /// Holds the clock while a live module is behind it (`sim_lag`), at most `MAX_WAIT`.
+    fn wait_for_modules(&mut self, stop: &AtomicBool) -> anyhow::Result<()> {
+        let utime = self.world.utime();
+        let Some(channel) = self.lag.lagging(utime, Instant::now()) else {
+            return Ok(());
+        };
+        let start = Instant::now();
+        let mut caught_up = false;
+        while start.elapsed() < super::sim_lag::MAX_WAIT && !stop.load(Ordering::Relaxed) {
+            std::thread::sleep(Duration::from_micros(500));
+            self.receive()?;
+            if self.lag.lagging(utime, Instant::now()).as_deref() != Some(channel.as_str()) {
+                caught_up = true;
+                break;
+            }
+        }
+        if !caught_up {
+            tracing::warn!(
+                channel,
+                "a module stays behind the sim clock: no longer waiting for it"
+            );
+        }
+        self.lag.waited(&channel, start.elapsed(), caught_up);
+        Ok(())
     }
 
     /// Keeps recording for `d` so the answers to the last step are in the log.

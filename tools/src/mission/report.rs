@@ -6,6 +6,15 @@ use lcm_types::shoal::{FormationState, Path};
 use super::analysis::{dist, mode_name, polyline_length, PlanRecord, PlotData, Recorder};
 use super::summary::{FaultSummary, FormationSummary, PathSummary, RobotSummary, Summary};
 
+/// One robot as the summary judges it ([`Recorder::summary`]).
+struct Judged {
+    pos: [f64; 2],
+    role: String,
+    expected: bool,
+    final_d: f64,
+    reached: bool,
+}
+
 impl Recorder {
     /// A* on the final known map from the first plan's start to the goal, m.
     fn optimal_m(&self) -> Option<f64> {
@@ -122,31 +131,71 @@ impl Recorder {
         }
     }
 
-    /// The summary of everything observed so far.
-    pub fn summary(&self, seed: u64, end_reason: &str) -> Summary {
+    /// Where robot `id` (the scenario's `spec`) is judged: its position, role, whether it is
+    /// expected at the goal, its distance from the goal, and whether it is at its place.
+    fn judged(&self, spec: &super::scenario::RobotSpec) -> Judged {
         let s = &self.scenario;
         let goal = s.goal.position_m;
         let tol = s.goal.tolerance_m;
+        let id = spec.id;
+        let pos = self.positions.get(&id).copied().unwrap_or(spec.start_m);
+        let role = self.role_of(id);
+        let expected = role != "faulty" && !self.failed.get(&id).copied().unwrap_or(false);
+        let final_d = dist(pos, goal);
+        let reached = match (&self.formation, role.as_str()) {
+            (None, _) | (Some(_), "leader") => final_d <= tol,
+            (Some(f), _) => {
+                let at_target = f
+                    .ranks
+                    .iter()
+                    .position(|r| *r == id)
+                    .and_then(|k| f.targets_in_world_m.get(k))
+                    .is_some_and(|t| dist(pos, *t) <= tol.max(self.target_tolerance_m));
+                at_target || final_d <= tol + self.target_tolerance_m + self.place_offset_m(f, id)
+            }
+        } && self.complete_us.is_some();
+        Judged {
+            pos,
+            role,
+            expected,
+            final_d,
+            reached,
+        }
+    }
+
+    /// Whether the run is over at `utime`: the mission complete at least `linger_us` ago,
+    /// and every robot expected at the goal at its place or `arrival_timeout_us` passed
+    /// since completion (docs/mission.md, "When a run ends"). The lockstep run and
+    /// `shoal sim` both end by this rule.
+    pub fn run_over(&self, utime: i64, linger_us: i64, arrival_timeout_us: i64) -> bool {
+        let Some(c) = self.complete_us else {
+            return false;
+        };
+        if utime < c.saturating_add(linger_us) {
+            return false;
+        }
+        utime >= c.saturating_add(arrival_timeout_us.max(linger_us))
+            || self
+                .scenario
+                .robots_by_id()
+                .iter()
+                .map(|spec| self.judged(spec))
+                .all(|j| !j.expected || j.reached)
+    }
+
+    /// The summary of everything observed so far.
+    pub fn summary(&self, seed: u64, end_reason: &str) -> Summary {
+        let s = &self.scenario;
         let mut robots = Vec::new();
         for spec in s.robots_by_id() {
             let id = spec.id;
-            let pos = self.positions.get(&id).copied().unwrap_or(spec.start_m);
-            let role = self.role_of(id);
-            let expected = role != "faulty" && !self.failed.get(&id).copied().unwrap_or(false);
-            let final_d = dist(pos, goal);
-            let reached = match (&self.formation, role.as_str()) {
-                (None, _) | (Some(_), "leader") => final_d <= tol,
-                (Some(f), _) => {
-                    let at_target = f
-                        .ranks
-                        .iter()
-                        .position(|r| *r == id)
-                        .and_then(|k| f.targets_in_world_m.get(k))
-                        .is_some_and(|t| dist(pos, *t) <= tol.max(self.target_tolerance_m));
-                    at_target
-                        || final_d <= tol + self.target_tolerance_m + self.place_offset_m(f, id)
-                }
-            } && self.complete_us.is_some();
+            let Judged {
+                pos,
+                role,
+                expected,
+                final_d,
+                reached,
+            } = self.judged(spec);
             robots.push(RobotSummary {
                 id,
                 goal_reached: reached,

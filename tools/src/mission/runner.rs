@@ -344,6 +344,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
 
     let duration_us = (scenario.run.duration_s * 1e6).round() as i64;
     let linger_us = (scenario.run.end_after_goal_s * 1e6).round() as i64;
+    let arrival_us = (scenario.run.arrival_timeout_s * 1e6).round() as i64;
     let bar = progress_bar(opts.progress, duration_us);
     let mut pacer = if opts.realtime {
         Some(sim_backend::Pacer::new(1.0)?)
@@ -363,10 +364,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         if opts.stop.load(Ordering::Relaxed) {
             break "interrupted";
         }
-        if m.recorder
-            .complete_utime()
-            .is_some_and(|c| utime >= c + linger_us)
-        {
+        if m.recorder.run_over(utime, linger_us, arrival_us) {
             break "mission complete";
         }
         if utime >= duration_us {

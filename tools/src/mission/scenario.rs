@@ -29,6 +29,9 @@ fn d_truth_rate() -> f64 {
 fn d_end_after() -> f64 {
     3.0
 }
+fn d_arrival_timeout() -> f64 {
+    30.0
+}
 fn d_depth() -> f64 {
     3.0
 }
@@ -136,9 +139,13 @@ pub struct RunSection {
     /// `SHOAL_TRUTH` rate, Hz (rounded to whole steps).
     #[serde(default = "d_truth_rate")]
     pub truth_rate_hz: f64,
-    /// The run ends this long after the mission is complete, s.
+    /// The run goes on at least this long after the mission is complete, s.
     #[serde(default = "d_end_after")]
     pub end_after_goal_s: f64,
+    /// After completion the run also waits, at most this long, for every robot expected at
+    /// the goal to reach its place (docs/mission.md, "When a run ends"), s.
+    #[serde(default = "d_arrival_timeout")]
+    pub arrival_timeout_s: f64,
 }
 
 /// Kind of bounds.

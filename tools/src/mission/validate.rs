@@ -36,6 +36,7 @@ impl Scenario {
         }
         positive("run.truth_rate_hz", r.truth_rate_hz)?;
         non_negative("run.end_after_goal_s", r.end_after_goal_s)?;
+        non_negative("run.arrival_timeout_s", r.arrival_timeout_s)?;
 
         let w = &self.world;
         finite2("world.min_m", &w.min_m)?;
