@@ -389,3 +389,53 @@ fn a_log_recorded_from_a_signed_bus_replays_with_and_without_the_key() {
         o.stderr
     );
 }
+
+#[test]
+fn a_signed_log_is_verified_with_the_key_its_own_scenario_names() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let team_key: &[u8] = b"the key the scenario names, 0123456789";
+    let key = dir.path().join("team.key");
+    std::fs::write(&key, team_key).unwrap();
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+    // The tank-short scenario with a team key: its SHOAL_RUN record names the key file.
+    let mut toml = std::fs::read_to_string(fixture("tank-short").with_extension("toml")).unwrap();
+    toml.push_str("\n[security]\nauth_key_file = \"team.key\"\n");
+    let scenario = dir.path().join("keyed.toml");
+    std::fs::write(&scenario, toml).unwrap();
+    let run_dir = dir.path().join("run");
+    let run = Command::new(shoal_bin())
+        .arg("run")
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&run_dir)
+        .arg("--no-plot")
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // As lcm-logger records the keyed bus: every event, SHOAL_RUN too, carries a trailer.
+    let mut signer = bus::auth::Signer::new(bus::auth::AuthKey::from_bytes(team_key).unwrap(), 4);
+    let signed = dir.path().join("signed.lcmlog");
+    let mut w = LogWriter::create(&signed).unwrap();
+    let evs = events(&run_dir.join("run.lcmlog"));
+    for (k, e) in evs.iter().enumerate() {
+        let t = u64::try_from(k).unwrap() + 1;
+        w.write_event(e.utime, &e.channel, &signer.sign(&e.channel, &e.data, t))
+            .unwrap();
+    }
+    drop(w);
+    // No --auth-key: the key comes from the scenario inside the signed SHOAL_RUN, and every
+    // event is verified with it (it used to be removed unchecked: the record was unreadable).
+    let o = replay(&signed, &["--module", "planner"]);
+    identical(&o, "signed, scenario key");
+    let note = format!(
+        "{} signed events: verified with the key, 0 dropped",
+        evs.len()
+    );
+    assert!(o.stderr.contains(&note), "{}", o.stderr);
+}

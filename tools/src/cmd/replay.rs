@@ -62,15 +62,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// True if identical.
 fn check(args: &Args) -> anyhow::Result<bool> {
     let mut events = replay::read_log(&args.log)?;
-    let first = replay::run_source(&events, args.scenario.as_deref(), args.seed);
+    let signed = events
+        .iter()
+        .any(|e| bus::auth::signed_payload(&e.data).is_some());
+    // The scenario names the key file, and on a signed bus its SHOAL_RUN record is signed
+    // too: read the scenario from a copy with the trailers removed unchecked. Nothing is
+    // replayed from that copy; the key then verifies the events themselves.
+    let first = if signed {
+        let mut peek = events.clone();
+        crate::mission::signed_log::unsign(&mut peek, None);
+        replay::run_source(&peek, args.scenario.as_deref(), args.seed)
+    } else {
+        replay::run_source(&events, args.scenario.as_deref(), args.seed)
+    };
     let key_file = match &first {
         Ok(s) => s.scenario.auth_key_file(args.auth_key.as_deref()),
         Err(_) => args.auth_key.as_deref(),
     };
     // The key is read only where it is used: a signed log, or traffic to inject again.
-    let signed = events
-        .iter()
-        .any(|e| bus::auth::signed_payload(&e.data).is_some());
     let key = match key_file {
         Some(p) if signed || (args.resim && args.inject.is_some()) => {
             Some(bus::auth::AuthKey::from_file(p)?)
