@@ -90,3 +90,82 @@ fn twenty_generated_missions_hold_the_success_floor() {
             .join("; ")
     );
 }
+
+/// Generated missions that failed for a reason since fixed in a mechanism, each for the whole
+/// family (RELIABILITY.md, "After braking, uncertainty, arrival and rank priority"): they must
+/// keep succeeding.
+const REGRESSION_SEEDS: [(u64, &str); 5] = [
+    (
+        30,
+        "a saturated follower braked too late for a pillar (safety layer: braking)",
+    ),
+    (
+        76,
+        "robots bunched at the start waited on each other for good (formation: rank priority)",
+    ),
+    (
+        82,
+        "a long line was judged 3 s after its leader arrived (run end: arrival timeout)",
+    ),
+    (
+        185,
+        "the leader's 5 cm estimate error used up the pillar margin (safety layer: uncertainty)",
+    ),
+    (
+        237,
+        "a follower closing in pushed the leader past its goal (safety layer: no push)",
+    ),
+];
+
+fn run_generated(seed: u64, dir: &std::path::Path) -> Value {
+    let scen = dir.join(format!("gen-{seed}.toml"));
+    let shoal = env!("CARGO_BIN_EXE_shoal");
+    let o = Command::new(shoal)
+        .args(["gen", "--seed", &seed.to_string(), "--out"])
+        .arg(&scen)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join(format!("run-{seed}"));
+    let o = Command::new(shoal)
+        .arg("run")
+        .arg(&scen)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-plot")
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn regression_seeds_succeed() {
+    let dir = tempfile::tempdir().unwrap();
+    let results: Vec<(u64, &str, Value)> = std::thread::scope(|s| {
+        let handles: Vec<_> = REGRESSION_SEEDS
+            .chunks(3)
+            .map(|chunk| {
+                let d = dir.path();
+                s.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|&(seed, why)| (seed, why, run_generated(seed, d)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    for (seed, why, s) in results {
+        assert_eq!(
+            s["success"],
+            Value::Bool(true),
+            "generated mission {seed} ({why}) fails again: {s}"
+        );
+    }
+}
