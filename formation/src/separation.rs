@@ -5,10 +5,7 @@
 //!   is already too close may only move away.
 //! - [`detour_around`] steers around *static* disks (stopped/faulty robots, reported obstacles)
 //!   by aiming at a tangent point, so a follower does not wait forever behind a dead robot that
-//!   sits on its predecessor's track. It passes on the side that deviates least unless another
-//!   disk shuts that way (a pillar beside the dead robot), then on the other side if that one is
-//!   open: in follower-fault seeds 1 and 35 the follower pressed into the gap between the dead
-//!   robot and a pillar, too narrow for it, until the run ended.
+//!   sits on its predecessor's track.
 
 use nalgebra::Vector2;
 
@@ -125,45 +122,11 @@ pub fn detour_around(from_m: &Vector2<f64>, to_m: &Vector2<f64>, disks: &[Disk])
     let Some((_, disk)) = first else {
         return *to_m;
     };
+    let rel = from_m - disk.center_m;
+    let dist = rel.norm();
     // Side: pass on the side away from the disk centre (left if the centre is to the right).
     let cross = u.x * (disk.center_m.y - from_m.y) - u.y * (disk.center_m.x - from_m.x);
     let side = if cross > 0.0 { -1.0 } else { 1.0 }; // +1 = pass on the left
-    let preferred = pass_on(from_m, &u, len, disk, side, false);
-    // The side that deviates least may be shut by another disk (a pillar beside a dead robot):
-    // then the other side, if that one is open.
-    let shut = |p: &Vector2<f64>| {
-        disks
-            .iter()
-            .filter(|d| !std::ptr::eq(*d, disk) && d.radius_m > 0.0)
-            .any(|d| {
-                let (q, _) = crate::polyline::closest_on_segment(from_m, p, &d.center_m);
-                let closest = (q - d.center_m).norm();
-                // Only a way that leads into the disk, closer than the robot already is.
-                closest < d.radius_m && closest < (from_m - d.center_m).norm() - 1e-9
-            })
-    };
-    if shut(&preferred) {
-        let other = pass_on(from_m, &u, len, disk, -side, true);
-        if !shut(&other) {
-            return other;
-        }
-    }
-    preferred
-}
-
-/// The waypoint passing `disk` on `side` (+1 left of the way `u`, -1 right) for a robot at
-/// `from_m` whose target is `len` away. On or inside the disk's circle the robot slides along
-/// it toward the target, or with `back` the other way round.
-fn pass_on(
-    from_m: &Vector2<f64>,
-    u: &Vector2<f64>,
-    len: f64,
-    disk: &Disk,
-    side: f64,
-    back: bool,
-) -> Vector2<f64> {
-    let rel = from_m - disk.center_m;
-    let dist = rel.norm();
     let margin = 1.02;
     let r = disk.radius_m * margin;
     if dist <= r {
@@ -174,7 +137,7 @@ fn pass_on(
             Vector2::new(-u.y, u.x)
         };
         let tangent = Vector2::new(-radial.y, radial.x) * side;
-        let tangent = if (tangent.dot(u) < 0.0) != back {
+        let tangent = if tangent.dot(&u) < 0.0 {
             -tangent
         } else {
             tangent
@@ -220,43 +183,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    #[test]
-    fn a_side_shut_by_another_disk_is_passed_on_the_other_side() {
-        // Generated-campaign follower-fault seed 1: a dead robot slightly right of the way, a
-        // pillar beside it on the left. Passing on the left (the smaller deviation) leads into
-        // the pillar; the way round is on the right.
-        let me = Vector2::new(9.4, 0.03);
-        let to = Vector2::new(14.0, 0.1);
-        let dead = Disk {
-            center_m: Vector2::new(9.64, -0.44),
-            radius_m: 0.6,
-        };
-        let pillar = Disk {
-            center_m: Vector2::new(10.0, 0.6),
-            radius_m: 0.8,
-        };
-        let alone = detour_around(&me, &to, &[dead]);
-        assert!(
-            alone.y > dead.center_m.y,
-            "alone it passes on the left: {alone:?}"
-        );
-        let w = detour_around(&me, &to, &[dead, pillar]);
-        // The robot is inside the dead robot's circle: it slides along it the other way
-        // round, away from the pillar, instead of into the gap the pillar shuts.
-        assert!((w - me).dot(&(to - me)) < 0.0, "{w:?}");
-        assert!(
-            (w - pillar.center_m).norm() > (me - pillar.center_m).norm(),
-            "{w:?}"
-        );
-        assert!((w - dead.center_m).norm() >= dead.radius_m - 1e-9);
-        // With both sides shut, the smaller deviation stays.
-        let other = Disk {
-            center_m: Vector2::new(8.6, -0.2),
-            radius_m: 0.5,
-        };
-        assert_eq!(detour_around(&me, &to, &[dead, pillar, other]), alone);
     }
 
     #[test]
