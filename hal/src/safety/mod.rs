@@ -23,9 +23,9 @@
 //!   slows itself. With `n_k · v_k` alone (ORCA's split of the relative velocity) a follower
 //!   closing in from behind pushed its leader on past the goal it had stopped at (generated
 //!   mission 237; 11 of 500 ended with the leader 0.3-0.6 m off its goal before this rule and
-//!   the planner's arrival heading). The pair still closes no
-//!   faster than `h / τ` in every case: if either recedes, the other's bound carries it; if
-//!   both approach, each is held to `½ h / τ`;
+//!   the planner's arrival heading). The pair still closes no faster than `h / τ` in every
+//!   case: if either recedes, the other's bound carries it; if both approach, each is held to
+//!   `½ h / τ`;
 //! - **non-cooperating teammate** (a fault flag from the formation, or a pose older than
 //!   `pose_timeout_s`): the full share, `n_k · v <= n_k · v_k + h_k / τ`, with `v_k = 0` for a
 //!   stale pose.
@@ -36,8 +36,8 @@
 //! stop short of. The gap each bound uses is therefore the gap left after braking the present
 //! approach: `h_k` less `a² / (2 b)` with `a` the robot's own measured approach speed
 //! (beyond what the neighbour's bound already credits it) and `b` = `braking_decel_m_s2`
-//! (0.15 m/s²), over the robot's share for a teammate (half the gap is its own). A robot passing beside a pillar, or
-//! at rest, has no approach and is not affected.
+//! (0.15 m/s²), over the robot's share for a teammate (half the gap is its own). A robot
+//! passing beside a pillar, or at rest, has no approach and is not affected.
 //!
 //! **Uncertainty.** `h_k` is the gap the robot is sure of: the estimated gap minus the margin
 //! and `uncertainty_sigmas` (2) standard deviations of the position error (the robot's own
