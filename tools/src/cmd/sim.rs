@@ -16,7 +16,9 @@
 //! Before the first step it publishes `SHOAL_CLOCK` at t = 0 (every 100 ms) until every
 //! robot's link has sent a command, so robots started in any order all see the whole run.
 //! It ends as `shoal run` does (the mission complete plus `run.end_after_goal_s`, and the
-//! team at its places or `run.arrival_timeout_s` passed), at `run.duration_s`, or on Ctrl-C, and then writes `summary.json` (+ plot) with the mission recorder.
+//! team at its places or `run.arrival_timeout_s` passed), at `run.duration_s`, or on Ctrl-C,
+//! and then writes `summary.json` (+ plot) with the mission recorder. It does not step while a
+//! module is behind its clock (`sim_lag`).
 //!
 //! `--analyze LOG` instead analyses a log recorded on the bus by anyone (lcm-logger) the same
 //! way, sim time again from its `SHOAL_CLOCK`s.
