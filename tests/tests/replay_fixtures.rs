@@ -71,6 +71,37 @@ fn events(path: &Path) -> Vec<LogEvent> {
 }
 
 /// File offset of the data of event `index` (the fixtures are clean: events back to back).
+/// `shoal run SCENARIO --out OUT --no-plot` plus `extra`; panics with its stderr on failure.
+fn shoal_run(scenario: &Path, out: &Path, extra: &[&std::ffi::OsStr]) {
+    let run = Command::new(shoal_bin())
+        .arg("run")
+        .arg(scenario)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .arg("--no-plot")
+        .env("RUST_LOG", "error")
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+/// `evs` written to `path` as lcm-logger records a keyed bus: every event carries its
+/// sender's trailer, signed with `key`.
+fn write_signed(evs: &[LogEvent], key: &[u8], path: &Path) {
+    let mut signer = bus::auth::Signer::new(bus::auth::AuthKey::from_bytes(key).unwrap(), 4);
+    let mut w = LogWriter::create(path).unwrap();
+    for (k, e) in evs.iter().enumerate() {
+        let t = u64::try_from(k).unwrap() + 1;
+        w.write_event(e.utime, &e.channel, &signer.sign(&e.channel, &e.data, t))
+            .unwrap();
+    }
+}
+
 fn data_offset(events: &[LogEvent], index: usize) -> usize {
     let before: usize = events[..index].iter().map(LogEvent::encoded_len).sum();
     before + EVENT_HEADER_LEN + events[index].channel.len()
@@ -296,21 +327,10 @@ fn a_run_with_injected_traffic_resims_with_the_same_injection() {
     w.finish().unwrap();
     let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/replay/tank-short.toml");
     let run_dir = dir.path().join("run");
-    let run = Command::new(shoal_bin())
-        .arg("run")
-        .arg(&scenario)
-        .arg("--inject")
-        .arg(&inject)
-        .arg("--out")
-        .arg(&run_dir)
-        .arg("--no-plot")
-        .env("RUST_LOG", "error")
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    shoal_run(
+        &scenario,
+        &run_dir,
+        &["--inject".as_ref(), inject.as_os_str()],
     );
     let log = run_dir.join("run.lcmlog");
     let evs = events(&log);
@@ -341,17 +361,9 @@ fn a_log_recorded_from_a_signed_bus_replays_with_and_without_the_key() {
     use std::os::unix::fs::PermissionsExt;
     let dir = tempfile::tempdir().unwrap();
     let team_key: &[u8] = b"the team key of this replay test, 0123";
-    // As lcm-logger records a keyed bus: every event carries its sender's trailer.
-    let mut signer = bus::auth::Signer::new(bus::auth::AuthKey::from_bytes(team_key).unwrap(), 4);
     let signed = dir.path().join("signed.lcmlog");
-    let mut w = LogWriter::create(&signed).unwrap();
     let evs = events(&fixture("tank-short"));
-    for (k, e) in evs.iter().enumerate() {
-        let t = u64::try_from(k).unwrap() + 1;
-        w.write_event(e.utime, &e.channel, &signer.sign(&e.channel, &e.data, t))
-            .unwrap();
-    }
-    drop(w);
+    write_signed(&evs, team_key, &signed);
     let key_file = |name: &str, bytes: &[u8]| {
         let p = dir.path().join(name);
         std::fs::write(&p, bytes).unwrap();
@@ -404,31 +416,11 @@ fn a_signed_log_is_verified_with_the_key_its_own_scenario_names() {
     let scenario = dir.path().join("keyed.toml");
     std::fs::write(&scenario, toml).unwrap();
     let run_dir = dir.path().join("run");
-    let run = Command::new(shoal_bin())
-        .arg("run")
-        .arg(&scenario)
-        .arg("--out")
-        .arg(&run_dir)
-        .arg("--no-plot")
-        .env("RUST_LOG", "error")
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    shoal_run(&scenario, &run_dir, &[]);
     // As lcm-logger records the keyed bus: every event, SHOAL_RUN too, carries a trailer.
-    let mut signer = bus::auth::Signer::new(bus::auth::AuthKey::from_bytes(team_key).unwrap(), 4);
     let signed = dir.path().join("signed.lcmlog");
-    let mut w = LogWriter::create(&signed).unwrap();
     let evs = events(&run_dir.join("run.lcmlog"));
-    for (k, e) in evs.iter().enumerate() {
-        let t = u64::try_from(k).unwrap() + 1;
-        w.write_event(e.utime, &e.channel, &signer.sign(&e.channel, &e.data, t))
-            .unwrap();
-    }
-    drop(w);
+    write_signed(&evs, team_key, &signed);
     // No --auth-key: the key comes from the scenario inside the signed SHOAL_RUN, and every
     // event is verified with it (it used to be removed unchecked: the record was unreadable).
     let o = replay(&signed, &["--module", "planner"]);
