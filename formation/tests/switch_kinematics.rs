@@ -230,6 +230,6 @@ fn robots_started_within_the_separation_of_each_other_all_get_going() {
     }
     // Point robots with the formation alone: a follower steering round a waiting one closes in
     // to 0.38 m here (its feed-forward follows the trail); the drivers' safety layers keep
-    // real hulls a margin apart (hal::safety). Far from touching all the same.
+    // real hulls a margin apart (driver::safety). Far from touching all the same.
     assert!(sim.min_pair_m > 0.35, "{}", sim.min_pair_m);
 }

@@ -3,8 +3,8 @@
 //! `cargo run --manifest-path fuzz/Cargo.toml --example make_seeds`.
 
 use bus::eventlog::LogEvent;
-use hal::serial::frame::encode_frame;
-use hal::serial::protocol::payload_len;
+use serial_protocol::frame::encode_frame;
+use serial_protocol::protocol::payload_len;
 use lcm_types::codegen::{Dim, Primitive, TypeRef};
 use lcm_types::dynamic::TypeRegistry;
 use serde_json::{Map, Value};

@@ -1,4 +1,4 @@
-//! `serial_frame`: `hal::serial::frame::FrameDecoder` (COBS + CRC-16) on arbitrary byte
+//! `serial_frame`: `serial_protocol::frame::FrameDecoder` (COBS + CRC-16) on arbitrary byte
 //! streams, and `protocol::Packet::decode` on what it yields.
 //!
 //! Input: a split byte (how the stream is chunked), a length byte for a good frame's body,
@@ -11,11 +11,11 @@
 //! - a packet that parses encodes back to the same body (the heartbeat's reserved byte
 //!   aside, which is written as 0).
 
-use hal::serial::frame::{
+use serial_protocol::frame::{
     encode_frame, DecoderStats, FrameDecoder, DELIMITER, MAX_BODY_LEN, MAX_ENCODED_LEN,
     MIN_BODY_LEN,
 };
-use hal::serial::protocol::{msg_type, Packet};
+use serial_protocol::protocol::{msg_type, Packet};
 
 /// CRC-16/CCITT-FALSE, one bit at a time (no table).
 pub fn crc16_bitwise(data: &[u8]) -> u16 {

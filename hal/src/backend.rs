@@ -1,6 +1,6 @@
 //! A backend bundles the four devices of one robot.
 //!
-//! [`Backend`] is what [`crate::driver::RobotDriver`] is generic over. Implement it directly
+//! [`Backend`] is what the robot driver (`driver::RobotDriver`) is generic over. Implement it directly
 //! on a struct that owns its devices (return them from [`Backend::devices`]), or put four
 //! separate device values into [`Parts`]. [`DynBackend`] is the boxed, type-erased form the
 //! URL factory in `tools` returns, so one driver type runs every backend.
@@ -51,7 +51,7 @@ pub trait Backend: Send {
 
     /// The thrusters' latest measurement, for a backend whose thrusters report one
     /// ([`crate::ThrusterFeedback`]); the driver flags `FAULT_THRUSTER` when a commanded
-    /// thruster reads nothing ([`crate::driver::thruster_watch`]). `None`: no feedback.
+    /// thruster reads nothing (`driver::thruster_watch`). `None`: no feedback.
     fn thruster_feedback(&mut self) -> Option<Result<ThrusterMeasurement, AnyError>> {
         None
     }

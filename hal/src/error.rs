@@ -93,15 +93,13 @@ impl DeviceError for AnyError {
     }
 }
 
-/// Errors of the hal crate's own logic (configuration, URLs, replay files, bus glue).
+/// Errors of the hal crate's own logic: backend URLs and the propulsion geometry.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A backend URL could not be parsed.
     #[error("bad backend URL `{url}`: {reason}")]
     BadUrl { url: String, reason: String },
-    /// The serial backend could not open or talk to its robot.
-    #[error(transparent)]
-    Serial(#[from] crate::serial::SerialError),
     /// A configuration value is out of its allowed range.
     #[error("invalid configuration `{field}` = {value}: {reason}")]
     Config {
@@ -109,15 +107,6 @@ pub enum Error {
         value: String,
         reason: String,
     },
-    /// A wrench or command holds NaN or infinity.
-    #[error("non-finite {what}")]
-    NonFinite { what: &'static str },
-    /// A replay log could not be opened or read.
-    #[error("replay log {path}: {reason}")]
-    Replay { path: String, reason: String },
-    /// An I/O error.
-    #[error(transparent)]
-    Io(#[from] std::io::Error),
 }
 
 /// Result type of the hal crate.

@@ -8,8 +8,8 @@ pub const NUM_THRUSTERS: usize = 4;
 /// Sets the thrust of all four thrusters at once.
 ///
 /// Thrust is along each thruster's own axis (as pointed by its two servos), in newtons,
-/// negative = reverse. Callers ([`crate::driver::RobotDriver`]) only ever pass finite values
-/// inside [`crate::allocation::Geometry::max_thrust_n`]; an implementation must still refuse
+/// negative = reverse. Callers (the robot driver, `driver::RobotDriver`) only ever pass finite values
+/// inside [`crate::geometry::Geometry::max_thrust_n`]; an implementation must still refuse
 /// (error kind [`crate::ErrorKind::OutOfRange`]) or clamp anything else, never forward it.
 pub trait Thrusters {
     type Error: DeviceError;

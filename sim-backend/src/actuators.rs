@@ -196,7 +196,7 @@ impl Actuators {
         let mut torque_z = 0.0;
         for k in 0..NUM_THRUSTERS {
             // Recompute the axis only when the servos moved (bitwise compare, deterministic);
-            // same convention as `hal::allocation::thrust_axis`.
+            // same convention as `hal::geometry::thrust_axis`.
             let moved_az = self.trig[2 * k].update(self.servo_rad[2 * k]);
             let moved_el = self.trig[2 * k + 1].update(self.servo_rad[2 * k + 1]);
             if moved_az || moved_el {
@@ -218,7 +218,8 @@ impl Actuators {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hal::allocation::{Allocator, Geometry};
+    use driver::allocation::Allocator;
+    use hal::geometry::Geometry;
 
     fn model(dt: f64) -> ActuatorModel {
         ActuatorModel::new(&SurParams::default(), &GeometryConfig::default(), dt)
@@ -228,7 +229,7 @@ mod tests {
     fn settled_wrench_matches_hal_forward_map() {
         let m = model(0.01);
         let mut alloc = Allocator::new(Geometry::default()).unwrap();
-        let want = hal::allocation::Wrench::new(Vector3::new(1.5, -0.7, 0.4), 0.25);
+        let want = driver::allocation::Wrench::new(Vector3::new(1.5, -0.7, 0.4), 0.25);
         let out = alloc.allocate_settled(&want).unwrap();
         let mut a = Actuators {
             thrust_n: out.thrust_n,
@@ -261,8 +262,7 @@ mod tests {
             a.step(&m, &[true; 4]);
             a.wrench(&m);
             for k in 0..4 {
-                let exact =
-                    hal::allocation::thrust_axis(a.servo_rad[2 * k], a.servo_rad[2 * k + 1]);
+                let exact = hal::geometry::thrust_axis(a.servo_rad[2 * k], a.servo_rad[2 * k + 1]);
                 assert!(
                     (a.axes[k] - exact).norm() < 1e-14,
                     "step {step} thruster {k}"

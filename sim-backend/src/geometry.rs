@@ -1,16 +1,16 @@
-//! Thruster geometry: a serde-able mirror of [`hal::allocation::Geometry`].
+//! Thruster geometry: a serde-able mirror of [`hal::geometry::Geometry`].
 //!
-//! The simulator uses hal's own geometry (mount positions, [`hal::allocation::thrust_axis`]
+//! The simulator uses hal's own geometry (mount positions, [`hal::geometry::thrust_axis`]
 //! for the servo-angle convention) so that what the allocation commands is exactly what the
 //! simulated thrusters produce. This struct only adds serde so the geometry can live in the
 //! sim's TOML config; its defaults are hal's defaults.
 
 use crate::error::{Error, Result};
-use hal::allocation::Geometry;
+use hal::geometry::Geometry;
 use hal::NUM_THRUSTERS;
 use serde::{Deserialize, Serialize};
 
-/// The thruster geometry as configured (see [`hal::allocation::Geometry`] for each field).
+/// The thruster geometry as configured (see [`hal::geometry::Geometry`] for each field).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GeometryConfig {

@@ -50,11 +50,11 @@ use std::sync::Arc;
 
 use bus::{Lcm, Subscription};
 use hal::backend::{DevicesMut, LinkCounters};
-use hal::convert::{imu_from_msg, obstacle_from_msg};
 use hal::{
     AnyError, Backend, Imu, ImuReading, ObstacleFeed, ObstacleReading, Servos, Thrusters,
     NUM_SERVOS, NUM_THRUSTERS,
 };
+use hal_lcm::{imu_from_msg, obstacle_from_msg};
 use lcm_types::shoal::{ImuSample, ObstacleReport, ServoCommand, SimClock, ThrusterCommand};
 use lcm_types::Message;
 
@@ -599,7 +599,7 @@ mod tests {
     }
 
     fn imu(id: i32, utime: i64) -> Vec<u8> {
-        hal::convert::imu_to_msg(
+        hal_lcm::imu_to_msg(
             id,
             &ImuReading {
                 utime,
@@ -682,7 +682,7 @@ mod tests {
     fn bad_packets_are_counted_and_skipped() {
         let lcm = manual_bus();
         let mut link = SimLink::open(lcm.clone(), LinkConfig::new(0)).unwrap();
-        let mut nan = hal::convert::imu_to_msg(0, &ImuReading::default());
+        let mut nan = hal_lcm::imu_to_msg(0, &ImuReading::default());
         nan.utime = 10_000;
         nan.angular_rate_rad_s[1] = f64::NAN;
         for (c, d) in [

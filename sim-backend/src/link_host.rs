@@ -22,7 +22,7 @@
 //! assert!(sensors.iter().all(|(c, _)| c.starts_with("SHOAL_SIM_")));
 //! ```
 
-use hal::convert::{imu_to_msg, obstacle_to_msg};
+use hal_lcm::{imu_to_msg, obstacle_to_msg};
 use lcm_types::shoal::{ServoCommand, ThrusterCommand};
 use lcm_types::Message;
 
@@ -345,7 +345,7 @@ mod tests {
             assert_eq!(direct.is_some(), sent.is_some());
             if let (Some(r), Some((_, bytes))) = (direct, sent) {
                 let m = lcm_types::shoal::ImuSample::decode(bytes).unwrap();
-                assert_eq!(hal::convert::imu_from_msg(&m).unwrap(), r);
+                assert_eq!(hal_lcm::imu_from_msg(&m).unwrap(), r);
                 samples += 1;
             }
         }

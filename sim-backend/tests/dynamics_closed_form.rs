@@ -1,7 +1,8 @@
 //! Dynamics against closed-form solutions of the drag ODEs.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
-use hal::allocation::{Allocator, Geometry};
+use driver::allocation::Allocator;
+use hal::geometry::Geometry;
 use nalgebra::Vector3;
 use sim_backend::current::CurrentConfig;
 use sim_backend::dynamics::{Dynamics, RigidState, Wrench};
@@ -186,7 +187,7 @@ fn world_allocated_yaw_torque_spins_at_the_closed_form_rate() {
     let mut alloc = Allocator::new(Geometry::default()).unwrap();
     let tau = 0.2;
     let out = alloc
-        .allocate_settled(&hal::allocation::Wrench::new(Vector3::zeros(), tau))
+        .allocate_settled(&driver::allocation::Wrench::new(Vector3::zeros(), tau))
         .unwrap();
     w.set_thrust_command(0, out.thrust_n).unwrap();
     w.set_servo_command(0, out.angle_rad).unwrap();

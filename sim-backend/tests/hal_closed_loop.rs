@@ -2,7 +2,7 @@
 //! conventions and thruster geometry agree between hal and the sim.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
-use hal::driver::{DriverConfig, RobotDriver};
+use driver::{DriverConfig, RobotDriver};
 use lcm_types::shoal::Setpoint;
 use sim_backend::{lock, shared, SimConfig, SimRobot, World};
 
@@ -53,7 +53,7 @@ fn driver_brings_the_sim_robot_to_a_position_setpoint() {
 /// dead time, and never for a healthy robot.
 #[test]
 fn a_dead_thruster_raises_fault_thruster_and_a_healthy_one_never_does() {
-    use hal::driver::thruster_watch::DEAD_TIME_US;
+    use driver::thruster_watch::DEAD_TIME_US;
     use lcm_types::shoal::RobotStatus;
     use sim_backend::FaultKind;
 

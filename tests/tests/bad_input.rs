@@ -482,7 +482,7 @@ fn truncated_log_in_log_info_and_the_replay_backend() {
         "{text}"
     );
     // The replay backend plays the whole samples and reports the cut-off one.
-    let replay = hal::replay::ReplayBackend::open(&path, 0).unwrap();
+    let replay = driver::replay::ReplayBackend::open(&path, 0).unwrap();
     let s = replay.stats();
     assert_eq!(s.imu_samples, (fixture::TRUNCATED_SAMPLES - 1) as u64);
     assert_eq!(s.truncated_tail_bytes, tail);

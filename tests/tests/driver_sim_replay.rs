@@ -7,8 +7,8 @@
 use std::path::Path;
 
 use bus::eventlog::{LogReader, LogWriter};
-use hal::driver::{DriverConfig, Outgoing, RobotDriver};
-use hal::replay::ReplayBackend;
+use driver::replay::ReplayBackend;
+use driver::{DriverConfig, Outgoing, RobotDriver};
 use hal::Backend;
 use lcm_types::shoal::Setpoint;
 use lcm_types::Message;

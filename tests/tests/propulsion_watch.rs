@@ -5,8 +5,8 @@
 //! thruster (the other three compensate) is `FAULT_THRUSTER`, never `FAULT_PROPULSION`.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
+use driver::{DriverConfig, RobotDriver};
 use formation::engine::DriverReport;
-use hal::driver::{DriverConfig, RobotDriver};
 use lcm_types::shoal::{RobotStatus, Setpoint};
 use sim_backend::{shared, FaultKind, SimConfig, SimRobot, World};
 

@@ -5,8 +5,8 @@
 //! anything took.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
+use driver::{DriverConfig, RobotDriver};
 use hal::backend::{Backend, DynBackend};
-use hal::driver::{DriverConfig, RobotDriver};
 use lcm_types::shoal::{RobotStatus, Setpoint};
 use nalgebra::Vector3;
 use shoal_tests::shoal_bin::shoal_bin;
@@ -132,8 +132,8 @@ fn fly(
         }
         for m in driver.step(t) {
             match m {
-                hal::driver::Outgoing::Status(s) => f.last_status = Some(s),
-                hal::driver::Outgoing::Thrust(_)
+                driver::Outgoing::Status(s) => f.last_status = Some(s),
+                driver::Outgoing::Thrust(_)
                     if driver.backend().link().is_some_and(|l| !l.link_up()) =>
                 {
                     f.link_down_ticks += 1;
@@ -219,7 +219,7 @@ fn serial_flight(url: &str) -> (Flight, RobotDriver<DynBackend>) {
     else {
         panic!("{url} is not serial");
     };
-    let backend = hal::serial::open(&device, baud, obstacles.as_deref()).expect("connect");
+    let backend = serial_backend::open(&device, baud, obstacles.as_deref()).expect("connect");
     let mut driver = RobotDriver::new(backend, DriverConfig::new(0)).unwrap();
     let t0 = Instant::now();
     let f = fly(
@@ -330,7 +330,7 @@ fn driver_over_serial_survives_bit_flips_and_an_unplug() {
 #[test]
 fn wrong_baud_and_missing_robot_fail_clearly() {
     let emu = Emu::spawn(&["--baud", "921600"], 1);
-    let e = hal::serial::open(emu.lines[0].as_ref(), 115_200, None)
+    let e = serial_backend::open(emu.lines[0].as_ref(), 115_200, None)
         .err()
         .expect("115200 against a 921600 robot")
         .to_string();
@@ -363,7 +363,7 @@ fn running_as_root() -> bool {
 #[test]
 fn no_permission_on_the_port_is_explained() {
     use std::os::unix::fs::PermissionsExt;
-    let pty = hal::serial::port::PtyDevice::open(115_200).unwrap();
+    let pty = serial_protocol::port::PtyDevice::open(115_200).unwrap();
     let root = running_as_root();
     // Root ignores file modes: then the port is root's alone and shoal runs as `nobody`.
     let mode = if root { 0o600 } else { 0o000 };

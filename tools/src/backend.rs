@@ -14,7 +14,7 @@ pub struct Opened {
 
 /// Opens the backend a URL names (`sim://`, `serial://`, `replay://`).
 ///
-/// `serial://` connects and handshakes here (`hal::serial::open`), failing clearly when the
+/// `serial://` connects and handshakes here (`serial_backend::open`), failing clearly when the
 /// robot is not there.
 #[allow(dead_code)] // the entry point for commands that need no time origin (mission runner)
 pub fn open(url: &str) -> anyhow::Result<DynBackend> {
@@ -41,11 +41,11 @@ pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
             baud,
             obstacles,
         } => Ok(Opened {
-            backend: hal::serial::open(device, *baud, obstacles.as_deref())?,
+            backend: serial_backend::open(device, *baud, obstacles.as_deref())?,
             time_origin_utime: None,
         }),
         BackendUrl::Replay { path, robot_id } => {
-            let replay = hal::replay::ReplayBackend::open(path, *robot_id)?;
+            let replay = driver::replay::ReplayBackend::open(path, *robot_id)?;
             let stats = replay.stats();
             anyhow::ensure!(
                 stats.imu_samples > 0,

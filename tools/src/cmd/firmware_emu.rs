@@ -10,9 +10,9 @@
 use crate::firmware::{schedule, spawn_robots, Exposure};
 use anyhow::{bail, Context};
 use clap::{Args as ClapArgs, ValueEnum};
-use hal::serial::emulator::{EmulatorConfig, UnplugMode};
-use hal::serial::firmware::FirmwareConfig;
-use hal::serial::wire::WireFaults;
+use firmware_emu::emulator::{EmulatorConfig, UnplugMode};
+use firmware_emu::firmware::FirmwareConfig;
+use firmware_emu::wire::WireFaults;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -132,7 +132,7 @@ fn world_config(args: &Args) -> anyhow::Result<sim_backend::SimConfig> {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if hal::serial::port::baud_rate(args.baud).is_none() {
+    if serial_protocol::port::baud_rate(args.baud).is_none() {
         bail!(
             "--baud {} is not a standard rate (e.g. 115200, 921600)",
             args.baud

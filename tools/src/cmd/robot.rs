@@ -12,8 +12,8 @@ use anyhow::Context;
 use bus::node::{Node, Outbox};
 use bus::{Clock, Lcm, SystemClock};
 use clap::{Args as ClapArgs, ValueEnum};
-use hal::driver::node::{DriverNode, TimeSource};
-use hal::driver::{DriverConfig, RobotDriver};
+use driver::node::{DriverNode, TimeSource};
+use driver::{DriverConfig, RobotDriver};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 

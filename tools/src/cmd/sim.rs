@@ -97,7 +97,7 @@ impl Default for SimTime {
     fn default() -> Self {
         Self {
             guard: bus::stamp::TickGuard::new(
-                hal::driver::node::MAX_CLOCK_STEP_US,
+                driver::node::MAX_CLOCK_STEP_US,
                 bus::stamp::DEFAULT_RESYNC_AFTER,
             ),
             rejected_ticks: 0,

@@ -9,10 +9,10 @@
 pub mod schedule;
 
 use anyhow::Context;
+use firmware_emu::emulator::{Emulator, EmulatorConfig, PortSpec};
+use firmware_emu::firmware::{FirmwareConfig, Onboard};
 use hal::imu::ImuReading;
 use hal::obstacles::ObstacleReading;
-use hal::serial::emulator::{Emulator, EmulatorConfig, PortSpec};
-use hal::serial::firmware::{FirmwareConfig, Onboard};
 use hal::thrusters::ThrusterMeasurement;
 use sim_backend::{lock, SharedWorld};
 use std::path::{Path, PathBuf};

@@ -1,6 +1,6 @@
 //! Parsing the emulator's timed faults: `AT:FOR` in seconds of robot time.
 
-use hal::serial::emulator::{FaultAction, UnplugMode};
+use firmware_emu::emulator::{FaultAction, UnplugMode};
 
 /// `"2.5:1"` → (2 500 000 µs, 1 000 000 µs).
 pub fn parse_at_for(s: &str) -> Result<(i64, i64), String> {

@@ -11,9 +11,9 @@
 use std::collections::BTreeMap;
 
 use bus::node::Node;
+use driver::node::DriverNode;
 use formation::node::FormationNode;
 use hal::backend::DynBackend;
-use hal::driver::node::DriverNode;
 use planner::node::PlannerNode;
 use serde::{Deserialize, Serialize};
 

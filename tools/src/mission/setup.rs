@@ -2,8 +2,8 @@
 //! formation node.
 
 use anyhow::Context;
+use driver::DriverConfig;
 use formation::config::FormationConfig;
-use hal::driver::DriverConfig;
 use planner::config::PlannerConfig;
 use planner::grid::GridConfig;
 use sim_backend::collision::Bounds;

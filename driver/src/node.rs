@@ -1,0 +1,318 @@
+//! The driver as a [`bus::node::Node`].
+//!
+//! [`DriverNode`] subscribes to `SHOAL_SETPOINT_<id>`, `SHOAL_FORMATION`, the teammates'
+//! `SHOAL_POSE_<id>` and the fused `SHOAL_OBSTACLES` (for the safety layer), and — with
+//! [`TimeSource::BusClock`] — to `SHOAL_CLOCK`, stepping the driver at every clock message
+//! (lockstep and simulated runs). With [`TimeSource::External`] the owner calls
+//! [`DriverNode::step`] with its own (injected) clock, e.g. the wall clock of `shoal robot`.
+
+use crate::{Outgoing, RobotDriver};
+use bus::node::{Node, Outbox};
+use bus::source::{SourceCheck, SourceLatch};
+use bus::stamp::{Stamp, TickGuard};
+use hal::backend::Backend;
+use lcm_types::shoal::{FormationState, ObstacleList, Pose, SimClock};
+use lcm_types::Message;
+
+/// Channel of the simulator clock.
+pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
+/// Channel of the formation state.
+pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
+/// Channel of the planner's fused obstacle list.
+pub const OBSTACLES_CHANNEL: &str = "SHOAL_OBSTACLES";
+/// Prefix of the robots' pose channels.
+pub const POSE_PREFIX: &str = "SHOAL_POSE_";
+
+/// Where the driver's time comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeSource {
+    /// Step at every `SHOAL_CLOCK` message, at its `utime`.
+    BusClock,
+    /// The owner calls [`DriverNode::step`].
+    External,
+}
+
+/// A [`RobotDriver`] on the bus.
+pub struct DriverNode<B: Backend> {
+    driver: RobotDriver<B>,
+    name: String,
+    time: TimeSource,
+    setpoint_channel: String,
+    /// utime of the latest formation state taken.
+    formation_utime: Option<i64>,
+    /// Judges `SHOAL_CLOCK` ticks.
+    clock: TickGuard,
+    /// The formation node followed.
+    formation_source: SourceLatch,
+    foreign_source_warning: crate::throttle::WarnThrottle,
+}
+
+/// The largest step between two `SHOAL_CLOCK` ticks the driver follows, µs. The simulator
+/// ticks every few milliseconds; a second is far beyond any real tick and far below an
+/// attack that would matter.
+pub const MAX_CLOCK_STEP_US: i64 = bus::stamp::DEFAULT_MAX_AHEAD_US;
+
+impl<B: Backend> DriverNode<B> {
+    pub fn new(driver: RobotDriver<B>, time: TimeSource) -> Self {
+        let id = driver.robot_id();
+        Self {
+            name: format!("robot-{id}"),
+            setpoint_channel: format!("SHOAL_SETPOINT_{id}"),
+            driver,
+            time,
+            formation_utime: None,
+            clock: TickGuard::new(MAX_CLOCK_STEP_US, bus::stamp::DEFAULT_RESYNC_AFTER),
+            formation_source: SourceLatch::default(),
+            foreign_source_warning: crate::throttle::WarnThrottle::default(),
+        }
+    }
+
+    pub fn driver(&self) -> &RobotDriver<B> {
+        &self.driver
+    }
+    pub fn driver_mut(&mut self) -> &mut RobotDriver<B> {
+        &mut self.driver
+    }
+    pub fn into_driver(self) -> RobotDriver<B> {
+        self.driver
+    }
+
+    /// Steps the driver at `now_utime` and queues its publications.
+    pub fn step(&mut self, now_utime: i64, out: &mut Outbox) {
+        let msgs = self.driver.step(now_utime);
+        publish_all(self.driver.robot_id(), &msgs, out);
+    }
+}
+
+impl<B: Backend> DriverNode<B> {
+    /// A `SHOAL_CLOCK` tick: stepped only if it is a plausible next tick ([`TickGuard`]). A
+    /// jump is counted and ignored; a persistent, self-consistent disagreement is adopted,
+    /// counted in `clock_resyncs` and logged as an error (a backwards one still leaves the
+    /// driver refusing to step, counted in `clock_backwards`: restart a robot with its
+    /// simulator).
+    fn on_clock_tick(&mut self, utime: i64, out: &mut Outbox) {
+        match self.clock.observe(utime) {
+            Stamp::Accepted => self.step(utime, out),
+            Stamp::Resynced => {
+                self.driver.counters.clock_resyncs += 1;
+                tracing::error!(
+                    robot = self.driver.robot_id(),
+                    utime,
+                    "SHOAL_CLOCK disagrees persistently with this driver's time: following it"
+                );
+                self.step(utime, out);
+            }
+            Stamp::Backwards => self.driver.counters.clock_backwards += 1,
+            Stamp::AheadOfClock | Stamp::Negative => self.driver.counters.clock_jumps += 1,
+        }
+    }
+
+    /// Takes the robot's role from a formation state unless it is invalid or out of order.
+    fn handle_formation(&mut self, f: &FormationState) {
+        let finite = f.virtual_leader_in_world_m.iter().all(|v| v.is_finite());
+        if !finite || f.ranks.len() != f.fault_flags.len() {
+            self.driver.counters.formation_invalid += 1;
+        } else if !self.driver.stamp_within_clock(f.utime) {
+            self.driver.counters.formation_bad_utimes += 1;
+        } else if !self.accept_formation_source(f.source_id) {
+            self.driver.counters.formation_foreign_sources += 1;
+        } else if self.formation_utime.is_some_and(|t| f.utime < t) {
+            self.driver.counters.formation_stale += 1;
+        } else {
+            self.formation_utime = Some(f.utime);
+            self.driver.handle_formation(f);
+        }
+    }
+}
+
+impl<B: Backend> DriverNode<B> {
+    /// One formation node at a time (`bus::source`): on a takeover the new source's states are
+    /// ordered afresh.
+    fn accept_formation_source(&mut self, source_id: i64) -> bool {
+        let now = self.driver.now_utime().unwrap_or(i64::MIN);
+        match self.formation_source.check(source_id, now) {
+            SourceCheck::Foreign { followed } => {
+                if let Some(suppressed) = self.foreign_source_warning.allow(now) {
+                    tracing::warn!(
+                        robot = self.driver.robot_id(),
+                        source_id,
+                        followed,
+                        suppressed,
+                        "SHOAL_FORMATION from a second source refused"
+                    );
+                }
+                false
+            }
+            SourceCheck::TakenOver { previous } => {
+                tracing::warn!(
+                    robot = self.driver.robot_id(),
+                    source_id,
+                    previous,
+                    "SHOAL_FORMATION: the followed source fell silent, following a new one"
+                );
+                self.formation_utime = None;
+                true
+            }
+            SourceCheck::First | SourceCheck::Followed => true,
+        }
+    }
+}
+
+/// A regular expression (no look-around: liblcm's and the lockstep runner's engines both
+/// take it) matching every decimal id but `id`: the teammates' channels without this
+/// robot's own.
+///
+/// ```
+/// use driver::node::other_ids_pattern;
+/// assert_eq!(other_ids_pattern(5), "([0-9]{2,}|[0-46-9])");
+/// ```
+pub fn other_ids_pattern(id: i32) -> String {
+    let digits: Vec<u32> = id
+        .to_string()
+        .chars()
+        .filter_map(|c| c.to_digit(10))
+        .collect();
+    let k = digits.len();
+    let mut alternatives = Vec::new();
+    if k > 1 {
+        alternatives.push(format!("[0-9]{{1,{}}}", k - 1));
+    }
+    alternatives.push(format!("[0-9]{{{},}}", k + 1));
+    for (i, &d) in digits.iter().enumerate() {
+        let prefix: String = digits[..i].iter().map(|x| x.to_string()).collect();
+        let others: String = (0..10u32)
+            .filter(|x| *x != d)
+            .map(|x| x.to_string())
+            .collect::<String>();
+        let class = compress_class(&others);
+        let rest = k - i - 1;
+        let tail = if rest == 0 {
+            String::new()
+        } else {
+            format!("[0-9]{{{rest}}}")
+        };
+        alternatives.push(format!("{prefix}[{class}]{tail}"));
+    }
+    format!("({})", alternatives.join("|"))
+}
+
+/// `"012346789"` -> `"0-46-9"`: runs of consecutive digits as ranges.
+fn compress_class(digits: &str) -> String {
+    let v: Vec<u32> = digits.chars().filter_map(|c| c.to_digit(10)).collect();
+    let mut out = String::new();
+    let mut i = 0;
+    while i < v.len() {
+        let mut j = i;
+        while j + 1 < v.len() && v[j + 1] == v[j] + 1 {
+            j += 1;
+        }
+        if j > i {
+            out += &format!("{}-{}", v[i], v[j]);
+        } else {
+            out += &v[i].to_string();
+        }
+        i = j + 1;
+    }
+    out
+}
+
+/// Queues `msgs` of robot `robot_id` into `out` on their channels.
+pub fn publish_all(robot_id: i32, msgs: &[Outgoing], out: &mut Outbox) {
+    for m in msgs {
+        let channel = m.channel(robot_id);
+        match m {
+            Outgoing::Imu(x) => out.publish(&channel, x),
+            Outgoing::Pose(x) => out.publish(&channel, x),
+            Outgoing::Obstacle(x) => out.publish(&channel, x),
+            Outgoing::Status(x) => out.publish(&channel, x),
+            Outgoing::Thrust(x) => out.publish(&channel, x),
+            Outgoing::Servo(x) => out.publish(&channel, x),
+        };
+    }
+}
+
+impl<B: Backend> Node for DriverNode<B> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The counters of `robot_status_t` as of the driver's last step.
+    fn named_counters(&self) -> Vec<(String, u64)> {
+        let s = self.driver.status(self.driver.now_utime().unwrap_or(0));
+        s.counter_names
+            .into_iter()
+            .zip(s.counter_values)
+            .map(|(k, v)| (k, u64::try_from(v).unwrap_or(0)))
+            .collect()
+    }
+
+    fn subscriptions(&self) -> Vec<String> {
+        let mut subs = vec![
+            self.setpoint_channel.clone(),
+            FORMATION_CHANNEL.to_string(),
+            OBSTACLES_CHANNEL.to_string(),
+            format!("{POSE_PREFIX}{}", other_ids_pattern(self.driver.robot_id())),
+        ];
+        if self.time == TimeSource::BusClock {
+            subs.push(CLOCK_CHANNEL.to_string());
+        }
+        subs
+    }
+
+    /// The bus's drops on this driver's subscription appear in its status (`bus_auth_rejected`:
+    /// unsigned, badly signed or replayed packets with a key; `bus_queue_dropped`).
+    fn on_bus_stats(&mut self, stats: &bus::SubscriptionStats) {
+        let c = &mut self.driver.counters;
+        c.bus_auth_rejected = stats.auth_rejected;
+        c.bus_queue_dropped = stats.dropped;
+    }
+
+    fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
+        if channel == self.setpoint_channel {
+            self.driver.handle_setpoint_bytes(data);
+        } else if channel == FORMATION_CHANNEL {
+            match FormationState::decode(data) {
+                Ok(f) => self.handle_formation(&f),
+                Err(_) => self.driver.counters.formation_decode_errors += 1,
+            }
+        } else if channel == OBSTACLES_CHANNEL {
+            match ObstacleList::decode(data) {
+                Ok(l) => self.driver.handle_obstacles(&l),
+                Err(_) => self.driver.counters.obstacle_list_decode_errors += 1,
+            }
+        } else if let Some(id) = channel.strip_prefix(POSE_PREFIX) {
+            match Pose::decode(data) {
+                // A pose whose id disagrees with its channel is not trusted.
+                Ok(p) if id == p.robot_id.to_string() => self.driver.handle_pose(&p),
+                Ok(_) => self.driver.counters.pose_invalid += 1,
+                Err(_) => self.driver.counters.pose_decode_errors += 1,
+            }
+        } else if channel == CLOCK_CHANNEL && self.time == TimeSource::BusClock {
+            match SimClock::decode(data) {
+                Ok(c) => self.on_clock_tick(c.utime, out),
+                Err(_) => self.driver.counters.clock_decode_errors += 1,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::other_ids_pattern;
+
+    #[test]
+    fn the_teammate_pattern_matches_every_id_but_its_own() {
+        for id in [0, 1, 5, 9, 10, 12, 99, 100, 120, 4095] {
+            let re = regex::Regex::new(&format!("^{}$", other_ids_pattern(id))).unwrap();
+            for other in 0..2000 {
+                assert_eq!(
+                    re.is_match(&other.to_string()),
+                    other != id,
+                    "{id} vs {other}"
+                );
+            }
+            assert!(re.is_match("123456"));
+            assert!(!re.is_match(""));
+        }
+    }
+}
