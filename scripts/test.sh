@@ -16,6 +16,9 @@ cargo fmt --all -- --check
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+echo "== cargo doc (rustdoc warnings are errors: broken links, unclosed HTML)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
+
 echo "== cargo build (the shoal binary is used by the cross-crate tests)"
 cargo build --workspace --bins --locked
 

@@ -135,6 +135,7 @@ pub struct Signer {
 }
 
 impl Signer {
+    /// A signer with `key` that stamps its messages as sender `sender_id`.
     pub fn new(key: AuthKey, sender_id: u32) -> Self {
         Self {
             key,
@@ -212,6 +213,7 @@ pub struct Verifier {
 }
 
 impl Verifier {
+    /// A verifier for messages signed with `key`, from any sender.
     pub fn new(key: AuthKey) -> Self {
         Self {
             key,

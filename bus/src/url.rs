@@ -50,16 +50,22 @@ impl FileMode {
 pub enum LcmUrl {
     /// UDP multicast.
     Udpm {
+        /// The multicast group (224.0.0.0/4).
         addr: Ipv4Addr,
+        /// The UDP port.
         port: u16,
+        /// Multicast TTL: 0 keeps every packet on this machine.
         ttl: u8,
+        /// The socket's receive buffer, bytes (`recv_buf_size=`), if set.
         recv_buf_size: Option<u32>,
     },
     /// In-process queue private to one `Lcm`.
     Memq,
     /// An event log file.
     File {
+        /// The event log.
         path: PathBuf,
+        /// Read (play back) or write (record).
         mode: FileMode,
         /// Playback speed factor (read mode); `<= 0` plays as fast as possible.
         speed: Option<f64>,

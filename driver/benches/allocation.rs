@@ -1,5 +1,6 @@
 //! Cost of one allocation step and one driver control tick, as ratios to a baseline measured
 //! in the same process (the bare 12x6 pseudo-inverse product, `Allocator::solve`).
+#![allow(missing_docs)] // criterion_group!/criterion_main! define public, undocumented functions
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};

@@ -1,7 +1,7 @@
 //! The robot driver of a SUR: everything between a robot's devices (the `hal` traits) and
 //! the bus, the same on every backend.
 //!
-//! - [`RobotDriver`] ([`robot`]): stepped by the time it is given; each control tick runs
+//! - [`RobotDriver`]: stepped by the time it is given; each control tick runs
 //!   setpoint validation ([`setpoint`]) → controller ([`control`]) → safety layer
 //!   ([`safety`]) → thrust allocation ([`allocation`]) → actuators, with the pose estimate
 //!   ([`pose`]) from IMU samples, the failsafe, and the thruster and propulsion watches
@@ -13,6 +13,9 @@
 //!
 //! Backends (`sim-backend`, `serial-backend`, or a lab's own) implement `hal::Backend`; the
 //! driver is generic over it. See `docs/hal.md` for geometry, gains and the failsafe.
+// Documentation debt (issue 18): some public items are not documented yet; this allow goes
+// when they are (`[workspace.lints.rust] missing_docs`).
+#![allow(missing_docs)]
 
 pub mod allocation;
 pub mod control;

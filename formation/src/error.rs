@@ -2,6 +2,7 @@
 
 /// Everything that can go wrong in the formation crate.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A shape's parameters do not describe a usable formation.
     #[error("invalid shape: {0}")]
@@ -15,7 +16,9 @@ pub enum Error {
     /// The configuration file could not be read.
     #[error("cannot read configuration {path}: {source}")]
     ConfigRead {
+        /// The file.
         path: String,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },

@@ -13,17 +13,25 @@ use crate::thrusters::{ThrusterMeasurement, Thrusters, NUM_THRUSTERS};
 
 /// Mutable access to all four devices at once (a split borrow of the backend).
 pub struct DevicesMut<'a, T: ?Sized, S: ?Sized, I: ?Sized, O: ?Sized> {
+    /// The four thrusters.
     pub thrusters: &'a mut T,
+    /// The eight servos that point them.
     pub servos: &'a mut S,
+    /// The IMU (with the robot's own position estimate).
     pub imu: &'a mut I,
+    /// The obstacle feed (the short-range Bluetooth link).
     pub obstacles: &'a mut O,
 }
 
 /// The devices of one robot.
 pub trait Backend: Send {
+    /// The four thrusters.
     type Thrusters: Thrusters + ?Sized;
+    /// The eight servos that point them.
     type Servos: Servos + ?Sized;
+    /// The IMU.
     type Imu: Imu + ?Sized;
+    /// The obstacle feed.
     type Obstacles: ObstacleFeed + ?Sized;
 
     /// URL scheme of this backend (`sim`, `serial`, `replay`, or a lab's own), for status.
@@ -68,10 +76,15 @@ pub trait LinkCounters {
 /// Four separate device values as one [`Backend`].
 #[derive(Debug)]
 pub struct Parts<T, S, I, O> {
+    /// URL scheme reported by [`Backend::scheme`].
     pub scheme: String,
+    /// The four thrusters.
     pub thrusters: T,
+    /// The eight servos.
     pub servos: S,
+    /// The IMU.
     pub imu: I,
+    /// The obstacle feed.
     pub obstacles: O,
 }
 
@@ -82,6 +95,7 @@ where
     I: Imu + Send,
     O: ObstacleFeed + Send,
 {
+    /// Bundles four devices under the URL scheme `scheme`.
     pub fn new(scheme: impl Into<String>, thrusters: T, servos: S, imu: I, obstacles: O) -> Self {
         Self {
             scheme: scheme.into(),

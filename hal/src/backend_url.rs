@@ -33,17 +33,27 @@ pub enum BackendUrl {
     /// The simulator. `target` is what follows `sim://` up to `?`; `query` its parameters
     /// in order, both interpreted by sim-backend.
     Sim {
+        /// What follows `sim://` up to `?` (a scenario file, `link`, or empty).
         target: String,
+        /// The query's `key=value` pairs, in order, percent-decoded.
         query: Vec<(String, String)>,
     },
     /// Hardware over a serial line.
     Serial {
+        /// The controller's serial device (`/dev/ttyUSB0`).
         device: PathBuf,
+        /// Its baud rate (default 115200).
         baud: u32,
+        /// The obstacle link's device, when it is a separate port (`/dev/rfcomm0`).
         obstacles: Option<PathBuf>,
     },
     /// A recorded log of one robot.
-    Replay { path: PathBuf, robot_id: i32 },
+    Replay {
+        /// The `.lcmlog` file.
+        path: PathBuf,
+        /// Whose recorded samples to play.
+        robot_id: i32,
+    },
 }
 
 impl BackendUrl {

@@ -69,11 +69,14 @@ impl DeviceError for std::convert::Infallible {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{kind}: {message}")]
 pub struct AnyError {
+    /// The backend-independent kind.
     pub kind: ErrorKind,
+    /// The backend's own description.
     pub message: String,
 }
 
 impl AnyError {
+    /// An error of `kind` with the backend's `message`.
     pub fn new(kind: ErrorKind, message: impl Into<String>) -> Self {
         Self {
             kind,
@@ -99,12 +102,20 @@ impl DeviceError for AnyError {
 pub enum Error {
     /// A backend URL could not be parsed.
     #[error("bad backend URL `{url}`: {reason}")]
-    BadUrl { url: String, reason: String },
+    BadUrl {
+        /// The URL as given.
+        url: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A configuration value is out of its allowed range.
     #[error("invalid configuration `{field}` = {value}: {reason}")]
     Config {
+        /// The key, as a user writes it (`geometry.max_thrust_n`).
         field: &'static str,
+        /// The value given.
         value: String,
+        /// Why it is refused.
         reason: String,
     },
 }

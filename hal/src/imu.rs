@@ -55,6 +55,7 @@ impl ImuReading {
 
 /// Reads IMU samples.
 pub trait Imu {
+    /// What can go wrong, classified by [`DeviceError::kind`].
     type Error: DeviceError;
 
     /// The newest sample taken at or before `now_utime` that has not been returned yet,
@@ -65,6 +66,7 @@ pub trait Imu {
 
 /// Optional ability: a pressure depth sensor.
 pub trait DepthSensor {
+    /// What can go wrong, classified by [`DeviceError::kind`].
     type Error: DeviceError;
 
     /// Depth below the surface, m (positive down; world z = -depth).

@@ -27,6 +27,7 @@ impl ObstacleReading {
 
 /// Polls obstacle reports.
 pub trait ObstacleFeed {
+    /// What can go wrong, classified by [`DeviceError::kind`].
     type Error: DeviceError;
 
     /// All reports sensed at or before `now_utime` not returned before (possibly none).

@@ -3,15 +3,16 @@
 use crate::error::DeviceError;
 
 /// Number of servos: two per thruster. Servo `2k` is thruster `k`'s azimuth,
-/// servo `2k + 1` its elevation (see `servo_command_t.lcm` and [`crate::allocation`]).
+/// servo `2k + 1` its elevation (see `servo_command_t.lcm` and [`crate::geometry`]).
 pub const NUM_SERVOS: usize = 8;
 
 /// Sets all eight servo angles at once.
 ///
-/// Angles in radians, relative to each servo's zero as defined in [`crate::allocation`].
+/// Angles in radians, relative to each servo's zero as defined in [`crate::geometry`].
 /// Callers only pass finite angles within the servo limits; an implementation must still
 /// refuse ([`crate::ErrorKind::OutOfRange`]) or clamp anything else.
 pub trait Servos {
+    /// What can go wrong, classified by [`DeviceError::kind`].
     type Error: DeviceError;
 
     /// Commands all eight angles atomically, rad.

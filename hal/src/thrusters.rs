@@ -12,6 +12,7 @@ pub const NUM_THRUSTERS: usize = 4;
 /// inside [`crate::geometry::Geometry::max_thrust_n`]; an implementation must still refuse
 /// (error kind [`crate::ErrorKind::OutOfRange`]) or clamp anything else, never forward it.
 pub trait Thrusters {
+    /// What can go wrong, classified by [`DeviceError::kind`].
     type Error: DeviceError;
 
     /// Commands all four thrusts atomically, N.
@@ -20,6 +21,7 @@ pub trait Thrusters {
 
 /// Optional ability: thrusters that report what they actually produce.
 pub trait ThrusterFeedback {
+    /// What can go wrong, classified by [`DeviceError::kind`].
     type Error: DeviceError;
 
     /// The latest measurement.

@@ -15,6 +15,7 @@
 //! - `encode_into`: Rust `Message::encode_into(&mut Vec<u8>)` reusing one buffer vs C encoding
 //!   into a caller's buffer (no allocation on either side);
 //! - `decode`: Rust `Message::decode` + drop vs C `decode` + `decode_cleanup`.
+#![allow(missing_docs)] // criterion_group!/criterion_main! define public, undocumented functions
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::ffi::{c_int, c_void};

@@ -2,6 +2,7 @@
 //!
 //! Run: `cargo bench -p lcm-types --bench dynamic`. Expect the dynamic codec to be several
 //! times slower (it builds a `serde_json::Value` tree); this bench keeps that factor visible.
+#![allow(missing_docs)] // criterion_group!/criterion_main! define public, undocumented functions
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

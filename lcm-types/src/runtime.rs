@@ -11,6 +11,7 @@ use std::fmt::Debug;
 
 /// Why a buffer could not be decoded. Each way a packet can be bad has its own variant.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DecodeError {
     /// The first 8 bytes are not this type's fingerprint.
     #[error("wrong fingerprint for {type_name}: expected {expected:#018x}, found {found:#018x}")]
@@ -69,6 +70,7 @@ pub enum DecodeError {
 
 /// Why a message could not be encoded.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum EncodeError {
     /// A variable-length array's element count differs from its length member.
     #[error("`{field}` has {actual} elements but its length member says {declared}")]

@@ -6,6 +6,7 @@
 //! A pty moves bytes as fast as they are written, so the emulator itself delays every
 //! byte to its wire time at the configured baud (`firmware_emu::wire::WirePacer`); without
 //! that the baud rate would not show at all. `cargo bench -p serial-backend --bench serial`.
+#![allow(missing_docs)] // criterion_group!/criterion_main! define public, undocumented functions
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use criterion::{criterion_group, criterion_main, Criterion};

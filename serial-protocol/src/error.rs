@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 /// Everything that can go wrong on a serial link, with what to do about it.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SerialError {
     #[error(
         "serial device {path} does not exist (is the adapter plugged in? try `ls /dev/serial/by-id`)"

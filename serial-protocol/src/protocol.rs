@@ -254,6 +254,7 @@ pub fn payload_len(type_code: u8) -> Option<usize> {
 
 /// Why a CRC-valid body is still not a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub enum DecodeError {
     /// Shorter than the 3-byte header.
     TooShort {

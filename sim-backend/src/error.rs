@@ -4,6 +4,7 @@ use hal::error::{DeviceError, ErrorKind};
 
 /// Everything that can go wrong in the simulator.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A configuration value is missing, non-finite or out of its range.
     #[error("invalid sim config: {0}")]

@@ -48,6 +48,8 @@ fn variant(e: &DecodeError) -> &'static str {
         DecodeError::InvalidUtf8 { .. } => "InvalidUtf8",
         DecodeError::NestingTooDeep { .. } => "NestingTooDeep",
         DecodeError::TrailingBytes { .. } => "TrailingBytes",
+        // (DecodeError is #[non_exhaustive]; a new variant must be named here to be compared.)
+        _ => "unnamed variant",
     }
 }
 

@@ -3,6 +3,12 @@
 //! backend URLs ([`backend`]) and the firmware emulator ([`firmware`]). The binary
 //! (`src/main.rs`) is only the clap front end; the library exists so that the fuzz targets in
 //! `fuzz/` can reach the scenario loader.
+// Documentation debt (issue 18): some public items are not documented yet; this allow goes
+// when they are (`[workspace.lints.rust] missing_docs`).
+#![allow(missing_docs)]
+// The subcommands' doc comments are also their `--help` text, which names placeholders the
+// way clap and every CLI do (`runs/<scenario-name>-seed<N>`); rustdoc would take them for HTML.
+#![allow(rustdoc::invalid_html_tags)]
 
 /// `println!` that returns the error (`?`) instead of panicking, e.g. on a closed pipe
 /// (`shoal log info --json LOG | head -c 10`); `main` ends quietly on a broken pipe.

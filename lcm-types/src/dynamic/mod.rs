@@ -42,6 +42,7 @@ pub struct SkippedFile {
 
 /// Errors of the dynamic codec.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum Error {
     /// A schema did not parse or resolve (`file:line:col: error: ...`).
     #[error(transparent)]

@@ -14,7 +14,7 @@
 //! parsed back from the text: the same seed gives the same file on every machine.
 //!
 //! Distributions and the family mix are in `docs/generate.md`; [`field`] draws the obstacles
-//! and checks passability with the planner itself; [`write`] prints the TOML.
+//! and checks passability with the planner itself; [`mod@write`] prints the TOML.
 
 pub mod field;
 pub mod layout;
