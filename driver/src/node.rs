@@ -11,17 +11,8 @@ use bus::node::{Node, Outbox};
 use bus::source::{SourceCheck, SourceLatch};
 use bus::stamp::{Stamp, TickGuard};
 use hal::backend::Backend;
-use lcm_types::shoal::{FormationState, ObstacleList, Pose, SimClock};
-use lcm_types::Message;
-
-/// Channel of the simulator clock.
-pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
-/// Channel of the formation state.
-pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
-/// Channel of the planner's fused obstacle list.
-pub const OBSTACLES_CHANNEL: &str = "SHOAL_OBSTACLES";
-/// Prefix of the robots' pose channels.
-pub const POSE_PREFIX: &str = "SHOAL_POSE_";
+use lcm_types::channels;
+use lcm_types::shoal::FormationState;
 
 /// Where the driver's time comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,7 +48,7 @@ impl<B: Backend> DriverNode<B> {
         let id = driver.robot_id();
         Self {
             name: format!("robot-{id}"),
-            setpoint_channel: format!("SHOAL_SETPOINT_{id}"),
+            setpoint_channel: channels::SETPOINT.name(id),
             driver,
             time,
             formation_utime: None,
@@ -249,12 +240,16 @@ impl<B: Backend> Node for DriverNode<B> {
     fn subscriptions(&self) -> Vec<String> {
         let mut subs = vec![
             self.setpoint_channel.clone(),
-            FORMATION_CHANNEL.to_string(),
-            OBSTACLES_CHANNEL.to_string(),
-            format!("{POSE_PREFIX}{}", other_ids_pattern(self.driver.robot_id())),
+            channels::FORMATION.name().to_string(),
+            channels::OBSTACLES.name().to_string(),
+            format!(
+                "{}{}",
+                channels::POSE.prefix(),
+                other_ids_pattern(self.driver.robot_id())
+            ),
         ];
         if self.time == TimeSource::BusClock {
-            subs.push(CLOCK_CHANNEL.to_string());
+            subs.push(channels::CLOCK.name().to_string());
         }
         subs
     }
@@ -270,25 +265,26 @@ impl<B: Backend> Node for DriverNode<B> {
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
         if channel == self.setpoint_channel {
             self.driver.handle_setpoint_bytes(data);
-        } else if channel == FORMATION_CHANNEL {
-            match FormationState::decode(data) {
+        } else if channels::FORMATION.is(channel) {
+            match channels::FORMATION.decode(data) {
                 Ok(f) => self.handle_formation(&f),
                 Err(_) => self.driver.counters.formation_decode_errors += 1,
             }
-        } else if channel == OBSTACLES_CHANNEL {
-            match ObstacleList::decode(data) {
+        } else if channels::OBSTACLES.is(channel) {
+            match channels::OBSTACLES.decode(data) {
                 Ok(l) => self.driver.handle_obstacles(&l),
                 Err(_) => self.driver.counters.obstacle_list_decode_errors += 1,
             }
-        } else if let Some(id) = channel.strip_prefix(POSE_PREFIX) {
-            match Pose::decode(data) {
+        } else if channel.starts_with(channels::POSE.prefix()) {
+            let id = channels::POSE.robot_id(channel);
+            match channels::POSE.decode(data) {
                 // A pose whose id disagrees with its channel is not trusted.
-                Ok(p) if id == p.robot_id.to_string() => self.driver.handle_pose(&p),
+                Ok(p) if id == Some(p.robot_id) => self.driver.handle_pose(&p),
                 Ok(_) => self.driver.counters.pose_invalid += 1,
                 Err(_) => self.driver.counters.pose_decode_errors += 1,
             }
-        } else if channel == CLOCK_CHANNEL && self.time == TimeSource::BusClock {
-            match SimClock::decode(data) {
+        } else if channels::CLOCK.is(channel) && self.time == TimeSource::BusClock {
+            match channels::CLOCK.decode(data) {
                 Ok(c) => self.on_clock_tick(c.utime, out),
                 Err(_) => self.driver.counters.clock_decode_errors += 1,
             }

@@ -216,8 +216,8 @@ impl ReplayBackend {
             reason,
         };
         let mut reader = LogReader::open(&path).map_err(|e| replay_err(e.to_string()))?;
-        let imu_channel = format!("SHOAL_IMU_{robot_id}");
-        let obstacle_channel = format!("SHOAL_OBSTACLE_{robot_id}");
+        let imu_channel = lcm_types::channels::IMU.name(robot_id);
+        let obstacle_channel = lcm_types::channels::OBSTACLE.name(robot_id);
         let mut stats = ReplayStats::default();
         let mut samples = Vec::new();
         let mut reports = Vec::new();

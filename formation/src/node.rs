@@ -25,10 +25,8 @@ use std::collections::BTreeMap;
 
 use bus::node::{Node, Outbox};
 use bus::rejects::InputCounters;
-use lcm_types::shoal::{
-    FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, RobotStatus, Setpoint,
-};
-use lcm_types::Message;
+use lcm_types::channels;
+use lcm_types::shoal::{FormationState, ObstacleReport, Path, Setpoint};
 use nalgebra::Vector2;
 
 use crate::config::FormationConfig;
@@ -38,7 +36,7 @@ use crate::engine::{
 use crate::error::Result;
 
 /// Channel of the formation state.
-pub const FORMATION_CHANNEL: &str = "SHOAL_FORMATION";
+pub const FORMATION_CHANNEL: &str = channels::FORMATION.name();
 
 /// `formation_state_t.source_id` of a node unless told otherwise ([`FormationNode::with_source_id`]):
 /// a fixed value keeps a scenario's log the same from run to run. Processes that may share a
@@ -93,15 +91,6 @@ enum Source {
 
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
-}
-
-/// Robot id from a `PREFIX<digits>` channel name.
-fn channel_id(channel: &str, prefix: &str) -> Option<i32> {
-    let rest = channel.strip_prefix(prefix)?;
-    if rest.is_empty() || rest.len() > 9 || !rest.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    rest.parse().ok()
 }
 
 impl FormationNode {
@@ -180,8 +169,8 @@ impl FormationNode {
     /// Handle one message; returns true if it may change the mode (step right away).
     fn ingest(&mut self, channel: &str, data: &[u8]) -> bool {
         macro_rules! decode {
-            ($t:ty) => {
-                match <$t>::decode(data) {
+            ($channel:expr) => {
+                match $channel.decode(data) {
                     Ok(m) => m,
                     Err(e) => {
                         self.counters.input.decode_errors += 1;
@@ -191,8 +180,8 @@ impl FormationNode {
                 }
             };
         }
-        if let Some(id) = channel_id(channel, "SHOAL_POSE_") {
-            let m = decode!(Pose);
+        if let Some(id) = channels::POSE.robot_id(channel) {
+            let m = decode!(channels::POSE);
             if m.robot_id != id {
                 self.counters.input.id_mismatches += 1;
                 return false;
@@ -206,8 +195,8 @@ impl FormationNode {
                 self.engine.observe_pose(id, m.utime, p, m.heading_rad);
             }
             false
-        } else if let Some(id) = channel_id(channel, "SHOAL_STATUS_") {
-            let m = decode!(RobotStatus);
+        } else if let Some(id) = channels::STATUS.robot_id(channel) {
+            let m = decode!(channels::STATUS);
             if m.robot_id != id {
                 self.counters.input.id_mismatches += 1;
                 return false;
@@ -217,8 +206,8 @@ impl FormationNode {
                 self.engine.observe_status(id, m.utime, report);
             }
             false
-        } else if let Some(id) = channel_id(channel, "SHOAL_OBSTACLE_") {
-            let m = decode!(ObstacleReport);
+        } else if let Some(id) = channels::OBSTACLE.robot_id(channel) {
+            let m = decode!(channels::OBSTACLE);
             if m.robot_id != id {
                 self.counters.input.id_mismatches += 1;
                 return false;
@@ -230,8 +219,8 @@ impl FormationNode {
             }
             let c = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
             self.engine.observe_obstacle(m.obstacle_id, c, m.radius_m)
-        } else if channel == "SHOAL_OBSTACLES" {
-            let m = decode!(ObstacleList);
+        } else if channels::OBSTACLES.is(channel) {
+            let m = decode!(channels::OBSTACLES);
             if !self.accept_from(Source::ObstacleList, m.utime) {
                 return false;
             }
@@ -240,8 +229,8 @@ impl FormationNode {
                 any |= self.ingest_obstacle(o);
             }
             any
-        } else if channel == "SHOAL_PATH" {
-            let m = decode!(Path);
+        } else if channels::PATH.is(channel) {
+            let m = decode!(channels::PATH);
             let wp_ok = m.waypoints_in_world_m.iter().all(|w| finite(w));
             if !wp_ok || !(0..=5).contains(&m.status) || !finite(&[m.cost_m]) {
                 self.counters.input.invalid_values += 1;
@@ -271,8 +260,8 @@ impl FormationNode {
                 .is_none_or(|(r, s, _)| (r, s) != (key.0, key.1));
             self.last_plan_key = Some(key);
             changed
-        } else if channel == "SHOAL_GOAL" {
-            let m = decode!(Goal);
+        } else if channels::GOAL.is(channel) {
+            let m = decode!(channels::GOAL);
             // Same rule as the planner's: a finite, non-negative tolerance (0: the default).
             if !(finite(&m.position_in_world_m)
                 && m.tolerance_m.is_finite()
@@ -378,7 +367,7 @@ impl FormationNode {
                 tracing::error!(robot = id, "non-finite setpoint suppressed");
                 continue;
             }
-            out.publish(&format!("SHOAL_SETPOINT_{id}"), &sp);
+            out.publish(&channels::SETPOINT.name(id), &sp);
         }
         self.last_output = Some(o);
     }
@@ -395,12 +384,12 @@ impl Node for FormationNode {
 
     fn subscriptions(&self) -> Vec<String> {
         [
-            "SHOAL_POSE_[0-9]+",
-            "SHOAL_OBSTACLE_[0-9]+",
-            "SHOAL_OBSTACLES",
-            "SHOAL_PATH",
-            "SHOAL_GOAL",
-            "SHOAL_STATUS_[0-9]+",
+            channels::POSE.pattern(),
+            channels::OBSTACLE.pattern(),
+            channels::OBSTACLES.name(),
+            channels::PATH.name(),
+            channels::GOAL.name(),
+            channels::STATUS.pattern(),
         ]
         .iter()
         .map(|s| s.to_string())
@@ -426,15 +415,8 @@ impl Node for FormationNode {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn channel_ids() {
-        assert_eq!(channel_id("SHOAL_POSE_12", "SHOAL_POSE_"), Some(12));
-        assert_eq!(channel_id("SHOAL_POSE_", "SHOAL_POSE_"), None);
-        assert_eq!(channel_id("SHOAL_POSE_1a", "SHOAL_POSE_"), None);
-        assert_eq!(channel_id("SHOAL_POSE_99999999999", "SHOAL_POSE_"), None);
-        assert_eq!(channel_id("SHOAL_GOAL", "SHOAL_POSE_"), None);
-    }
+    use lcm_types::shoal::{Goal, ObstacleList, Pose, RobotStatus};
+    use lcm_types::Message;
 
     #[test]
     fn garbage_is_counted_not_fatal() {

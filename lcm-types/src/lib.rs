@@ -19,6 +19,7 @@
 // when they are (`[workspace.lints.rust] missing_docs`).
 #![allow(missing_docs)]
 
+pub mod channels;
 pub mod codegen;
 pub mod dynamic;
 pub mod runtime;

@@ -18,16 +18,17 @@
 
 use bus::node::{Node, Outbox};
 use bus::rejects::InputCounters;
-use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Pose};
-use lcm_types::Message;
+use lcm_types::channels;
 
 use crate::config::PlannerConfig;
 use crate::engine::{Observation, Output, PlannerEngine};
 use crate::grid::Grid;
 use crate::Result;
 
-pub const PATH_CHANNEL: &str = "SHOAL_PATH";
-pub const OBSTACLES_CHANNEL: &str = "SHOAL_OBSTACLES";
+/// Where the node publishes the leader's path.
+pub const PATH_CHANNEL: &str = channels::PATH.name();
+/// Where the node publishes the fused obstacle map.
+pub const OBSTACLES_CHANNEL: &str = channels::OBSTACLES.name();
 
 /// What the node has done and ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -133,10 +134,6 @@ impl PlannerNode {
         self.input.accept_stamp(&mut self.clock, utime, "planner")
     }
 
-    fn channel_id(channel: &str, prefix: &str) -> Option<i32> {
-        channel.strip_prefix(prefix).and_then(|s| s.parse().ok())
-    }
-
     /// Counts what the engine made of an accepted message; returns whether to replan.
     fn taken(&mut self, o: Observation) -> bool {
         match o {
@@ -155,8 +152,8 @@ impl PlannerNode {
     /// Checks one message and hands it to the engine; returns whether a replan is needed.
     fn ingest(&mut self, channel: &str, data: &[u8], out: &mut Vec<Output>) -> bool {
         macro_rules! decode {
-            ($t:ty) => {
-                match <$t>::decode(data) {
+            ($channel:expr) => {
+                match $channel.decode(data) {
                     Ok(m) => m,
                     Err(e) => {
                         self.input.decode_errors += 1;
@@ -166,8 +163,8 @@ impl PlannerNode {
                 }
             };
         }
-        if let Some(id) = Self::channel_id(channel, "SHOAL_POSE_") {
-            let m = decode!(Pose);
+        if let Some(id) = channels::POSE.robot_id(channel) {
+            let m = decode!(channels::POSE);
             if m.robot_id != id {
                 self.input.id_mismatches += 1;
                 return false;
@@ -185,8 +182,8 @@ impl PlannerNode {
                 .observe_pose(id, m.utime, m.position_in_world_m, m.heading_rad);
             return self.taken(o);
         }
-        if let Some(id) = Self::channel_id(channel, "SHOAL_OBSTACLE_") {
-            let m = decode!(ObstacleReport);
+        if let Some(id) = channels::OBSTACLE.robot_id(channel) {
+            let m = decode!(channels::OBSTACLE);
             if m.robot_id != id {
                 self.input.id_mismatches += 1;
                 return false;
@@ -207,56 +204,52 @@ impl PlannerNode {
             let o = self.engine.observe_obstacle(&m, now, out);
             return self.taken(o);
         }
-        match channel {
-            "SHOAL_GOAL" => {
-                let m = decode!(Goal);
-                if !(finite(&m.position_in_world_m)
-                    && m.tolerance_m.is_finite()
-                    && m.tolerance_m >= 0.0)
-                {
-                    self.input.invalid_values += 1;
-                    return false;
-                }
-                if !self.accept_utime(m.utime) {
-                    return false;
-                }
-                let o = self.engine.observe_goal(m);
-                self.taken(o)
+        if channels::GOAL.is(channel) {
+            let m = decode!(channels::GOAL);
+            if !(finite(&m.position_in_world_m)
+                && m.tolerance_m.is_finite()
+                && m.tolerance_m >= 0.0)
+            {
+                self.input.invalid_values += 1;
+                return false;
             }
-            "SHOAL_FORMATION" => {
-                let m = decode!(FormationState);
-                if !finite(&m.virtual_leader_in_world_m) || m.ranks.len() != m.fault_flags.len() {
-                    self.input.invalid_values += 1;
-                    return false;
-                }
-                let followed = self.formation_source.followed();
-                if !self.input.accept_source(
-                    &mut self.formation_source,
-                    m.source_id,
-                    self.clock.now_utime(),
-                    "SHOAL_FORMATION",
-                ) {
-                    return false;
-                }
-                if followed.is_some_and(|f| f != m.source_id) {
-                    // A new formation node took over: its states are ordered afresh.
-                    self.formation_utime = None;
-                }
-                if !self.accept_utime(m.utime) {
-                    return false;
-                }
-                if self.formation_utime.is_some_and(|t| m.utime < t) {
-                    self.input.stale_messages += 1;
-                    return false;
-                }
-                self.formation_utime = Some(m.utime);
-                self.engine.observe_formation(&m)
+            if !self.accept_utime(m.utime) {
+                return false;
             }
-            _ => {
-                self.input.unknown_channels += 1;
-                false
-            }
+            let o = self.engine.observe_goal(m);
+            return self.taken(o);
         }
+        if channels::FORMATION.is(channel) {
+            let m = decode!(channels::FORMATION);
+            if !finite(&m.virtual_leader_in_world_m) || m.ranks.len() != m.fault_flags.len() {
+                self.input.invalid_values += 1;
+                return false;
+            }
+            let followed = self.formation_source.followed();
+            if !self.input.accept_source(
+                &mut self.formation_source,
+                m.source_id,
+                self.clock.now_utime(),
+                channels::FORMATION.name(),
+            ) {
+                return false;
+            }
+            if followed.is_some_and(|f| f != m.source_id) {
+                // A new formation node took over: its states are ordered afresh.
+                self.formation_utime = None;
+            }
+            if !self.accept_utime(m.utime) {
+                return false;
+            }
+            if self.formation_utime.is_some_and(|t| m.utime < t) {
+                self.input.stale_messages += 1;
+                return false;
+            }
+            self.formation_utime = Some(m.utime);
+            return self.engine.observe_formation(&m);
+        }
+        self.input.unknown_channels += 1;
+        false
     }
 }
 
@@ -271,10 +264,10 @@ impl Node for PlannerNode {
 
     fn subscriptions(&self) -> Vec<String> {
         [
-            "SHOAL_POSE_[0-9]+",
-            "SHOAL_OBSTACLE_[0-9]+",
-            "SHOAL_GOAL",
-            "SHOAL_FORMATION",
+            channels::POSE.pattern(),
+            channels::OBSTACLE.pattern(),
+            channels::GOAL.name(),
+            channels::FORMATION.name(),
         ]
         .iter()
         .map(|s| s.to_string())
@@ -293,7 +286,7 @@ impl Node for PlannerNode {
             let _ = match o {
                 Output::Path(m) => out.publish(PATH_CHANNEL, &m),
                 Output::Obstacles(m) => out.publish(OBSTACLES_CHANNEL, &m),
-                Output::Setpoint(m) => out.publish(&format!("SHOAL_SETPOINT_{}", m.robot_id), &m),
+                Output::Setpoint(m) => out.publish(&channels::SETPOINT.name(m.robot_id), &m),
             };
         }
     }

@@ -56,20 +56,20 @@ use hal::{
 };
 use hal_lcm::{imu_from_msg, obstacle_from_msg};
 use lcm_types::shoal::{ImuSample, ObstacleReport, ServoCommand, SimClock, ThrusterCommand};
-use lcm_types::Message;
+use lcm_types::{channels, Message};
 
 use crate::error::{Error, Result};
 
 /// Channel prefix of thruster commands to the sim (`SHOAL_SIM_THRUST_<id>`).
-pub const THRUST_PREFIX: &str = "SHOAL_SIM_THRUST_";
+pub const THRUST_PREFIX: &str = channels::SIM_THRUST.prefix();
 /// Channel prefix of servo commands to the sim.
-pub const SERVO_PREFIX: &str = "SHOAL_SIM_SERVO_";
+pub const SERVO_PREFIX: &str = channels::SIM_SERVO.prefix();
 /// Channel prefix of IMU samples from the sim.
-pub const IMU_PREFIX: &str = "SHOAL_SIM_IMU_";
+pub const IMU_PREFIX: &str = channels::SIM_IMU.prefix();
 /// Channel prefix of obstacle reports from the sim.
-pub const OBSTACLE_PREFIX: &str = "SHOAL_SIM_OBSTACLE_";
+pub const OBSTACLE_PREFIX: &str = channels::SIM_OBSTACLE.prefix();
 /// The sim's clock (delivery marker for the sensor stream).
-pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
+pub const CLOCK_CHANNEL: &str = channels::CLOCK.name();
 /// Default stale timeout, µs of sim time.
 pub const DEFAULT_STALE_TIMEOUT_US: i64 = 100_000;
 /// Sensor items held for a lagging driver; beyond this the oldest are dropped (counted).

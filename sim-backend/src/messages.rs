@@ -9,14 +9,14 @@ use crate::world::{TruthSnapshot, World};
 use lcm_types::shoal::{
     Collision, ObstacleReport, RobotTruth, ServoCommand, SimClock, SimTruth, ThrusterCommand,
 };
-use lcm_types::Message;
+use lcm_types::{channels, Message};
 
 /// Channel of `shoal.sim_clock_t`, every step.
-pub const CLOCK_CHANNEL: &str = "SHOAL_CLOCK";
+pub const CLOCK_CHANNEL: &str = channels::CLOCK.name();
 /// Channel of `shoal.sim_truth_t`.
-pub const TRUTH_CHANNEL: &str = "SHOAL_TRUTH";
+pub const TRUTH_CHANNEL: &str = channels::TRUTH.name();
 /// Channel of `shoal.collision_t`, on event.
-pub const COLLISION_CHANNEL: &str = "SHOAL_COLLISION";
+pub const COLLISION_CHANNEL: &str = channels::COLLISION.name();
 
 /// Robot id used in truth obstacle entries (nobody reported them).
 pub const TRUTH_REPORTER_ID: i32 = -1;

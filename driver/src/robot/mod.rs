@@ -76,15 +76,15 @@ pub enum Outgoing {
 impl Outgoing {
     /// The channel for robot `robot_id`.
     pub fn channel(&self, robot_id: i32) -> String {
-        let prefix = match self {
-            Outgoing::Imu(_) => "SHOAL_IMU_",
-            Outgoing::Pose(_) => "SHOAL_POSE_",
-            Outgoing::Obstacle(_) => "SHOAL_OBSTACLE_",
-            Outgoing::Status(_) => "SHOAL_STATUS_",
-            Outgoing::Thrust(_) => "SHOAL_THRUST_",
-            Outgoing::Servo(_) => "SHOAL_SERVO_",
-        };
-        format!("{prefix}{robot_id}")
+        use lcm_types::channels;
+        match self {
+            Outgoing::Imu(_) => channels::IMU.name(robot_id),
+            Outgoing::Pose(_) => channels::POSE.name(robot_id),
+            Outgoing::Obstacle(_) => channels::OBSTACLE.name(robot_id),
+            Outgoing::Status(_) => channels::STATUS.name(robot_id),
+            Outgoing::Thrust(_) => channels::THRUST.name(robot_id),
+            Outgoing::Servo(_) => channels::SERVO.name(robot_id),
+        }
     }
 
     /// The encoded message.
