@@ -332,7 +332,7 @@ impl LiveSim {
         if utime >= self.goal_first_us && utime >= self.next_goal_us {
             let mut g = self.goal.clone();
             g.utime = utime;
-            self.publish("SHOAL_GOAL", &g)?;
+            self.publish(lcm_types::channels::GOAL.name(), &g)?;
             self.next_goal_us = utime + 1_000_000;
         }
         Ok(())

@@ -22,6 +22,7 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Pose, Setpoint};
 use lcm_types::Message;
 
@@ -63,10 +64,10 @@ pub struct ModuleLag {
 impl ModuleLag {
     /// Watches the outputs of the modules of a team of robots `ids`.
     pub fn new(ids: &[i32]) -> Self {
-        let mut tracked = vec!["SHOAL_FORMATION".to_string()];
+        let mut tracked = vec![channels::FORMATION.name().to_string()];
         for id in ids {
-            tracked.push(format!("SHOAL_POSE_{id}"));
-            tracked.push(format!("SHOAL_SETPOINT_{id}"));
+            tracked.push(channels::POSE.name(*id));
+            tracked.push(channels::SETPOINT.name(*id));
         }
         Self {
             tracked,
@@ -79,9 +80,9 @@ impl ModuleLag {
         if !self.tracked.iter().any(|c| c == channel) {
             return;
         }
-        let utime = if channel == "SHOAL_FORMATION" {
+        let utime = if channels::FORMATION.is(channel) {
             FormationState::decode(data).map(|m| m.utime)
-        } else if channel.starts_with("SHOAL_POSE_") {
+        } else if channel.starts_with(channels::POSE.prefix()) {
             Pose::decode(data).map(|m| m.utime)
         } else {
             Setpoint::decode(data).map(|m| m.utime)

@@ -229,8 +229,15 @@ impl Recorder {
         let has_external = !self.intake.external().is_empty();
         let mut believe =
             |stamp: i64, source: Option<i64>| self.intake.accept(stamp, source, utime);
+        use lcm_types::channels;
+        const TRUTH: &str = channels::TRUTH.name();
+        const PATH: &str = channels::PATH.name();
+        const FORMATION: &str = channels::FORMATION.name();
+        const COLLISION: &str = channels::COLLISION.name();
+        const GOAL: &str = channels::GOAL.name();
+        const OBSTACLES: &str = channels::OBSTACLES.name();
         match channel {
-            "SHOAL_TRUTH" => {
+            TRUTH => {
                 if let Some(m) = SimTruth::decode(data)
                     .ok()
                     .filter(|m| believe(m.utime, None))
@@ -239,12 +246,12 @@ impl Recorder {
                     self.on_truth(&judged);
                 }
             }
-            "SHOAL_PATH" => {
+            PATH => {
                 if let Some(m) = Path::decode(data).ok().filter(|m| believe(m.utime, None)) {
                     self.on_path(&m);
                 }
             }
-            "SHOAL_FORMATION" => {
+            FORMATION => {
                 if let Some(m) = FormationState::decode(data)
                     .ok()
                     .filter(|m| believe(m.utime, Some(m.source_id)))
@@ -252,7 +259,7 @@ impl Recorder {
                     self.on_formation(m);
                 }
             }
-            "SHOAL_COLLISION" => {
+            COLLISION => {
                 if let Some(m) = Collision::decode(data)
                     .ok()
                     .filter(|m| believe(m.utime, None))
@@ -262,7 +269,7 @@ impl Recorder {
                     }
                 }
             }
-            "SHOAL_GOAL" => {
+            GOAL => {
                 let ok = Goal::decode(data)
                     .ok()
                     .filter(|m| believe(m.utime, None))
@@ -271,7 +278,7 @@ impl Recorder {
                     self.goal_first_us = Some(utime);
                 }
             }
-            "SHOAL_OBSTACLES" => {
+            OBSTACLES => {
                 if let Some(m) = ObstacleList::decode(data)
                     .ok()
                     .filter(|m| believe(m.utime, None))
@@ -279,12 +286,12 @@ impl Recorder {
                     self.known = Some(m);
                 }
             }
-            c if has_external && c.starts_with("SHOAL_POSE_") => {
+            c if has_external && c.starts_with(channels::POSE.prefix()) => {
                 if let Some(m) = Pose::decode(data).ok().filter(|m| believe(m.utime, None)) {
                     self.intake.on_pose(&m);
                 }
             }
-            c if c.starts_with("SHOAL_STATUS_") => {
+            c if c.starts_with(channels::STATUS.prefix()) => {
                 if let Some(m) = RobotStatus::decode(data)
                     .ok()
                     .filter(|m| believe(m.utime, None))

@@ -140,7 +140,7 @@ pub fn run_source(
     let clock_seed = || {
         events
             .iter()
-            .find(|e| e.channel == "SHOAL_CLOCK")
+            .find(|e| lcm_types::channels::CLOCK.is(&e.channel))
             .and_then(|e| SimClock::decode(&e.data).ok())
             .map(|c| c.seed as u64)
     };
@@ -158,11 +158,7 @@ pub fn run_source(
 
 /// Robot id of a `SHOAL_SETPOINT_<id>` channel.
 fn setpoint_id(channel: &str) -> Option<i32> {
-    let rest = channel.strip_prefix("SHOAL_SETPOINT_")?;
-    if rest.is_empty() || rest.len() > 9 || !rest.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    rest.parse().ok()
+    lcm_types::channels::SETPOINT.robot_id(channel)
 }
 
 /// The module that published each event (see the module docs), `None` for everything else.

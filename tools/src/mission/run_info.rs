@@ -12,7 +12,7 @@ use super::scenario::Scenario;
 use super::setup;
 
 /// Channel of the run information.
-pub const RUN_CHANNEL: &str = "SHOAL_RUN";
+pub const RUN_CHANNEL: &str = lcm_types::channels::RUN.name();
 
 /// The `SHOAL_RUN` message of a run of `s` (as the runner uses it: resolved for the seed, so
 /// `s.seed == seed`) with `seed`.

@@ -32,6 +32,7 @@ use driver::node::{DriverNode, TimeSource};
 use driver::RobotDriver;
 use formation::node::FormationNode;
 use hal::backend::{boxed, DynBackend};
+use lcm_types::channels;
 use lcm_types::shoal::Goal;
 use lcm_types::Message;
 use planner::node::PlannerNode;
@@ -188,17 +189,17 @@ impl Mission {
             let truth = (w.step_count() % self.truth_every == 0).then(|| w.truth());
             (clock, events, truth)
         };
-        self.publish("SHOAL_CLOCK", &clock)?;
+        self.publish(channels::CLOCK.name(), &clock)?;
         for e in &events {
-            self.publish("SHOAL_COLLISION", &messages::collision_msg(e)?)?;
+            self.publish(channels::COLLISION.name(), &messages::collision_msg(e)?)?;
         }
         if let Some(t) = truth {
-            self.publish("SHOAL_TRUTH", &messages::truth_msg(&t)?)?;
+            self.publish(channels::TRUTH.name(), &messages::truth_msg(&t)?)?;
         }
         if utime >= self.goal_first_us && utime >= self.next_goal_us {
             let mut g = self.goal.clone();
             g.utime = utime;
-            self.publish("SHOAL_GOAL", &g)?;
+            self.publish(channels::GOAL.name(), &g)?;
             self.next_goal_us = utime + 1_000_000;
         }
         Ok(())
