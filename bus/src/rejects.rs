@@ -1,5 +1,14 @@
-//! Counters of what a bus node accepted and rejected on input, shared by the planner and
-//! formation nodes: every malformed or out-of-place message is counted by reason and ignored.
+//! The validated intake of a bus node: the checks every node makes on what it receives, and
+//! the counters of what it accepted and rejected, shared by the planner and formation nodes.
+//! Every malformed or out-of-place message is counted by reason and ignored:
+//!
+//! - [`InputCounters::decode_on`] / [`InputCounters::decode_from`]: the bytes decode as the
+//!   channel's type, and a per-robot message names the robot of its channel;
+//! - [`InputCounters::accept_stamp`]: the clock rule ([`crate::stamp`]);
+//! - [`InputCounters::accept_source`]: one writer per state channel ([`crate::source`]).
+//!
+//! Value checks (finiteness, ranges) and ordering per source are the node's: they depend on
+//! what the message means.
 //!
 //! ```
 //! use bus::rejects::InputCounters;
@@ -10,6 +19,9 @@
 //! assert_eq!(named[0], ("handled".to_string(), 2));
 //! assert_eq!(named.len(), 9);
 //! ```
+
+use lcm_types::channels::{Channel, RobotChannel, RobotMessage};
+use lcm_types::Message;
 
 use crate::node::NamedCounters;
 
@@ -61,6 +73,43 @@ impl InputCounters {
 }
 
 impl InputCounters {
+    /// Decodes `data` received on `channel` (counted in `decode_errors` if it does not decode).
+    pub fn decode_on<T: Message>(&mut self, channel: &Channel<T>, data: &[u8]) -> Option<T> {
+        self.decoded(channel.decode(data), channel.name())
+    }
+
+    /// Decodes `data` received on robot `id`'s channel `channel` of `family`: counted in
+    /// `decode_errors` if it does not decode, in `id_mismatches` if it names another robot.
+    pub fn decode_from<T: RobotMessage>(
+        &mut self,
+        family: &RobotChannel<T>,
+        id: i32,
+        channel: &str,
+        data: &[u8],
+    ) -> Option<T> {
+        let m = self.decoded(family.decode(data), channel)?;
+        if m.robot_id() != id {
+            self.id_mismatches += 1;
+            return None;
+        }
+        Some(m)
+    }
+
+    fn decoded<T>(
+        &mut self,
+        r: std::result::Result<T, lcm_types::DecodeError>,
+        channel: &str,
+    ) -> Option<T> {
+        match r {
+            Ok(m) => Some(m),
+            Err(e) => {
+                self.decode_errors += 1;
+                tracing::debug!(channel, error = %e, "undecodable message");
+                None
+            }
+        }
+    }
+
     /// The clock rule of a node whose only time is its input ([`crate::stamp::MessageClock`]):
     /// whether to act on a message stamped `utime`. A refused stamp is counted in
     /// `bad_utimes`; a resync (the bus's time persistently moved on) in `clock_resyncs`, and

@@ -168,24 +168,14 @@ impl FormationNode {
 
     /// Handle one message; returns true if it may change the mode (step right away).
     fn ingest(&mut self, channel: &str, data: &[u8]) -> bool {
-        macro_rules! decode {
-            ($channel:expr) => {
-                match $channel.decode(data) {
-                    Ok(m) => m,
-                    Err(e) => {
-                        self.counters.input.decode_errors += 1;
-                        tracing::debug!(channel, error = %e, "decode failed");
-                        return false;
-                    }
-                }
-            };
-        }
         if let Some(id) = channels::POSE.robot_id(channel) {
-            let m = decode!(channels::POSE);
-            if m.robot_id != id {
-                self.counters.input.id_mismatches += 1;
+            let Some(m) = self
+                .counters
+                .input
+                .decode_from(&channels::POSE, id, channel, data)
+            else {
                 return false;
-            }
+            };
             if !finite(&m.position_in_world_m) || !m.heading_rad.is_finite() {
                 self.counters.input.invalid_values += 1;
                 return false;
@@ -196,22 +186,26 @@ impl FormationNode {
             }
             false
         } else if let Some(id) = channels::STATUS.robot_id(channel) {
-            let m = decode!(channels::STATUS);
-            if m.robot_id != id {
-                self.counters.input.id_mismatches += 1;
+            let Some(m) = self
+                .counters
+                .input
+                .decode_from(&channels::STATUS, id, channel, data)
+            else {
                 return false;
-            }
+            };
             if self.accept_from(Source::Status(id), m.utime) {
                 let report = DriverReport::from_status(&m);
                 self.engine.observe_status(id, m.utime, report);
             }
             false
         } else if let Some(id) = channels::OBSTACLE.robot_id(channel) {
-            let m = decode!(channels::OBSTACLE);
-            if m.robot_id != id {
-                self.counters.input.id_mismatches += 1;
+            let Some(m) = self
+                .counters
+                .input
+                .decode_from(&channels::OBSTACLE, id, channel, data)
+            else {
                 return false;
-            }
+            };
             if !self.obstacle_ok(&m)
                 || !self.accept_from(Source::Report(id, m.obstacle_id), m.utime)
             {
@@ -220,7 +214,9 @@ impl FormationNode {
             let c = Vector2::new(m.position_in_world_m[0], m.position_in_world_m[1]);
             self.engine.observe_obstacle(m.obstacle_id, c, m.radius_m)
         } else if channels::OBSTACLES.is(channel) {
-            let m = decode!(channels::OBSTACLES);
+            let Some(m) = self.counters.input.decode_on(&channels::OBSTACLES, data) else {
+                return false;
+            };
             if !self.accept_from(Source::ObstacleList, m.utime) {
                 return false;
             }
@@ -230,7 +226,9 @@ impl FormationNode {
             }
             any
         } else if channels::PATH.is(channel) {
-            let m = decode!(channels::PATH);
+            let Some(m) = self.counters.input.decode_on(&channels::PATH, data) else {
+                return false;
+            };
             let wp_ok = m.waypoints_in_world_m.iter().all(|w| finite(w));
             if !wp_ok || !(0..=5).contains(&m.status) || !finite(&[m.cost_m]) {
                 self.counters.input.invalid_values += 1;
@@ -261,7 +259,9 @@ impl FormationNode {
             self.last_plan_key = Some(key);
             changed
         } else if channels::GOAL.is(channel) {
-            let m = decode!(channels::GOAL);
+            let Some(m) = self.counters.input.decode_on(&channels::GOAL, data) else {
+                return false;
+            };
             // Same rule as the planner's: a finite, non-negative tolerance (0: the default).
             if !(finite(&m.position_in_world_m)
                 && m.tolerance_m.is_finite()

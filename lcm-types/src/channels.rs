@@ -107,6 +107,32 @@ impl<T: Message> RobotChannel<T> {
     }
 }
 
+/// A message on a per-robot channel that names its robot (`robot_id`): a receiver checks it
+/// against the id in the channel name.
+pub trait RobotMessage: Message {
+    /// The robot the message is from (or, for a setpoint, for).
+    fn robot_id(&self) -> i32;
+}
+
+macro_rules! robot_message {
+    ($($t:ty),*) => {
+        $(impl RobotMessage for $t {
+            fn robot_id(&self) -> i32 {
+                self.robot_id
+            }
+        })*
+    };
+}
+robot_message!(
+    shoal::ImuSample,
+    shoal::Pose,
+    shoal::ObstacleReport,
+    shoal::RobotStatus,
+    shoal::ThrusterCommand,
+    shoal::ServoCommand,
+    shoal::Setpoint
+);
+
 impl<T> fmt::Debug for Channel<T> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name)

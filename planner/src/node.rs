@@ -151,24 +151,10 @@ impl PlannerNode {
 
     /// Checks one message and hands it to the engine; returns whether a replan is needed.
     fn ingest(&mut self, channel: &str, data: &[u8], out: &mut Vec<Output>) -> bool {
-        macro_rules! decode {
-            ($channel:expr) => {
-                match $channel.decode(data) {
-                    Ok(m) => m,
-                    Err(e) => {
-                        self.input.decode_errors += 1;
-                        tracing::debug!(channel, error = %e, "undecodable message");
-                        return false;
-                    }
-                }
-            };
-        }
         if let Some(id) = channels::POSE.robot_id(channel) {
-            let m = decode!(channels::POSE);
-            if m.robot_id != id {
-                self.input.id_mismatches += 1;
+            let Some(m) = self.input.decode_from(&channels::POSE, id, channel, data) else {
                 return false;
-            }
+            };
             if !finite(&m.position_in_world_m) || !finite(&[m.heading_rad]) {
                 self.input.invalid_values += 1;
                 return false;
@@ -183,11 +169,12 @@ impl PlannerNode {
             return self.taken(o);
         }
         if let Some(id) = channels::OBSTACLE.robot_id(channel) {
-            let m = decode!(channels::OBSTACLE);
-            if m.robot_id != id {
-                self.input.id_mismatches += 1;
+            let Some(m) = self
+                .input
+                .decode_from(&channels::OBSTACLE, id, channel, data)
+            else {
                 return false;
-            }
+            };
             let r = m.radius_m;
             if !(finite(&m.position_in_world_m)
                 && r.is_finite()
@@ -205,7 +192,9 @@ impl PlannerNode {
             return self.taken(o);
         }
         if channels::GOAL.is(channel) {
-            let m = decode!(channels::GOAL);
+            let Some(m) = self.input.decode_on(&channels::GOAL, data) else {
+                return false;
+            };
             if !(finite(&m.position_in_world_m)
                 && m.tolerance_m.is_finite()
                 && m.tolerance_m >= 0.0)
@@ -220,7 +209,9 @@ impl PlannerNode {
             return self.taken(o);
         }
         if channels::FORMATION.is(channel) {
-            let m = decode!(channels::FORMATION);
+            let Some(m) = self.input.decode_on(&channels::FORMATION, data) else {
+                return false;
+            };
             if !finite(&m.virtual_leader_in_world_m) || m.ranks.len() != m.fault_flags.len() {
                 self.input.invalid_values += 1;
                 return false;
