@@ -35,9 +35,6 @@ use crate::engine::{
 };
 use crate::error::Result;
 
-/// Channel of the formation state.
-pub const FORMATION_CHANNEL: &str = channels::FORMATION.name();
-
 /// `formation_state_t.source_id` of a node unless told otherwise ([`FormationNode::with_source_id`]):
 /// a fixed value keeps a scenario's log the same from run to run. Processes that may share a
 /// bus with another formation node (`shoal formation`) draw their own.
@@ -324,7 +321,7 @@ impl FormationNode {
             fault_flags: s.fault_flags.clone(),
             reason: s.reason.replace('\0', " "),
         };
-        out.publish(FORMATION_CHANNEL, &state);
+        out.publish(channels::FORMATION.name(), &state);
         // Ownership: the engine never emits a command for the line leader (the planner's).
         for (&id, cmd) in &o.commands {
             if Some(id) == self.engine.real_leader() {

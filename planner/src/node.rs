@@ -25,11 +25,6 @@ use crate::engine::{Observation, Output, PlannerEngine};
 use crate::grid::Grid;
 use crate::Result;
 
-/// Where the node publishes the leader's path.
-pub const PATH_CHANNEL: &str = channels::PATH.name();
-/// Where the node publishes the fused obstacle map.
-pub const OBSTACLES_CHANNEL: &str = channels::OBSTACLES.name();
-
 /// What the node has done and ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct NodeCounters {
@@ -275,8 +270,8 @@ impl Node for PlannerNode {
         for o in outputs {
             // (`publish` counts what it cannot send itself.)
             let _ = match o {
-                Output::Path(m) => out.publish(PATH_CHANNEL, &m),
-                Output::Obstacles(m) => out.publish(OBSTACLES_CHANNEL, &m),
+                Output::Path(m) => out.publish(channels::PATH.name(), &m),
+                Output::Obstacles(m) => out.publish(channels::OBSTACLES.name(), &m),
                 Output::Setpoint(m) => out.publish(&channels::SETPOINT.name(m.robot_id), &m),
             };
         }

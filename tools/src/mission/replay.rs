@@ -28,10 +28,11 @@ use anyhow::{bail, Context};
 use bus::eventlog::{LogEvent, LogReader};
 use bus::node::{Node, Outbox};
 use bus::ChannelMatcher;
-use formation::node::{FormationNode, FORMATION_CHANNEL};
+use formation::node::FormationNode;
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, RunInfo, SimClock};
 use lcm_types::Message;
-use planner::node::{PlannerNode, OBSTACLES_CHANNEL, PATH_CHANNEL};
+use planner::node::PlannerNode;
 
 use super::run_info::{self, RUN_CHANNEL};
 use super::scenario::Scenario;
@@ -168,9 +169,9 @@ pub fn owners(events: &[LogEvent]) -> Vec<Option<Module>> {
         .iter()
         .map(|e| {
             let c = e.channel.as_str();
-            if c == PATH_CHANNEL || c == OBSTACLES_CHANNEL {
+            if channels::PATH.is(c) || channels::OBSTACLES.is(c) {
                 Some(Module::Planner)
-            } else if c == FORMATION_CHANNEL {
+            } else if channels::FORMATION.is(c) {
                 if let Ok(f) = FormationState::decode(&e.data) {
                     leader = Some(f.leader_id);
                 }
@@ -384,7 +385,7 @@ mod tests {
             leader_id,
             ..FormationState::default()
         };
-        ev(FORMATION_CHANNEL, f.encode().unwrap())
+        ev(channels::FORMATION.name(), f.encode().unwrap())
     }
 
     fn setpoint(id: i32) -> LogEvent {
@@ -407,7 +408,7 @@ mod tests {
             formation(0),
             setpoint(0),
             setpoint(1),
-            ev(FORMATION_CHANNEL, b"garbage".to_vec()),
+            ev(channels::FORMATION.name(), b"garbage".to_vec()),
             setpoint(0),
             formation(1),
             setpoint(0),
