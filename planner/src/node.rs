@@ -21,41 +21,32 @@ use bus::rejects::InputCounters;
 use lcm_types::channels;
 
 use crate::config::PlannerConfig;
-use crate::engine::{Observation, Output, PlannerEngine};
+use crate::engine::{EngineCounters, Observation, Output, PlannerEngine};
 use crate::grid::Grid;
 use crate::Result;
 
 /// What the node has done and ignored.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct NodeCounters {
-    /// Messages handled and ignored, by reason.
+    /// Messages handled and ignored, by reason (a circle the grid refused counts as an
+    /// invalid value).
     pub input: InputCounters,
-    pub replans: u64,
-    /// Sum of D* Lite expansions over all replans.
-    pub expansions: u64,
-    /// Obstacle reports not fused (beyond the gate and unconfirmed).
-    pub obstacle_outliers: u64,
-    /// Circles (fused obstacles, faulty robots) put into the grid.
-    pub map_updates: u64,
-    /// Replans whose path was kept back (hysteresis) or published.
-    pub paths_kept: u64,
-    pub paths_replaced: u64,
-    /// Published paths whose route differs substantially from the previous one
-    /// ([`crate::path_choice::is_flip`]).
-    pub path_flips: u64,
+    /// What the engine did with what it was given.
+    pub engine: EngineCounters,
 }
 
 impl NodeCounters {
     /// Every counter by name, for reports (`counters.json`, `shoal planner --stats-out`).
     pub fn named(&self) -> Vec<(String, u64)> {
+        let e = &self.engine;
         let mut v = self.input.named();
-        v.push(("replans".to_string(), self.replans));
-        v.push(("expansions".to_string(), self.expansions));
-        v.push(("obstacle_outliers".to_string(), self.obstacle_outliers));
-        v.push(("map_updates".to_string(), self.map_updates));
-        v.push(("paths_kept".to_string(), self.paths_kept));
-        v.push(("paths_replaced".to_string(), self.paths_replaced));
-        v.push(("path_flips".to_string(), self.path_flips));
+        v.push(("replans".to_string(), e.replans));
+        v.push(("expansions".to_string(), e.expansions));
+        v.push(("obstacle_outliers".to_string(), e.obstacle_outliers));
+        v.push(("map_updates".to_string(), e.map_updates));
+        v.push(("paths_kept".to_string(), e.paths_kept));
+        v.push(("paths_replaced".to_string(), e.paths_replaced));
+        v.push(("path_flips".to_string(), e.path_flips));
         v
     }
 }
@@ -92,19 +83,10 @@ impl PlannerNode {
     }
 
     pub fn counters(&self) -> NodeCounters {
-        let e = self.engine.counters();
+        let engine = self.engine.counters();
         let mut input = self.input;
-        input.invalid_values += e.invalid_circles;
-        NodeCounters {
-            input,
-            replans: e.replans,
-            expansions: e.expansions,
-            obstacle_outliers: e.obstacle_outliers,
-            map_updates: e.map_updates,
-            paths_kept: e.paths_kept,
-            paths_replaced: e.paths_replaced,
-            path_flips: e.path_flips,
-        }
+        input.invalid_values += engine.invalid_circles;
+        NodeCounters { input, engine }
     }
 
     /// The robot currently planned for (-1: the virtual leader).

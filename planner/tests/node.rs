@@ -188,7 +188,7 @@ fn replans_only_when_obstacles_change_cells() {
     let fused = &o.obstacles[0].obstacles[0];
     assert!((fused.position_in_world_m[1] - 15.61 / 3.0).abs() < 1e-9);
     assert!(o.paths.is_empty());
-    assert_eq!(n.counters().replans, 2);
+    assert_eq!(n.counters().engine.replans, 2);
 }
 
 #[test]
@@ -249,7 +249,7 @@ fn faulty_robot_is_an_obstacle() {
     assert!(dist_to_path(p, 10.0, 5.25) > 0.15 + 0.3 - 0.36);
     // The faulty robot drifts away: the obstacle moves with it. The straight route is now
     // free but only marginally shorter than the detour, so the detour is kept (hysteresis).
-    let kept = n.counters().paths_kept;
+    let kept = n.counters().engine.paths_kept;
     let o = send(&mut n, pose(2, 1_250_000, 10.0, 2.0));
     assert!(!n.grid().is_free(n.grid().cell_at(10.0, 2.0).unwrap()));
     assert!(n.grid().is_free(n.grid().cell_at(10.0, 5.25).unwrap()));
@@ -257,7 +257,7 @@ fn faulty_robot_is_an_obstacle() {
         o.paths.is_empty(),
         "a marginally shorter path replaced a valid one"
     );
-    assert_eq!(n.counters().paths_kept, kept + 1);
+    assert_eq!(n.counters().engine.paths_kept, kept + 1);
     // It drifts onto the detour: the detour is blocked and replaced at once.
     let wps = p.waypoints_in_world_m.clone();
     let (_, s) = planner::polyline::closest(&wps, [10.0, 5.25]).unwrap();
@@ -265,7 +265,7 @@ fn faulty_robot_is_an_obstacle() {
     let o = send(&mut n, pose(2, 1_255_000, q[0], q[1]));
     assert_eq!(o.paths[0].plan_seq, 3);
     assert!(dist_to_path(&o.paths[0], q[0], q[1]) > 0.15 + 0.3 - 0.36);
-    assert_eq!(n.counters().paths_replaced, 3);
+    assert_eq!(n.counters().engine.paths_replaced, 3);
     // Back at (10, 2): the new route is kept again (not blocked, no shorter by the margin).
     let o = send(&mut n, pose(2, 1_258_000, 10.0, 2.0));
     assert!(o.paths.is_empty());
@@ -385,7 +385,10 @@ fn garbage_is_counted_and_ignored() {
     assert_eq!(c.input.invalid_values - before.input.invalid_values, 6);
     assert_eq!(c.input.id_mismatches - before.input.id_mismatches, 1);
     assert_eq!(c.input.bad_utimes - before.input.bad_utimes, 2);
-    assert_eq!(c.replans, before.replans, "garbage caused a replan");
+    assert_eq!(
+        c.engine.replans, before.engine.replans,
+        "garbage caused a replan"
+    );
     assert_eq!(n.grid().num_blocked(), 0);
 }
 
@@ -465,7 +468,7 @@ fn older_messages_from_the_same_source_are_counted_and_ignored() {
     let c = n.counters();
     assert_eq!(c.input.stale_messages - before.input.stale_messages, 3);
     assert_eq!(c.input.bad_utimes, before.input.bad_utimes);
-    assert_eq!(c.replans, before.replans);
+    assert_eq!(c.engine.replans, before.engine.replans);
     assert_eq!(
         n.leader_id(),
         1,
@@ -476,7 +479,10 @@ fn older_messages_from_the_same_source_are_counted_and_ignored() {
     // 0.5 m away, the first is an outlier of the fusion, the second confirms the move.
     let o = send(&mut n, obstacle(0, 1_900_000, 7, 10.0, 5.5, 0.5));
     assert!(o.obstacles.is_empty());
-    assert_eq!(n.counters().obstacle_outliers, c.obstacle_outliers + 1);
+    assert_eq!(
+        n.counters().engine.obstacle_outliers,
+        c.engine.obstacle_outliers + 1
+    );
     let o = send(&mut n, obstacle(0, 1_950_000, 7, 10.0, 5.5, 0.5));
     assert_eq!(o.obstacles.len(), 1);
     assert_eq!(n.counters().input.stale_messages, c.input.stale_messages);
@@ -494,7 +500,7 @@ fn jitter(state: &mut u64) -> f64 {
 fn noisy_reports_are_fused_and_leave_the_grid_alone() {
     let (mut n, _) = started();
     send(&mut n, obstacle(1, 1_100_000, 7, 10.0, 5.2, 1.0));
-    let replans = n.counters().replans;
+    let replans = n.counters().engine.replans;
     let mut st = 7;
     let mut published = 0;
     // 300 reports from three robots with +-3 cm of noise on the centre and +-1 cm on the radius.
@@ -508,9 +514,9 @@ fn noisy_reports_are_fused_and_leave_the_grid_alone() {
         assert!(o.paths.is_empty(), "report {i} replanned");
         published += o.obstacles.len();
     }
-    assert_eq!(n.counters().replans, replans);
+    assert_eq!(n.counters().engine.replans, replans);
     assert_eq!(published, 0, "sub-threshold jitter republished the map");
-    assert_eq!(n.counters().obstacle_outliers, 0);
+    assert_eq!(n.counters().engine.obstacle_outliers, 0);
     // The fused estimate is close to the truth.
     let o = send(&mut n, obstacle(1, 1_600_000, 8, 100.0, 100.0, 1.0));
     let e = &o.obstacles[0].obstacles[0];
@@ -535,14 +541,14 @@ fn a_real_move_updates_the_grid() {
     assert!(n.grid().is_free(n.grid().cell_at(10.0, 5.75).unwrap()));
     assert!(!n.grid().is_free(n.grid().cell_at(10.0, 3.2).unwrap()));
     // Growth by more than a quarter cell (0.125 m here) is taken at once.
-    let before = n.counters().map_updates;
+    let before = n.counters().engine.map_updates;
     for i in 0..5 {
         send(&mut n, obstacle(1, 1_300_000 + i, 7, 10.0, 3.2, 1.0));
     }
-    assert_eq!(n.counters().map_updates, before);
+    assert_eq!(n.counters().engine.map_updates, before);
     send(&mut n, obstacle(1, 1_400_000, 7, 10.0, 3.2, 1.5));
     send(&mut n, obstacle(2, 1_400_001, 7, 10.0, 3.2, 1.5));
-    assert_eq!(n.counters().map_updates, before + 1);
+    assert_eq!(n.counters().engine.map_updates, before + 1);
     assert!(!n.grid().is_free(n.grid().cell_at(10.0, 4.9).unwrap()));
 }
 
