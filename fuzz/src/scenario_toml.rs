@@ -1,5 +1,5 @@
 //! `scenario_toml`: every TOML loader: the mission scenario (`shoal run`'s
-//! `shoal_tools::mission::scenario::Scenario`, with its validation) and what its sections are
+//! `mission::scenario::Scenario`, with its validation) and what its sections are
 //! made of: `sim_backend::SimConfig`, `planner::config::PlannerConfig`,
 //! `formation::config::FormationConfig` and `planner::world::World`.
 //!
@@ -41,7 +41,7 @@ pub fn run(data: &[u8]) {
 }
 
 fn mission_scenario(text: &str) {
-    use shoal_tools::mission::{run_info, scenario::Scenario, setup};
+    use mission::{run::run_info, scenario::setup, scenario::Scenario};
     let Ok(s) = Scenario::from_toml_str("fuzz.toml", text) else {
         return;
     };

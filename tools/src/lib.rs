@@ -1,8 +1,6 @@
-//! The `shoal` command-line tool as a library: every subcommand ([`cmd`]), the mission runner
-//! ([`mission`]: scenario schema and loader, lockstep runner, analysis, plot, eval, replay),
-//! backend URLs ([`backend`]) and the firmware emulator ([`firmware`]). The binary
-//! (`src/main.rs`) is only the clap front end; the library exists so that the fuzz targets in
-//! `fuzz/` can reach the scenario loader.
+//! The `shoal` command-line tool as a library: every subcommand ([`cmd`]) over the `mission`
+//! crate (scenarios, runs, measurement, replay, eval, plots) and the firmware emulator
+//! ([`firmware`]). The binary (`src/main.rs`) is only the clap front end.
 // Documentation debt (issue 18): some public items are not documented yet; this allow goes
 // when they are (`[workspace.lints.rust] missing_docs`).
 #![allow(missing_docs)]
@@ -29,11 +27,9 @@ macro_rules! out {
     }};
 }
 
-pub mod backend;
 pub mod cmd;
 pub mod firmware;
 pub mod interrupt;
-pub mod mission;
 pub mod net;
 pub mod node_run;
 pub mod spyjar;

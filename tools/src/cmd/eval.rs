@@ -4,10 +4,10 @@
 use clap::Args as ClapArgs;
 use std::path::PathBuf;
 
-use crate::mission::eval::{self, EvalOptions, Missions};
-use crate::mission::generate::Family;
-use crate::mission::rundir::RunDir;
-use crate::mission::scenario::Scenario;
+use mission::eval::{self, EvalOptions, Missions};
+use mission::run::rundir::RunDir;
+use mission::scenario::generate::Family;
+use mission::scenario::Scenario;
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {

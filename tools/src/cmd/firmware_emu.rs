@@ -116,10 +116,10 @@ pub struct Args {
 fn world_config(args: &Args) -> anyhow::Result<sim_backend::SimConfig> {
     let mut cfg = match &args.scenario {
         Some(path) => {
-            let s = crate::mission::scenario::Scenario::from_file(path)?;
-            crate::mission::setup::check(&s)?;
+            let s = mission::scenario::Scenario::from_file(path)?;
+            mission::scenario::setup::check(&s)?;
             let seed = args.seed.unwrap_or(s.seed);
-            crate::mission::setup::sim_config(&s, seed)
+            mission::scenario::setup::sim_config(&s, seed)
         }
         None => sim_backend::SimUrl::parse(&args.sim)
             .and_then(|u| u.load_config())

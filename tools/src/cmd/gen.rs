@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args as ClapArgs;
 
-use crate::mission::generate::{self, Family};
+use mission::scenario::generate::{self, Family};
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {

@@ -52,9 +52,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             PlannerConfig::from_file(p).with_context(|| format!("loading {}", p.display()))?
         }
         (None, Some(p)) => {
-            let s = crate::mission::scenario::Scenario::from_file(p)?;
+            let s = mission::scenario::Scenario::from_file(p)?;
             auth_key = s.auth_key_file(auth_key.as_deref()).map(Into::into);
-            crate::mission::setup::planner_config(&s)
+            mission::scenario::setup::planner_config(&s)
         }
         (None, None) => anyhow::bail!("give --config or --scenario"),
     };

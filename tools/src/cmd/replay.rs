@@ -10,8 +10,26 @@ use anyhow::Context;
 use clap::Args as ClapArgs;
 use lcm_types::dynamic::TypeRegistry;
 
-use crate::mission::replay::{self, Module, Verdict};
-use crate::mission::{replay_report, resim};
+use mission::replay::modules::{self, Module, Verdict};
+use mission::replay::{report as replay_report, resim};
+
+/// `--module`: the modules [`Module`] can replay, as clap values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModuleArg {
+    /// The planner node.
+    Planner,
+    /// The formation node.
+    Formation,
+}
+
+impl From<ModuleArg> for Module {
+    fn from(m: ModuleArg) -> Self {
+        match m {
+            ModuleArg::Planner => Module::Planner,
+            ModuleArg::Formation => Module::Formation,
+        }
+    }
+}
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -25,7 +43,7 @@ pub struct Args {
         required_unless_present = "resim",
         conflicts_with = "resim"
     )]
-    pub module: Option<Module>,
+    pub module: Option<ModuleArg>,
     /// Re-run the whole mission from the log's scenario and seed and compare the logs event by
     /// event.
     #[arg(long)]
@@ -61,7 +79,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// True if identical.
 fn check(args: &Args) -> anyhow::Result<bool> {
-    let mut events = replay::read_log(&args.log)?;
+    let mut events = modules::read_log(&args.log)?;
     let signed = events
         .iter()
         .any(|e| bus::auth::signed_payload(&e.data).is_some());
@@ -70,10 +88,10 @@ fn check(args: &Args) -> anyhow::Result<bool> {
     // replayed from that copy; the key then verifies the events themselves.
     let first = if signed {
         let mut peek = events.clone();
-        crate::mission::signed_log::unsign(&mut peek, None);
-        replay::run_source(&peek, args.scenario.as_deref(), args.seed)
+        mission::replay::signed_log::unsign(&mut peek, None);
+        modules::run_source(&peek, args.scenario.as_deref(), args.seed)
     } else {
-        replay::run_source(&events, args.scenario.as_deref(), args.seed)
+        modules::run_source(&events, args.scenario.as_deref(), args.seed)
     };
     let key_file = match &first {
         Ok(s) => s.scenario.auth_key_file(args.auth_key.as_deref()),
@@ -86,7 +104,7 @@ fn check(args: &Args) -> anyhow::Result<bool> {
         }
         _ => None,
     };
-    let unsigned = crate::mission::signed_log::unsign(&mut events, key.as_ref());
+    let unsigned = mission::replay::signed_log::unsign(&mut events, key.as_ref());
     if unsigned.signed > 0 {
         let how = if key.is_some() {
             format!(
@@ -101,13 +119,13 @@ fn check(args: &Args) -> anyhow::Result<bool> {
     // The log's own scenario record may have been signed: read it from the payloads.
     let source = match first {
         Ok(s) if unsigned.signed == 0 => s,
-        _ => replay::run_source(&events, args.scenario.as_deref(), args.seed)?,
+        _ => modules::run_source(&events, args.scenario.as_deref(), args.seed)?,
     };
-    let what = replay::describe(&args.log, &source);
+    let what = modules::describe(&args.log, &source);
     let reg = TypeRegistry::shoal();
     if args.resim {
         let inject = match &args.inject {
-            Some(p) => replay::read_log(p).with_context(|| format!("--inject {}", p.display()))?,
+            Some(p) => modules::read_log(p).with_context(|| format!("--inject {}", p.display()))?,
             None => Vec::new(),
         };
         let v = resim::resim(&source, &events, inject, key)?;
@@ -124,8 +142,8 @@ fn check(args: &Args) -> anyhow::Result<bool> {
             }
         });
     }
-    let module = args.module.unwrap_or(Module::Planner);
-    Ok(match replay::replay_module(module, &source, &events)? {
+    let module = args.module.map_or(Module::Planner, Module::from);
+    Ok(match modules::replay_module(module, &source, &events)? {
         Verdict::Identical(a) => {
             let note = a.note.map(|n| format!("; {n}")).unwrap_or_default();
             crate::outln!(

@@ -7,13 +7,13 @@
 //! its own time origin (a fresh simulated world at 0, a replay log at its first sample) runs
 //! in wall time elapsed since start, offset to that origin.
 
-use crate::backend;
 use anyhow::Context;
 use bus::node::{Node, Outbox};
 use bus::{Clock, Lcm, SystemClock};
 use clap::{Args as ClapArgs, ValueEnum};
 use driver::node::{DriverNode, TimeSource};
 use driver::{DriverConfig, RobotDriver};
+use mission::backend;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -91,7 +91,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut auth_key = args.auth_key.clone();
     let mut config = match &args.scenario {
         Some(path) => {
-            let s = crate::mission::scenario::Scenario::from_file(path)?;
+            let s = mission::scenario::Scenario::from_file(path)?;
             auth_key = s.auth_key_file(auth_key.as_deref()).map(Into::into);
             anyhow::ensure!(
                 s.robots.iter().any(|r| r.id == args.id),
@@ -99,7 +99,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 path.display(),
                 args.id
             );
-            crate::mission::setup::driver_config(&s, args.id)
+            mission::scenario::setup::driver_config(&s, args.id)
         }
         None => DriverConfig::new(args.id),
     };

@@ -6,8 +6,8 @@ use anyhow::Context;
 use clap::Args as ClapArgs;
 
 use crate::interrupt::Interrupted;
-use crate::mission::runner::{self, RunOptions};
-use crate::mission::scenario::Scenario;
+use mission::run::runner::{self, RunOptions};
+use mission::scenario::Scenario;
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {

@@ -37,11 +37,11 @@ use lcm_types::Message;
 use sim_backend::link_host::{LinkHost, COMMAND_REGEX};
 use sim_backend::{messages, World};
 
-use crate::mission::analysis::Recorder;
-use crate::mission::runner::{check_lcm_url, write_json};
-use crate::mission::scenario::Scenario;
-use crate::mission::setup;
-use crate::mission::summary::{Summary, Timing};
+use mission::measure::analysis::Recorder;
+use mission::measure::summary::{Summary, Timing};
+use mission::run::runner::{check_lcm_url, write_json};
+use mission::scenario::setup;
+use mission::scenario::Scenario;
 
 #[derive(Debug, ClapArgs)]
 pub struct Args {
@@ -504,11 +504,11 @@ fn write_outputs(
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     write_json(&dir.join("summary.json"), summary)?;
     if plot {
-        let svg = crate::mission::plot::render_svg(s, &rec.plot_data(), summary);
+        let svg = mission::plot::render_svg(s, &rec.plot_data(), summary);
         let svg_path = dir.join("plot.svg");
         std::fs::write(&svg_path, &svg)
             .with_context(|| format!("writing {}", svg_path.display()))?;
-        if let Err(e) = crate::mission::plot::rasterize(&svg, &dir.join("plot.png")) {
+        if let Err(e) = mission::plot::rasterize(&svg, &dir.join("plot.png")) {
             tracing::warn!(error = %e, "plot.png not written");
         }
     }

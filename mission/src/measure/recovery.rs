@@ -21,7 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::summary::{FaultSummary, Summary};
+use crate::measure::summary::{FaultSummary, Summary};
 
 /// Who a fault hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -127,7 +127,7 @@ pub fn recovered(s: &Summary, first_leader: i32) -> Option<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::summary::LeaderChange;
+    use crate::measure::summary::LeaderChange;
 
     fn run(kind: &str, robot: i32, detected: bool, changes: &[(f64, i32, i32)]) -> Summary {
         let text = include_str!("../../tests/fixtures/summary-leader-fault.json");

@@ -68,7 +68,7 @@ pub struct RobotSummary {
 }
 
 fn sim_source() -> String {
-    super::intake::SOURCE_SIM.to_string()
+    crate::measure::intake::SOURCE_SIM.to_string()
 }
 
 /// Path lengths.
@@ -188,7 +188,7 @@ pub struct Summary {
     pub collisions: CollisionSummary,
     /// Clearances of robots with propulsion and the drivers' safety-layer interventions.
     #[serde(default)]
-    pub safety: super::safety_measures::SafetySummary,
+    pub safety: crate::measure::safety_measures::SafetySummary,
     /// Plans published per simulated second.
     #[serde(default)]
     pub plans_per_s: Option<f64>,
@@ -249,7 +249,7 @@ impl Summary {
                     },
                     r.final_distance_to_goal_m,
                     r.distance_travelled_m,
-                    if r.position_source == super::intake::SOURCE_SIM {
+                    if r.position_source == crate::measure::intake::SOURCE_SIM {
                         String::new()
                     } else {
                         format!(" (positions: {})", r.position_source)

@@ -3,8 +3,8 @@
 
 use lcm_types::shoal::{FormationState, Path};
 
-use super::analysis::{dist, mode_name, polyline_length, PlanRecord, PlotData, Recorder};
-use super::summary::{FaultSummary, FormationSummary, PathSummary, RobotSummary, Summary};
+use crate::measure::analysis::{dist, mode_name, polyline_length, PlanRecord, PlotData, Recorder};
+use crate::measure::summary::{FaultSummary, FormationSummary, PathSummary, RobotSummary, Summary};
 
 /// One robot as the summary judges it ([`Recorder::summary`]).
 struct Judged {
@@ -26,7 +26,7 @@ impl Recorder {
             .waypoints_m
             .first()
             .copied()?;
-        let cfg = super::setup::planner_config(&self.scenario).grid;
+        let cfg = crate::scenario::setup::planner_config(&self.scenario).grid;
         let mut grid = planner::grid::Grid::new(&cfg).ok()?;
         for (id, x, y, r) in self.known_obstacles() {
             let c = planner::inflation::Circle {
@@ -133,7 +133,7 @@ impl Recorder {
 
     /// Where robot `id` (the scenario's `spec`) is judged: its position, role, whether it is
     /// expected at the goal, its distance from the goal, and whether it is at its place.
-    fn judged(&self, spec: &super::scenario::RobotSpec) -> Judged {
+    fn judged(&self, spec: &crate::scenario::RobotSpec) -> Judged {
         let s = &self.scenario;
         let goal = s.goal.position_m;
         let tol = s.goal.tolerance_m;

@@ -8,8 +8,8 @@
 use anyhow::Context;
 use lcm_types::shoal::RunInfo;
 
-use super::scenario::Scenario;
-use super::setup;
+use crate::scenario::setup;
+use crate::scenario::Scenario;
 
 /// Channel of the run information.
 pub const RUN_CHANNEL: &str = lcm_types::channels::RUN.name();

@@ -2,6 +2,15 @@
 //!
 //! Every table rejects unknown keys; every error names the file and the key path
 //! (`robots[1].start_m`, `goal.position_m`, ...). See `docs/mission.md` for the schema.
+//!
+//! [`validate`] holds the checks, [`draw`] the seeded fault draws, [`setup`] the sim, driver,
+//! planner and formation configurations a scenario sets up, and [`generate`] missions drawn
+//! from a seed (`shoal gen`, `shoal eval --generated`).
+
+pub mod draw;
+pub mod generate;
+pub mod setup;
+pub mod validate;
 
 use std::path::Path;
 
@@ -12,7 +21,7 @@ use sim_backend::current::CurrentConfig;
 use sim_backend::imu_model::ImuConfig;
 use sim_backend::sensing::SensingConfig;
 
-pub use super::draw::{RobotTarget, TimeSpec};
+pub use crate::scenario::draw::{RobotTarget, TimeSpec};
 
 /// Largest planner grid accepted, cells.
 pub const MAX_GRID_CELLS: f64 = 16.0e6;
@@ -329,7 +338,7 @@ impl FaultKindSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultSpec {
-    /// Robot id, or `"random_follower"` / `"random_robot"` drawn per seed (see [`super::draw`]).
+    /// Robot id, or `"random_follower"` / `"random_robot"` drawn per seed (see [`crate::scenario::draw`]).
     pub robot: RobotTarget,
     pub kind: FaultKindSpec,
     /// Sim time it starts, s, or `{ min, max }` drawn per seed.

@@ -1,8 +1,10 @@
 //! `shoal eval SCENARIO --seeds N [--jobs J]`: runs seeds `first..first+N` of one scenario
 //! (each its own lockstep run on its own `memq://` bus), keeps every run's summary and
 //! aggregates them into `eval.json`. `shoal eval --generated N` does the same over generated
-//! missions ([`super::generate`], one per seed), with a breakdown by family and, for every
+//! missions ([`crate::scenario::generate`], one per seed), with a breakdown by family and, for every
 //! failing seed, the command that reproduces it.
+
+pub mod markdown;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -12,11 +14,11 @@ use std::time::Instant;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use super::generate::{self, Family};
-use super::recovery::{self, Role};
-use super::runner::{self, RunOptions};
-use super::scenario::Scenario;
-use super::summary::Summary;
+use crate::measure::recovery::{self, Role};
+use crate::measure::summary::Summary;
+use crate::run::runner::{self, RunOptions};
+use crate::scenario::generate::{self, Family};
+use crate::scenario::Scenario;
 
 /// How to evaluate.
 #[derive(Debug, Clone)]
@@ -165,7 +167,7 @@ pub struct EvalReport {
     pub detection_latency_s: Stats,
     /// Runs with at least one injected fault.
     pub fault_runs: usize,
-    /// Fault runs that recovered (see [`super::recovery`]: success, and each fault detected
+    /// Fault runs that recovered (see [`crate::measure::recovery`]: success, and each fault detected
     /// and handled as promised for its kind and the role of its robot).
     pub recovered_runs: usize,
     /// recovered_runs / fault_runs.
@@ -242,7 +244,7 @@ pub fn aggregate(
         .collect();
     let of_role = |role: Role| outcomes.iter().filter(move |o| o.role == role);
     let rate = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
-    let form = |f: &dyn Fn(&super::summary::FormationSummary) -> Option<f64>| {
+    let form = |f: &dyn Fn(&crate::measure::summary::FormationSummary) -> Option<f64>| {
         col(&|s| s.formation.as_ref().and_then(f))
     };
     EvalReport {
@@ -519,7 +521,7 @@ fn mission_of(
                 .out_dir
                 .join("scenarios")
                 .join(format!("seed-{seed}.toml"));
-            super::rundir::write_file(&path, g.text.as_bytes())?;
+            crate::run::rundir::write_file(&path, g.text.as_bytes())?;
             Ok((g.scenario, Some(g.mission.family)))
         }
     }
@@ -637,7 +639,7 @@ pub fn evaluate_missions(missions: Missions<'_>, opts: &EvalOptions) -> anyhow::
     report.seeds_not_run = not_run;
     runner::write_json(&opts.out_dir.join("eval.json"), &report)?;
     let md = opts.out_dir.join("eval.md");
-    super::rundir::write_file(&md, report.markdown().as_bytes())?;
+    crate::run::rundir::write_file(&md, report.markdown().as_bytes())?;
     Ok(report)
 }
 

@@ -11,7 +11,7 @@ use sim_backend::config::RobotConfig;
 use sim_backend::params::sphere_volume_m3;
 use sim_backend::{ObstacleConfig, SimConfig, SurParams};
 
-use super::scenario::{Scenario, WorldKind};
+use crate::scenario::{Scenario, WorldKind};
 
 /// Goal and start z, m (negative under water).
 pub fn mission_z_m(s: &Scenario) -> f64 {
@@ -116,7 +116,7 @@ pub fn driver_config(s: &Scenario, id: i32) -> DriverConfig {
     c.setpoint_timeout_us = (s.robot.setpoint_timeout_s * 1e6).round() as i64;
     c.geometry.mount_radius_m = s.robot.radius_m;
     c.safety.hull_radius_m = s.robot.radius_m;
-    if s.world.kind == super::scenario::WorldKind::Tank {
+    if s.world.kind == crate::scenario::WorldKind::Tank {
         c.safety.walls_m = Some((s.world.min_m, s.world.max_m));
     }
     c.control.mass_kg = p.mass_kg * (1.0 + p.added_mass_coefficient);

@@ -14,8 +14,8 @@ use lcm_types::shoal::{
 use lcm_types::Message;
 use nalgebra::Vector2;
 
-use super::scenario::{FaultKindSpec, Scenario, WorldKind};
-use super::summary::{Accum, CollisionSummary, LeaderChange, ModeSwitch};
+use crate::measure::summary::{Accum, CollisionSummary, LeaderChange, ModeSwitch};
+use crate::scenario::{FaultKindSpec, Scenario, WorldKind};
 
 /// A line-mode follower counts once its spacing error first drops below this, m.
 pub const LINE_SETTLE_M: f64 = 0.15;
@@ -115,7 +115,7 @@ pub struct Recorder {
     pub(super) min_clearance: Option<f64>,
     pub(super) min_separation: Option<f64>,
     pub(super) min_wall: Option<f64>,
-    pub(super) safety: super::safety_measures::SafetyMeasures,
+    pub(super) safety: crate::measure::safety_measures::SafetyMeasures,
     pub(super) collisions: CollisionSummary,
     pub(super) mode_switches: Vec<ModeSwitch>,
     pub(super) leader_changes: Vec<LeaderChange>,
@@ -126,8 +126,8 @@ pub struct Recorder {
     pub(super) snapshot_period_us: i64,
     pub(super) plot: PlotData,
     pub(super) seen_obstacles: std::collections::BTreeSet<i32>,
-    /// What the judge believes of the bus ([`super::intake`]).
-    pub(super) intake: super::intake::Intake,
+    /// What the judge believes of the bus ([`crate::measure::intake`]).
+    pub(super) intake: crate::measure::intake::Intake,
 }
 
 pub(super) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -207,7 +207,7 @@ impl Recorder {
             snapshot_period_us: (snapshot_period_s * 1e6) as i64,
             plot: PlotData::default(),
             seen_obstacles: std::collections::BTreeSet::new(),
-            intake: super::intake::Intake::with_external(
+            intake: crate::measure::intake::Intake::with_external(
                 scenario
                     .robots
                     .iter()

@@ -2,7 +2,7 @@
 
 use anyhow::bail;
 
-use super::scenario::{FaultKindSpec, Scenario, WorldKind, MAX_GRID_CELLS};
+use crate::scenario::{FaultKindSpec, Scenario, WorldKind, MAX_GRID_CELLS};
 
 fn positive(path: &str, v: f64) -> anyhow::Result<()> {
     if !(v.is_finite() && v > 0.0) {
@@ -301,7 +301,7 @@ impl Scenario {
                 None => {}
             }
             f.at_s.check(&format!("{at}.at_s"))?;
-            if matches!(f.at_s, super::draw::TimeSpec::Uniform { .. })
+            if matches!(f.at_s, crate::scenario::draw::TimeSpec::Uniform { .. })
                 && f.at_s.max_s() >= self.run.duration_s
             {
                 bail!(
@@ -361,7 +361,7 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
 
-    use crate::mission::scenario::Scenario;
+    use crate::scenario::Scenario;
 
     pub(crate) const MINIMAL: &str = r#"
         [run]

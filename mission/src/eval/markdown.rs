@@ -1,7 +1,7 @@
 //! `eval.md`: the campaign row of an evaluation and, for generated missions, the table by
 //! family (RELIABILITY.md's "Generated missions").
 
-use super::eval::{EvalReport, Stats};
+use crate::eval::{EvalReport, Stats};
 
 /// How many failing seeds a row of the family table lists before it counts the rest.
 const SEEDS_LISTED: usize = 15;

@@ -1,6 +1,6 @@
 //! The lockstep mission runner: one process, one bus, a fixed order per sim step.
 //!
-//! First, `SHOAL_RUN` ([`super::run_info`]) is published once: the first message of the log.
+//! First, `SHOAL_RUN` ([`crate::run::run_info`]) is published once: the first message of the log.
 //! Per step `k` (sim time `t`):
 //! 1. the world steps (`World::step`);
 //! 2. the runner publishes `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate)
@@ -14,7 +14,7 @@
 //! With [`RunOptions::inject`], the events of an `.lcmlog` are published into the bus at the
 //! first step at or after their utime, before the runner's own step traffic, and delivered
 //! and logged like everything else (deterministic bad-input tests). `counters.json` records
-//! what every module counted and rejected ([`super::counters`]).
+//! what every module counted and rejected ([`crate::measure::counters`]).
 //!
 //! Nothing here reads the wall clock except `--realtime` pacing (after a step) and the wall
 //! time reported in the summary, so the same scenario and seed give a byte-identical log.
@@ -38,14 +38,14 @@ use lcm_types::Message;
 use planner::node::PlannerNode;
 use sim_backend::{messages, SharedWorld, SimRobot, World};
 
-use super::analysis::Recorder;
-use super::counters::{self, RunCounters};
-use super::run_info;
-use super::rundir::RunDir;
-use super::scenario::Scenario;
-use super::setup;
-use super::summary::{Summary, Timing};
-use super::transport::Transport;
+use crate::measure::analysis::Recorder;
+use crate::measure::counters::{self, RunCounters};
+use crate::measure::summary::{Summary, Timing};
+use crate::run::run_info;
+use crate::run::rundir::RunDir;
+use crate::run::transport::Transport;
+use crate::scenario::setup;
+use crate::scenario::Scenario;
 
 /// Rounds of delivery per step before the runner gives up (a message loop between nodes).
 const MAX_ROUNDS: usize = 64;
@@ -53,7 +53,7 @@ const MAX_ROUNDS: usize = 64;
 /// How to run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// Run directory (created; refused if it holds anything, see [`super::rundir`]).
+    /// Run directory (created; refused if it holds anything, see [`crate::run::rundir`]).
     pub out_dir: PathBuf,
     /// Replace a non-empty `out_dir` whole (written into a temporary sibling, renamed at the end).
     pub force: bool,
@@ -104,7 +104,7 @@ pub struct RunOutput {
     pub dir: PathBuf,
     pub log_path: PathBuf,
     pub summary_path: PathBuf,
-    /// `counters.json` (see [`super::counters`]).
+    /// `counters.json` (see [`crate::measure::counters`]).
     pub counters_path: PathBuf,
     pub plot_svg: Option<PathBuf>,
     pub plot_png: Option<PathBuf>,
@@ -163,7 +163,7 @@ struct Mission {
     injected: u64,
     /// Checks injected events when the run has a key.
     inject_verifier: Option<bus::auth::Verifier>,
-    inject_rejected: super::counters::AuthRejects,
+    inject_rejected: crate::measure::counters::AuthRejects,
 }
 
 impl Mission {
@@ -408,7 +408,7 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
             .find(|(n, _)| n == name)
             .map_or(0, |(_, v)| *v)
     };
-    summary.planner = Some(super::summary::PlannerCounts {
+    summary.planner = Some(crate::measure::summary::PlannerCounts {
         paths_replaced: count("paths_replaced"),
         paths_kept: count("paths_kept"),
         path_flips: count("path_flips"),
@@ -432,9 +432,9 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
     let counters_path = dir.write("counters.json", &json_bytes(&run_counters)?)?;
     let (mut plot_svg, mut plot_png) = (None, None);
     if opts.plot {
-        let svg = super::plot::render_svg(scenario, &m.recorder.plot_data(), &summary);
+        let svg = crate::plot::render_svg(scenario, &m.recorder.plot_data(), &summary);
         plot_svg = Some(dir.write("plot.svg", svg.as_bytes())?);
-        match super::plot::rasterize_png(&svg) {
+        match crate::plot::rasterize_png(&svg) {
             Ok(png) => plot_png = Some(dir.write("plot.png", &png)?),
             Err(e) => tracing::warn!(error = %e, "plot.png not written"),
         }
@@ -460,7 +460,7 @@ fn json_bytes<T: serde::Serialize>(value: &T) -> anyhow::Result<Vec<u8>> {
 
 /// Writes pretty JSON to `path` (created or truncated; never through a symlink).
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
-    super::rundir::write_file(path, &json_bytes(value)?)
+    crate::run::rundir::write_file(path, &json_bytes(value)?)
 }
 
 fn progress_bar(enabled: bool, duration_us: i64) -> Option<indicatif::ProgressBar> {
@@ -485,7 +485,7 @@ pub fn analyze_log(
     log: &Path,
     seed: u64,
     end_reason: &str,
-) -> anyhow::Result<(Summary, super::analysis::PlotData)> {
+) -> anyhow::Result<(Summary, crate::measure::analysis::PlotData)> {
     let mut rec = Recorder::new(scenario);
     let reader = bus::eventlog::LogReader::open(log)?;
     for ev in reader {

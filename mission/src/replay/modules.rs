@@ -34,22 +34,25 @@ use lcm_types::shoal::{FormationState, RunInfo, SimClock};
 use lcm_types::Message;
 use planner::node::PlannerNode;
 
-use super::run_info::{self, RUN_CHANNEL};
-use super::scenario::Scenario;
-use super::setup;
+use crate::run::run_info::{self, RUN_CHANNEL};
+use crate::scenario::setup;
+use crate::scenario::Scenario;
 
 /// Printed with every difference: fixtures follow the modules' behaviour.
 pub const REGEN_HINT: &str = "if planner, formation or sim behaviour changed on purpose, \
 regenerate the recorded fixtures with scripts/regen-fixtures.sh and review the change";
 
 /// A module that can be replayed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Module {
+    /// The planner node (`planner::node::PlannerNode`).
     Planner,
+    /// The formation node (`formation::node::FormationNode`).
     Formation,
 }
 
 impl Module {
+    /// The module's name, as on the command line (`--module planner`).
     pub fn name(self) -> &'static str {
         match self {
             Module::Planner => "planner",
@@ -464,9 +467,9 @@ mod tests {
             .replace("duration_s = 120.0", "duration_s = 4.0");
         let scenario = Scenario::from_toml_str("tank.toml", &text).unwrap();
         let dir = tempfile::tempdir().unwrap();
-        let mut opts = super::super::runner::RunOptions::new(dir.path());
+        let mut opts = crate::run::runner::RunOptions::new(dir.path());
         opts.plot = false;
-        let out = super::super::runner::run(&scenario, &opts).unwrap();
+        let out = crate::run::runner::run(&scenario, &opts).unwrap();
         let events = read_log(&out.log_path).unwrap();
         let source = run_source(&events, None, None).unwrap();
         assert_eq!(source.scenario, scenario.for_seed(scenario.seed));

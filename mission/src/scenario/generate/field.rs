@@ -18,8 +18,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::layout::Layout;
 use super::{round_to, uniform};
-use crate::mission::scenario::Scenario;
-use crate::mission::setup;
+use crate::scenario::setup;
+use crate::scenario::Scenario;
 
 /// Pillar radii, m.
 pub const PILLAR_RADIUS_M: (f64, f64) = (0.2, 1.0);

@@ -25,8 +25,8 @@ use std::fmt;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::scenario::Scenario;
-use super::setup;
+use crate::scenario::setup;
+use crate::scenario::Scenario;
 
 pub use field::Pillar;
 pub use layout::{Layout, ShapeDraw};

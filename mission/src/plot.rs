@@ -7,9 +7,9 @@ use std::path::Path;
 
 use lcm_types::shoal::Path as PathMsg;
 
-use super::analysis::PlotData;
-use super::scenario::{Scenario, WorldKind};
-use super::summary::Summary;
+use crate::measure::analysis::PlotData;
+use crate::measure::summary::Summary;
+use crate::scenario::{Scenario, WorldKind};
 
 const COLORS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
@@ -583,7 +583,7 @@ fn fmt_num(x: f64) -> String {
 /// through a symlink at `png`.
 pub fn rasterize(svg: &str, png: &Path) -> anyhow::Result<()> {
     let bytes = rasterize_png(svg)?;
-    super::rundir::write_file(png, &bytes)
+    crate::run::rundir::write_file(png, &bytes)
 }
 
 /// Renders `svg` to PNG bytes with resvg (system fonts for the labels).

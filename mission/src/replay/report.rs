@@ -5,7 +5,7 @@ use bus::eventlog::LogEvent;
 use lcm_types::dynamic::TypeRegistry;
 use serde_json::Value;
 
-use super::replay::{Difference, REGEN_HINT};
+use crate::replay::modules::{Difference, REGEN_HINT};
 
 /// The first differing field of two JSON values: `(path, left, right)`; `None` if equal.
 /// Paths look like `waypoints_in_world_m[3][1]`; a missing array element or key is `null`.

@@ -2,17 +2,17 @@
 //! planner, formation, the in-process bus and the log), against the world alone stepped over the
 //! same simulated time in the same run, and each module's share: the planner and the formation
 //! node replayed on their recorded inputs from that run's log (`shoal replay --module`).
-//! Run with: `cargo bench -p tools --bench mission` (about 2 minutes).
+//! Run with: `cargo bench -p mission --bench mission` (about 2 minutes).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 use criterion::Criterion;
-use shoal_tools::mission::replay::{self, Module};
-use shoal_tools::mission::runner::{self, RunOptions};
-use shoal_tools::mission::scenario::Scenario;
-use shoal_tools::mission::setup;
+use mission::replay::modules::{self, Module};
+use mission::run::runner::{self, RunOptions};
+use mission::scenario::setup;
+use mission::scenario::Scenario;
 
 fn scenario() -> Scenario {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/three-robots.toml");
@@ -36,8 +36,8 @@ fn bench(c: &mut Criterion) {
             .unwrap_or_else(|e| panic!("{e}"));
         (sim_s / w.config().dt_s()).round() as u64
     };
-    let events = replay::read_log(&first.log_path).unwrap_or_else(|e| panic!("{e:#}"));
-    let source = replay::run_source(&events, None, None).unwrap_or_else(|e| panic!("{e:#}"));
+    let events = modules::read_log(&first.log_path).unwrap_or_else(|e| panic!("{e:#}"));
+    let source = modules::run_source(&events, None, None).unwrap_or_else(|e| panic!("{e:#}"));
 
     let mut g = c.benchmark_group("mission_three_robots");
     g.sample_size(10);
@@ -57,7 +57,7 @@ fn bench(c: &mut Criterion) {
     });
     for module in [Module::Planner, Module::Formation] {
         g.bench_function(format!("replay_{}", module.name()), |b| {
-            b.iter(|| replay::replay_module(module, &source, &events).is_ok())
+            b.iter(|| modules::replay_module(module, &source, &events).is_ok())
         });
     }
     g.finish();
@@ -79,10 +79,10 @@ fn bench(c: &mut Criterion) {
         }
     });
     let planner_s = time(&mut || {
-        let _ = replay::replay_module(Module::Planner, &source, &events);
+        let _ = modules::replay_module(Module::Planner, &source, &events);
     });
     let formation_s = time(&mut || {
-        let _ = replay::replay_module(Module::Formation, &source, &events);
+        let _ = modules::replay_module(Module::Formation, &source, &events);
     });
     println!(
         "three-robots: {sim_s:.1} s of sim; run {:.0}x real time, world alone {:.0}x; \

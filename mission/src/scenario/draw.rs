@@ -15,7 +15,7 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::ser::{SerializeMap, Serializer};
 use serde::{Deserialize, Serialize};
 
-use super::scenario::Scenario;
+use crate::scenario::Scenario;
 
 /// Base of the fault draw streams (above every simulator stream).
 const FAULT_STREAM: u64 = 0xFA << 48;
@@ -344,13 +344,13 @@ mod tests {
         let s = load(&with_fault(RANDOM)).unwrap();
         let fixed = load(TEAM).unwrap();
         // The simulator's configuration differs only in the faults.
-        let mut a = super::super::setup::sim_config(&s, 5);
-        let b = super::super::setup::sim_config(&fixed, 5);
+        let mut a = crate::scenario::setup::sim_config(&s, 5);
+        let b = crate::scenario::setup::sim_config(&fixed, 5);
         assert_ne!(a.faults, b.faults);
         a.faults.clone_from(&b.faults);
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
         // And the setup resolves with the run's seed, like the runner.
-        let c = super::super::setup::sim_config(&s, 5);
+        let c = crate::scenario::setup::sim_config(&s, 5);
         let r = s.for_seed(5);
         assert_eq!(c.faults[0].at_s, r.faults[0].at_s.min_s());
     }

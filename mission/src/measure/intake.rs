@@ -1,4 +1,4 @@
-//! What the judge of a run ([`super::analysis::Recorder`]) believes: it reads the bus like any
+//! What the judge of a run ([`crate::measure::analysis::Recorder`]) believes: it reads the bus like any
 //! module, so it applies the modules' rules (`bus::stamp`, `bus::source`) before a message can
 //! change the verdict. A message stamped more than [`bus::stamp::DEFAULT_MAX_AHEAD_US`] past the
 //! sim time it was heard at, and a formation state from a second formation node, are ignored
@@ -42,7 +42,7 @@ impl Intake {
     /// `formation_source`: the `source_id` of a formation state.
     ///
     /// ```
-    /// use shoal_tools::mission::intake::Intake;
+    /// use mission::measure::intake::Intake;
     /// let mut i = Intake::default();
     /// assert!(i.accept(5_000_000, None, 5_000_000)); // a path
     /// assert!(!i.accept(1 << 62, None, 5_000_000));

@@ -14,10 +14,10 @@ use anyhow::Context;
 use bus::eventlog::LogEvent;
 use lcm_types::dynamic::TypeRegistry;
 
-use super::replay::{read_log, RunSource, REGEN_HINT};
-use super::replay_report::compare_lines;
-use super::run_info::RUN_CHANNEL;
-use super::runner::{self, RunOptions};
+use crate::replay::modules::{read_log, RunSource, REGEN_HINT};
+use crate::replay::report::compare_lines;
+use crate::run::run_info::RUN_CHANNEL;
+use crate::run::runner::{self, RunOptions};
 
 /// Result of a re-run.
 #[derive(Debug, Clone, PartialEq)]
