@@ -3,11 +3,11 @@
 //! `cargo run --manifest-path fuzz/Cargo.toml --example make_seeds`.
 
 use bus::eventlog::LogEvent;
-use serial_protocol::frame::encode_frame;
-use serial_protocol::protocol::payload_len;
 use lcm_types::codegen::{Dim, Primitive, TypeRef};
 use lcm_types::dynamic::TypeRegistry;
 use serde_json::{Map, Value};
+use serial_protocol::frame::encode_frame;
+use serial_protocol::protocol::payload_len;
 use shoal_fuzz::generated_decode::TYPES;
 use shoal_fuzz::lcmlog_reader::encode_event;
 use std::path::{Path, PathBuf};

@@ -47,10 +47,11 @@ fn mission_scenario(text: &str) {
     };
     let resolved = s.for_seed(s.seed);
     let info = run_info::message(&resolved, resolved.seed)
-        .unwrap_or_else(|e| panic!("an accepted scenario has no SHOAL_RUN: {e:#}"));
+        .unwrap_or_else(|e| panic!("an accepted scenario has no SHOAL_RUN: {}", e.report()));
     let back = run_info::scenario_of(&info).unwrap_or_else(|e| {
         panic!(
-            "SHOAL_RUN's scenario does not load: {e:#}\n{}",
+            "SHOAL_RUN's scenario does not load: {}\n{}",
+            e.report(),
             info.scenario_toml
         )
     });

@@ -1,6 +1,6 @@
 //! Backend URL -> boxed backend: the only place that knows every backend.
 
-use anyhow::Context;
+use crate::Context;
 use hal::backend::{boxed, DynBackend};
 use hal::backend_url::BackendUrl;
 
@@ -17,12 +17,12 @@ pub struct Opened {
 /// `serial://` connects and handshakes here (`serial_backend::open`), failing clearly when the
 /// robot is not there.
 #[allow(dead_code)] // the entry point for commands that need no time origin (mission runner)
-pub fn open(url: &str) -> anyhow::Result<DynBackend> {
+pub fn open(url: &str) -> crate::Result<DynBackend> {
     Ok(open_with_origin(url)?.backend)
 }
 
 /// Like [`open`], also telling where the backend's time starts.
-pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
+pub fn open_with_origin(url: &str) -> crate::Result<Opened> {
     let parsed = BackendUrl::parse(url)?;
     match &parsed {
         BackendUrl::Sim { .. } => {
@@ -47,8 +47,9 @@ pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
         BackendUrl::Replay { path, robot_id } => {
             let replay = driver::replay::ReplayBackend::open(path, *robot_id)?;
             let stats = replay.stats();
-            anyhow::ensure!(
+            ensure!(
                 stats.imu_samples > 0,
+                Log,
                 "{url}: the log holds no IMU samples for robot {robot_id} (channel \
                  SHOAL_IMU_{robot_id}; {stats}): a driver on it would sit idle for the whole run"
             );
@@ -64,7 +65,7 @@ pub fn open_with_origin(url: &str) -> anyhow::Result<Opened> {
 
 /// Like [`open_with_origin`], for a process that has a bus: `sim://link?robot=N` (a robot of
 /// `shoal sim` in another process) is opened on `lcm`; every other URL as without one.
-pub fn open_on_bus(url: &str, lcm: &std::sync::Arc<bus::Lcm>) -> anyhow::Result<Opened> {
+pub fn open_on_bus(url: &str, lcm: &std::sync::Arc<bus::Lcm>) -> crate::Result<Opened> {
     if let Ok(sim) = sim_backend::SimUrl::parse(url) {
         if sim.link {
             let link = sim
@@ -122,7 +123,7 @@ mod tests {
         drop(w);
         let err = open(&format!("replay://{}?robot=2", path.display()))
             .err()
-            .map(|e| format!("{e:#}"))
+            .map(|e| e.report())
             .unwrap_or_default();
         assert!(err.contains("no IMU samples for robot 2"), "{err}");
         assert!(

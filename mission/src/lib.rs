@@ -16,7 +16,24 @@
 // when they are (`[workspace.lints.rust] missing_docs`).
 #![allow(missing_docs)]
 
+/// Returns `Err(Error::$kind(format!(...)))`: `fail!(Scenario, "{key}: must be positive")`.
+macro_rules! fail {
+    ($kind:ident, $($arg:tt)+) => {
+        return Err($crate::Error::$kind(format!($($arg)+)))
+    };
+}
+
+/// [`fail!`] unless `cond` holds.
+macro_rules! ensure {
+    ($cond:expr, $kind:ident, $($arg:tt)+) => {
+        if !$cond {
+            fail!($kind, $($arg)+);
+        }
+    };
+}
+
 pub mod backend;
+mod error;
 pub mod eval;
 pub mod measure;
 pub mod plot;
@@ -24,7 +41,7 @@ pub mod replay;
 pub mod run;
 pub mod scenario;
 
-pub use anyhow::{Error, Result};
+pub use error::{Context, Error, Result};
 
 /// The README's example, compiled and run as a doc test.
 #[cfg(doctest)]

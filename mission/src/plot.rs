@@ -581,31 +581,37 @@ fn fmt_num(x: f64) -> String {
 
 /// Renders `svg` to a PNG file with resvg (system fonts for the labels); never writes
 /// through a symlink at `png`.
-pub fn rasterize(svg: &str, png: &Path) -> anyhow::Result<()> {
+pub fn rasterize(svg: &str, png: &Path) -> crate::Result<()> {
     let bytes = rasterize_png(svg)?;
     crate::run::rundir::write_file(png, &bytes)
 }
 
 /// Renders `svg` to PNG bytes with resvg (system fonts for the labels).
 #[cfg(feature = "png")]
-pub fn rasterize_png(svg: &str) -> anyhow::Result<Vec<u8>> {
-    use anyhow::Context;
+pub fn rasterize_png(svg: &str) -> crate::Result<Vec<u8>> {
+    use crate::Error;
     let mut opt = resvg::usvg::Options::default();
     opt.fontdb_mut().load_system_fonts();
-    let tree = resvg::usvg::Tree::from_str(svg, &opt).context("parsing plot.svg")?;
+    let tree = resvg::usvg::Tree::from_str(svg, &opt)
+        .map_err(|e| Error::Plot(format!("parsing plot.svg: {e}")))?;
     let size = tree.size().to_int_size();
     let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
-        .context("plot too large to rasterize")?;
+        .ok_or_else(|| Error::Plot("plot too large to rasterize".into()))?;
     resvg::render(
         &tree,
         resvg::tiny_skia::Transform::default(),
         &mut pixmap.as_mut(),
     );
-    pixmap.encode_png().context("encoding plot.png")
+    pixmap
+        .encode_png()
+        .map_err(|e| Error::Plot(format!("encoding plot.png: {e}")))
 }
 
 /// Without the `png` feature there is no rasterizer: an error the callers report.
 #[cfg(not(feature = "png"))]
-pub fn rasterize_png(_svg: &str) -> anyhow::Result<Vec<u8>> {
-    anyhow::bail!("plot.png not written: shoal was built without the `png` feature")
+pub fn rasterize_png(_svg: &str) -> crate::Result<Vec<u8>> {
+    fail!(
+        Plot,
+        "plot.png not written: shoal was built without the `png` feature"
+    )
 }

@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use anyhow::Context;
+use crate::Context;
 use serde::{Deserialize, Serialize};
 
 use crate::measure::recovery::{self, Role};
@@ -512,7 +512,7 @@ fn mission_of(
     missions: Missions<'_>,
     opts: &EvalOptions,
     seed: u64,
-) -> anyhow::Result<(Scenario, Option<Family>)> {
+) -> crate::Result<(Scenario, Option<Family>)> {
     match missions {
         Missions::Scenario(s) => Ok((s.clone(), None)),
         Missions::Generated { family } => {
@@ -531,7 +531,7 @@ fn run_one(
     missions: Missions<'_>,
     opts: &EvalOptions,
     seed: u64,
-) -> anyhow::Result<(Summary, Option<Family>, i32)> {
+) -> crate::Result<(Summary, Option<Family>, i32)> {
     let (scenario, family) = mission_of(missions, opts, seed)?;
     let keep = opts.out_dir.join("runs").join(format!("seed-{seed}"));
     let tmp;
@@ -557,7 +557,7 @@ fn run_one(
 }
 
 /// Runs the seeds of one scenario on `opts.jobs` threads and writes `eval.json`.
-pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalReport> {
+pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> crate::Result<EvalReport> {
     evaluate_missions(Missions::Scenario(scenario), opts)
 }
 
@@ -565,15 +565,16 @@ pub fn evaluate(scenario: &Scenario, opts: &EvalOptions) -> anyhow::Result<EvalR
 type Finished = (u64, Summary, Option<Family>, i32);
 
 /// Runs the seeds of `missions` on `opts.jobs` threads and writes `eval.json` and `eval.md`.
-pub fn evaluate_missions(missions: Missions<'_>, opts: &EvalOptions) -> anyhow::Result<EvalReport> {
+pub fn evaluate_missions(missions: Missions<'_>, opts: &EvalOptions) -> crate::Result<EvalReport> {
     std::fs::create_dir_all(opts.out_dir.join("summaries"))
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
     if matches!(missions, Missions::Generated { .. }) {
         std::fs::create_dir_all(opts.out_dir.join("scenarios"))
             .with_context(|| format!("creating {}", opts.out_dir.display()))?;
     }
-    let n = usize::try_from(opts.seeds).context("too many seeds")?;
-    type Slot = Option<anyhow::Result<(Summary, Option<Family>, i32)>>;
+    let n = usize::try_from(opts.seeds)
+        .map_err(|e| crate::Error::Scenario(format!("too many seeds: {e}")))?;
+    type Slot = Option<crate::Result<(Summary, Option<Family>, i32)>>;
     let results: Mutex<Vec<Slot>> = Mutex::new((0..n).map(|_| None).collect());
     let next = AtomicUsize::new(0);
     let bar = progress(opts.progress, opts.seeds);
@@ -607,7 +608,7 @@ pub fn evaluate_missions(missions: Missions<'_>, opts: &EvalOptions) -> anyhow::
     let total_wall_s = started.elapsed().as_secs_f64();
     let results = results
         .into_inner()
-        .map_err(|_| anyhow::anyhow!("a run thread panicked"))?;
+        .map_err(|_| crate::Error::Run("a run thread panicked".into()))?;
     let mut runs: Vec<Finished> = Vec::new();
     let mut errors = Vec::new();
     let mut not_run = 0;
@@ -627,7 +628,7 @@ pub fn evaluate_missions(missions: Missions<'_>, opts: &EvalOptions) -> anyhow::
                 not_run += 1;
                 errors.push(error("interrupted".into()));
             }
-            Some(Err(e)) => errors.push(error(format!("{e:#}"))),
+            Some(Err(e)) => errors.push(error(e.report())),
             None => {
                 not_run += 1;
                 errors.push(error("not run (interrupted)".into()));

@@ -24,7 +24,7 @@
 use std::collections::BTreeSet;
 use std::path::Path;
 
-use anyhow::{bail, Context};
+use crate::Context;
 use bus::eventlog::{LogEvent, LogReader};
 use bus::node::{Node, Outbox};
 use bus::ChannelMatcher;
@@ -63,7 +63,7 @@ impl Module {
 
 /// Reads a whole log; a damaged one (cut-off tail, garbage between events) is an error that
 /// says what was found, since a comparison of part of a run proves nothing.
-pub fn read_log(path: &Path) -> anyhow::Result<Vec<LogEvent>> {
+pub fn read_log(path: &Path) -> crate::Result<Vec<LogEvent>> {
     let (events, stats) =
         LogReader::read_all(path).with_context(|| format!("reading {}", path.display()))?;
     if !stats.is_clean() {
@@ -80,7 +80,8 @@ pub fn read_log(path: &Path) -> anyhow::Result<Vec<LogEvent>> {
                 stats.skipped_bytes, stats.resyncs
             ));
         }
-        bail!(
+        fail!(
+            Log,
             "{} is damaged: {}; {} whole events read. Replay compares whole run logs only",
             path.display(),
             what.join(", "),
@@ -88,7 +89,7 @@ pub fn read_log(path: &Path) -> anyhow::Result<Vec<LogEvent>> {
         );
     }
     if events.is_empty() {
-        bail!("{} holds no events", path.display());
+        fail!(Log, "{} holds no events", path.display());
     }
     Ok(events)
 }
@@ -110,7 +111,7 @@ pub fn run_source(
     events: &[LogEvent],
     scenario_file: Option<&Path>,
     seed: Option<u64>,
-) -> anyhow::Result<RunSource> {
+) -> crate::Result<RunSource> {
     let runs: Vec<usize> = events
         .iter()
         .enumerate()
@@ -123,8 +124,12 @@ pub fn run_source(
             RunInfo::decode(&events[0].data)
                 .with_context(|| format!("{RUN_CHANNEL} (event 0) does not decode"))?,
         ),
-        [i] => bail!("{RUN_CHANNEL} is event {i}, not the first: not a log of one `shoal run`"),
-        more => bail!(
+        [i] => fail!(
+            Log,
+            "{RUN_CHANNEL} is event {i}, not the first: not a log of one `shoal run`"
+        ),
+        more => fail!(
+            Log,
             "{} {RUN_CHANNEL} messages (events {:?}): not a log of one `shoal run`",
             more.len(),
             more
@@ -136,7 +141,8 @@ pub fn run_source(
             run_info::scenario_of(i)?,
             format!("{RUN_CHANNEL} of the log"),
         ),
-        (None, None) => bail!(
+        (None, None) => fail!(
+            Log,
             "the log has no {RUN_CHANNEL} message (written before runs logged it, or not by \
              `shoal run`): give the scenario with --scenario FILE.toml"
         ),
@@ -235,7 +241,7 @@ pub enum Verdict {
     Different(Box<Difference>),
 }
 
-fn build(module: Module, s: &Scenario) -> anyhow::Result<Option<Box<dyn Node>>> {
+fn build(module: Module, s: &Scenario) -> crate::Result<Option<Box<dyn Node>>> {
     Ok(match module {
         Module::Planner => Some(Box::new(
             PlannerNode::new(setup::planner_config(s)).context("building the planner node")?,
@@ -260,7 +266,7 @@ pub fn replay_module(
     module: Module,
     source: &RunSource,
     events: &[LogEvent],
-) -> anyhow::Result<Verdict> {
+) -> crate::Result<Verdict> {
     let expected: Vec<usize> = owners(events)
         .iter()
         .enumerate()
@@ -457,7 +463,7 @@ mod tests {
         let e = run_source(&twice, None, None).unwrap_err().to_string();
         assert!(e.contains("2 SHOAL_RUN messages"), "{e}");
         let bad = vec![ev(RUN_CHANNEL, b"nope".to_vec())];
-        let e = format!("{:#}", run_source(&bad, None, None).unwrap_err());
+        let e = run_source(&bad, None, None).unwrap_err().report();
         assert!(e.contains("does not decode"), "{e}");
     }
 

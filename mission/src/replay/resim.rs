@@ -10,7 +10,7 @@
 
 use std::collections::BTreeSet;
 
-use anyhow::Context;
+use crate::Context;
 use bus::eventlog::LogEvent;
 use lcm_types::dynamic::TypeRegistry;
 
@@ -66,7 +66,7 @@ pub fn resim(
     recorded: &[LogEvent],
     inject: Vec<LogEvent>,
     auth: Option<bus::auth::AuthKey>,
-) -> anyhow::Result<ResimVerdict> {
+) -> crate::Result<ResimVerdict> {
     let tmp = tempfile::Builder::new()
         .prefix("shoal-resim-")
         .tempdir()

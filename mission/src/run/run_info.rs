@@ -5,7 +5,7 @@
 //! The scenario travels as TOML re-serialised from the parsed [`Scenario`] the runner used
 //! (defaults filled in, comments dropped): [`scenario_of`] parses it back into an equal value.
 
-use anyhow::Context;
+use crate::Context;
 use lcm_types::shoal::RunInfo;
 
 use crate::scenario::setup;
@@ -19,7 +19,7 @@ pub const RUN_CHANNEL: &str = lcm_types::channels::RUN.name();
 ///
 /// A TOML integer is an i64: a seed above `i64::MAX` is written as `seed = 0` in the text and
 /// travels in the message's `seed` field only ([`scenario_of`] puts it back).
-pub fn message(s: &Scenario, seed: u64) -> anyhow::Result<RunInfo> {
+pub fn message(s: &Scenario, seed: u64) -> crate::Result<RunInfo> {
     let mut s = s.clone();
     if i64::try_from(s.seed).is_err() {
         s.seed = 0;
@@ -38,7 +38,7 @@ pub fn message(s: &Scenario, seed: u64) -> anyhow::Result<RunInfo> {
 }
 
 /// The scenario a `SHOAL_RUN` message carries (parsed and validated), with the run's seed.
-pub fn scenario_of(info: &RunInfo) -> anyhow::Result<Scenario> {
+pub fn scenario_of(info: &RunInfo) -> crate::Result<Scenario> {
     let file = format!("{RUN_CHANNEL} scenario {}", info.scenario_name);
     let mut s = Scenario::from_toml_str(&file, &info.scenario_toml)?;
     s.seed = seed_of(info);

@@ -16,7 +16,7 @@ use std::io::Write;
 use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
+use crate::Context;
 use nix::fcntl::{Flock, FlockArg};
 
 /// The lock file inside a run directory.
@@ -35,15 +35,20 @@ pub struct RunDir {
 
 impl RunDir {
     /// Creates (or, with `force`, prepares to replace) the run directory `target` and locks it.
-    pub fn create(target: &Path, force: bool) -> anyhow::Result<Self> {
+    pub fn create(target: &Path, force: bool) -> crate::Result<Self> {
         let Some(name) = target.file_name().and_then(|n| n.to_str()) else {
-            bail!(
+            fail!(
+                RunDir,
                 "{}: not usable as a run directory (give a directory name)",
                 target.display()
             );
         };
         if std::fs::symlink_metadata(target).is_ok() && !target.is_dir() {
-            bail!("{}: exists and is not a directory", target.display());
+            fail!(
+                RunDir,
+                "{}: exists and is not a directory",
+                target.display()
+            );
         }
         std::fs::create_dir_all(target)
             .with_context(|| format!("creating run directory {}", target.display()))?;
@@ -72,7 +77,8 @@ impl RunDir {
                     .filter(|n| n.as_os_str() != LOCK_FILE)
             });
             if let Some(other) = other {
-                bail!(
+                fail!(
+                    RunDir,
                     "{} is not empty (it holds {} from an earlier run?): give --force to \
                      replace it whole, or another --out",
                     target.display(),
@@ -99,7 +105,7 @@ impl RunDir {
     }
 
     /// Creates `name` in the directory; fails if anything (a file, a symlink) is there.
-    pub fn create_file(&self, name: &str) -> anyhow::Result<File> {
+    pub fn create_file(&self, name: &str) -> crate::Result<File> {
         let path = self.path().join(name);
         OpenOptions::new()
             .write(true)
@@ -110,7 +116,7 @@ impl RunDir {
     }
 
     /// Writes `bytes` to a new file `name` (see [`Self::create_file`]).
-    pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<PathBuf> {
+    pub fn write(&self, name: &str, bytes: &[u8]) -> crate::Result<PathBuf> {
         let mut f = self.create_file(name)?;
         f.write_all(bytes)
             .and_then(|()| f.flush())
@@ -119,7 +125,7 @@ impl RunDir {
     }
 
     /// Ends the run: unlocks, and with `force` puts the new directory in place of the old.
-    pub fn finish(mut self) -> anyhow::Result<PathBuf> {
+    pub fn finish(mut self) -> crate::Result<PathBuf> {
         match self.staging.take() {
             None => {
                 let _ = std::fs::remove_file(self.target.join(LOCK_FILE));
@@ -173,7 +179,7 @@ impl Drop for RunDir {
 }
 
 /// Locks `dir/.shoal.lock` (created if needed, never through a symlink), without waiting.
-fn lock(dir: &Path) -> anyhow::Result<Flock<File>> {
+fn lock(dir: &Path) -> crate::Result<Flock<File>> {
     let path = dir.join(LOCK_FILE);
     let file = OpenOptions::new()
         .read(true)
@@ -185,18 +191,19 @@ fn lock(dir: &Path) -> anyhow::Result<Flock<File>> {
         .with_context(|| format!("opening the lock file {}", path.display()))?;
     match Flock::lock(file, FlockArg::LockExclusiveNonblock) {
         Ok(l) => Ok(l),
-        Err((_, nix::errno::Errno::EWOULDBLOCK)) => bail!(
+        Err((_, nix::errno::Errno::EWOULDBLOCK)) => fail!(
+            RunDir,
             "{}: another shoal is writing into this directory (it holds {}); wait for it or \
              give another --out",
             dir.display(),
             path.display()
         ),
-        Err((_, e)) => bail!("locking {}: {e}", path.display()),
+        Err((_, e)) => fail!(RunDir, "locking {}: {e}", path.display()),
     }
 }
 
 /// Writes `bytes` to `path` (created or truncated), refusing to follow a symlink there.
-pub fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+pub fn write_file(path: &Path, bytes: &[u8]) -> crate::Result<()> {
     let mut f = OpenOptions::new()
         .write(true)
         .create(true)

@@ -3,8 +3,9 @@
 //! First, `SHOAL_RUN` ([`crate::run::run_info`]) is published once: the first message of the log.
 //! Per step `k` (sim time `t`):
 //! 1. the world steps (`World::step`);
-//! 2. the runner publishes `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate)
-//!    and `SHOAL_GOAL` (from `goal.at_s`, then at 1 Hz);
+//! 2. the runner publishes the simulator's messages in [`super::schedule`]'s order:
+//!    `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate) and `SHOAL_GOAL` (from
+//!    `goal.at_s`, then at 1 Hz);
 //! 3. each robot driver steps at `t` (by id) and its outbox is published;
 //! 4. rounds until the bus is quiet: collect everything delivered (memq: `Lcm::drain`) — each
 //!    message is written to `run.lcmlog` at `t`, fed to the recorder and queued for every node
@@ -24,7 +25,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
 use bus::eventlog::{LogEvent, LogWriter};
 use bus::node::{Node, Outbox};
 use bus::ChannelMatcher;
@@ -32,20 +32,20 @@ use driver::node::{DriverNode, TimeSource};
 use driver::RobotDriver;
 use formation::node::FormationNode;
 use hal::backend::{boxed, DynBackend};
-use lcm_types::channels;
-use lcm_types::shoal::Goal;
 use lcm_types::Message;
 use planner::node::PlannerNode;
-use sim_backend::{messages, SharedWorld, SimRobot, World};
+use sim_backend::{SharedWorld, SimRobot, World};
 
 use crate::measure::analysis::Recorder;
 use crate::measure::counters::{self, RunCounters};
 use crate::measure::summary::{Summary, Timing};
 use crate::run::run_info;
 use crate::run::rundir::RunDir;
+use crate::run::schedule::Schedule;
 use crate::run::transport::Transport;
 use crate::scenario::setup;
 use crate::scenario::Scenario;
+use crate::Context;
 
 /// Rounds of delivery per step before the runner gives up (a message loop between nodes).
 const MAX_ROUNDS: usize = 64;
@@ -122,7 +122,7 @@ struct Routed<N> {
 }
 
 impl<N: Node> Routed<N> {
-    fn new(node: N) -> anyhow::Result<Self> {
+    fn new(node: N) -> crate::Result<Self> {
         Ok(Self {
             matcher: ChannelMatcher::new(&node.subscriptions())
                 .with_context(|| format!("subscriptions of node {}", node.name()))?,
@@ -154,10 +154,9 @@ struct Mission {
     drivers: Vec<Routed<DriverNode<DynBackend>>>,
     out: Outbox,
     inbox: Vec<(String, Vec<u8>)>,
-    goal: Goal,
-    goal_first_us: i64,
-    next_goal_us: i64,
-    truth_every: u64,
+    /// What the simulator publishes after each step, and a buffer for it.
+    schedule: Schedule,
+    due: Vec<(&'static str, Vec<u8>)>,
     /// Events still to inject, latest first (popped from the back).
     inject: Vec<LogEvent>,
     injected: u64,
@@ -167,46 +166,33 @@ struct Mission {
 }
 
 impl Mission {
-    fn publish_out(&mut self) -> anyhow::Result<()> {
+    fn publish_out(&mut self) -> crate::Result<()> {
         for (c, d) in self.out.drain() {
             self.transport.publish(&c, &d)?;
         }
         Ok(())
     }
 
-    fn publish<T: Message>(&mut self, channel: &str, msg: &T) -> anyhow::Result<()> {
+    fn publish<T: Message>(&mut self, channel: &str, msg: &T) -> crate::Result<()> {
         let bytes = msg
             .encode()
             .with_context(|| format!("encoding {channel}"))?;
         self.transport.publish(channel, &bytes)
     }
 
-    fn sim_phase(&mut self, utime: i64) -> anyhow::Result<()> {
-        let (clock, events, truth) = {
-            let mut w = sim_backend::lock(&self.world)?;
-            let clock = messages::clock_msg(&w);
-            let events = w.drain_collisions();
-            let truth = (w.step_count() % self.truth_every == 0).then(|| w.truth());
-            (clock, events, truth)
-        };
-        self.publish(channels::CLOCK.name(), &clock)?;
-        for e in &events {
-            self.publish(channels::COLLISION.name(), &messages::collision_msg(e)?)?;
-        }
-        if let Some(t) = truth {
-            self.publish(channels::TRUTH.name(), &messages::truth_msg(&t)?)?;
-        }
-        if utime >= self.goal_first_us && utime >= self.next_goal_us {
-            let mut g = self.goal.clone();
-            g.utime = utime;
-            self.publish(channels::GOAL.name(), &g)?;
-            self.next_goal_us = utime + 1_000_000;
+    /// The simulator's messages for the step the world has just made ([`Schedule`]).
+    fn sim_phase(&mut self) -> crate::Result<()> {
+        self.due.clear();
+        self.schedule
+            .after_step(&mut *sim_backend::lock(&self.world)?, &mut self.due)?;
+        for (c, d) in &self.due {
+            self.transport.publish(c, d)?;
         }
         Ok(())
     }
 
     /// Publishes every injected event due at `utime`.
-    fn inject_phase(&mut self, utime: i64) -> anyhow::Result<()> {
+    fn inject_phase(&mut self, utime: i64) -> crate::Result<()> {
         while self.inject.last().is_some_and(|e| e.utime <= utime) {
             let Some(e) = self.inject.pop() else { break };
             let data = match self
@@ -230,9 +216,9 @@ impl Mission {
     }
 
     /// One whole step at `utime` (the world has already been stepped to it).
-    fn step(&mut self, utime: i64) -> anyhow::Result<()> {
+    fn step(&mut self, utime: i64) -> crate::Result<()> {
         self.inject_phase(utime)?;
-        self.sim_phase(utime)?;
+        self.sim_phase()?;
         for d in &mut self.drivers {
             d.node.step(utime, &mut self.out);
             for (c, data) in self.out.drain() {
@@ -241,7 +227,10 @@ impl Mission {
         }
         for round in 0.. {
             if round >= MAX_ROUNDS {
-                bail!("messages still flowing after {MAX_ROUNDS} rounds at t = {utime} µs");
+                fail!(
+                    Run,
+                    "messages still flowing after {MAX_ROUNDS} rounds at t = {utime} µs"
+                );
             }
             self.inbox.clear();
             self.transport.collect(&mut self.inbox)?;
@@ -276,7 +265,7 @@ impl Mission {
     }
 }
 
-fn open_backends(s: &Scenario, world: &SharedWorld) -> anyhow::Result<Vec<DynBackend>> {
+fn open_backends(s: &Scenario, world: &SharedWorld) -> crate::Result<Vec<DynBackend>> {
     s.robots_by_id()
         .iter()
         .enumerate()
@@ -292,7 +281,7 @@ fn open_backends(s: &Scenario, world: &SharedWorld) -> anyhow::Result<Vec<DynBac
 }
 
 /// Runs `scenario` and writes the log, summary and plot into `opts.out_dir`.
-pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> {
+pub fn run(scenario: &Scenario, opts: &RunOptions) -> crate::Result<RunOutput> {
     let seed = opts.seed.unwrap_or(scenario.seed);
     // Fault times and targets drawn for this seed; everything below sees the drawn values.
     let resolved = scenario.for_seed(seed);
@@ -318,8 +307,6 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         )?),
         None => None,
     };
-    let truth_every = setup::truth_every_steps(scenario);
-    let goal_first_us = (scenario.goal.at_s * 1e6).round() as i64;
     let mut inject = opts.inject.clone();
     inject.sort_by_key(|e| e.utime);
     inject.reverse();
@@ -333,10 +320,8 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
         drivers,
         out: Outbox::new(),
         inbox: Vec::new(),
-        goal: setup::goal_msg(scenario),
-        goal_first_us,
-        next_goal_us: goal_first_us,
-        truth_every,
+        schedule: Schedule::new(scenario),
+        due: Vec::new(),
         inject,
         injected: 0,
         inject_verifier: opts.auth.clone().map(bus::auth::Verifier::new),
@@ -452,14 +437,14 @@ pub fn run(scenario: &Scenario, opts: &RunOptions) -> anyhow::Result<RunOutput> 
 }
 
 /// Pretty JSON and a newline.
-fn json_bytes<T: serde::Serialize>(value: &T) -> anyhow::Result<Vec<u8>> {
+fn json_bytes<T: serde::Serialize>(value: &T) -> crate::Result<Vec<u8>> {
     let mut text = serde_json::to_vec_pretty(value)?;
     text.push(b'\n');
     Ok(text)
 }
 
 /// Writes pretty JSON to `path` (created or truncated; never through a symlink).
-pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> crate::Result<()> {
     crate::run::rundir::write_file(path, &json_bytes(value)?)
 }
 
@@ -485,7 +470,7 @@ pub fn analyze_log(
     log: &Path,
     seed: u64,
     end_reason: &str,
-) -> anyhow::Result<(Summary, crate::measure::analysis::PlotData)> {
+) -> crate::Result<(Summary, crate::measure::analysis::PlotData)> {
     let mut rec = Recorder::new(scenario);
     let reader = bus::eventlog::LogReader::open(log)?;
     for ev in reader {
@@ -496,7 +481,7 @@ pub fn analyze_log(
 }
 
 /// Fails if `url` would break the lockstep (kept separate for the CLI's early check).
-pub fn check_lcm_url(url: &str) -> anyhow::Result<()> {
+pub fn check_lcm_url(url: &str) -> crate::Result<()> {
     Transport::open(url).map(|_| ())
 }
 

@@ -9,7 +9,7 @@
 //!   team key ([`Transport::open_keyed`]) what goes out is signed (`bus::auth`), so keyed
 //!   listeners take it and nobody else's packets look like the run's.
 
-use anyhow::{bail, Context};
+use crate::Context;
 use bus::{Lcm, LcmUrl, Subscription};
 
 /// Capacity of the recorder's subscription, messages per collect.
@@ -29,13 +29,13 @@ pub enum Transport {
 
 impl Transport {
     /// Opens `url` (`memq://` or `udpm://...`).
-    pub fn open(url: &str) -> anyhow::Result<Self> {
+    pub fn open(url: &str) -> crate::Result<Self> {
         Self::open_keyed(url, None)
     }
 
     /// [`Transport::open`], signing what a `udpm://` transport publishes with `key` (the
     /// in-process `memq://` bus has no outside to guard).
-    pub fn open_keyed(url: &str, key: Option<bus::auth::AuthKey>) -> anyhow::Result<Self> {
+    pub fn open_keyed(url: &str, key: Option<bus::auth::AuthKey>) -> crate::Result<Self> {
         let parsed: LcmUrl = url.parse().with_context(|| format!("LCM URL {url}"))?;
         match parsed {
             LcmUrl::Memq => {
@@ -45,7 +45,8 @@ impl Transport {
             }
             LcmUrl::Udpm { ttl, .. } => {
                 if ttl != 0 {
-                    bail!(
+                    fail!(
+                        Run,
                         "--lcm-url {url}: only ttl=0 is allowed (traffic must stay on this host)"
                     );
                 }
@@ -62,14 +63,15 @@ impl Transport {
                     local: Vec::new(),
                 })
             }
-            LcmUrl::File { .. } => bail!(
+            LcmUrl::File { .. } => fail!(
+                Run,
                 "--lcm-url {url}: use memq:// or udpm://...?ttl=0 (the run writes its own log)"
             ),
         }
     }
 
     /// Publishes one message.
-    pub fn publish(&mut self, channel: &str, data: &[u8]) -> anyhow::Result<()> {
+    pub fn publish(&mut self, channel: &str, data: &[u8]) -> crate::Result<()> {
         match self {
             Transport::Memq { lcm, .. } => lcm.publish_raw(channel, data)?,
             Transport::Udpm { lcm, local } => {
@@ -82,14 +84,17 @@ impl Transport {
     }
 
     /// Appends everything delivered since the last call to `out`, in publish order.
-    pub fn collect(&mut self, out: &mut Vec<(String, Vec<u8>)>) -> anyhow::Result<()> {
+    pub fn collect(&mut self, out: &mut Vec<(String, Vec<u8>)>) -> crate::Result<()> {
         match self {
             Transport::Memq { lcm, sub } => {
                 lcm.drain()?;
                 out.extend(sub.try_iter().map(|m| (m.channel, m.msg)));
                 let dropped = sub.stats().dropped;
                 if dropped > 0 {
-                    bail!("memq bus dropped {dropped} messages (queue of {QUEUE_CAPACITY} full)");
+                    fail!(
+                        Run,
+                        "memq bus dropped {dropped} messages (queue of {QUEUE_CAPACITY} full)"
+                    );
                 }
             }
             Transport::Udpm { local, .. } => out.append(local),

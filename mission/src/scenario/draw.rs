@@ -68,20 +68,29 @@ impl TimeSpec {
     }
 
     /// Checks the value(s) at key path `path`: finite, non-negative, `min <= max`.
-    pub fn check(self, path: &str) -> anyhow::Result<()> {
+    pub fn check(self, path: &str) -> crate::Result<()> {
         let ok = |v: f64| v.is_finite() && v >= 0.0;
         match self {
             TimeSpec::At(v) if !ok(v) => {
-                anyhow::bail!("{path}: must be a non-negative number, got {v}")
+                fail!(Scenario, "{path}: must be a non-negative number, got {v}")
             }
             TimeSpec::Uniform { min, .. } if !ok(min) => {
-                anyhow::bail!("{path}.min: must be a non-negative number, got {min}")
+                fail!(
+                    Scenario,
+                    "{path}.min: must be a non-negative number, got {min}"
+                )
             }
             TimeSpec::Uniform { max, .. } if !ok(max) => {
-                anyhow::bail!("{path}.max: must be a non-negative number, got {max}")
+                fail!(
+                    Scenario,
+                    "{path}.max: must be a non-negative number, got {max}"
+                )
             }
             TimeSpec::Uniform { min, max } if max < min => {
-                anyhow::bail!("{path}.max: must be at least min ({min}), got {max}")
+                fail!(
+                    Scenario,
+                    "{path}.max: must be at least min ({min}), got {max}"
+                )
             }
             _ => Ok(()),
         }
@@ -290,12 +299,12 @@ mod tests {
         format!("{}{fault}{}", &TEAM[..start], &TEAM[end..])
     }
 
-    fn load(text: &str) -> anyhow::Result<Scenario> {
+    fn load(text: &str) -> crate::Result<Scenario> {
         Scenario::from_toml_str("t.toml", text)
     }
 
     fn err(text: &str) -> String {
-        format!("{:#}", load(text).unwrap_err())
+        load(text).unwrap_err().report()
     }
 
     const RANDOM: &str = "[[faults]]\nrobot = \"random_follower\"\nkind = \"propulsion_stop\"\n\

@@ -14,7 +14,7 @@ pub mod validate;
 
 use std::path::Path;
 
-use anyhow::Context;
+use crate::Context;
 use formation::config::FormationConfig;
 use serde::{Deserialize, Serialize};
 use sim_backend::current::CurrentConfig;
@@ -412,7 +412,7 @@ fn in_user_terms(msg: &str) -> String {
 
 impl Scenario {
     /// Parses TOML text; `file` names the source in errors and gives the default name.
-    pub fn from_toml_str(file: &str, text: &str) -> anyhow::Result<Self> {
+    pub fn from_toml_str(file: &str, text: &str) -> crate::Result<Self> {
         let de = toml::Deserializer::new(text);
         let mut s: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
@@ -429,13 +429,14 @@ impl Scenario {
                 })
                 .unwrap_or_default();
             if path.is_empty() || path == "." {
-                anyhow::anyhow!("{file}: {msg}{at}")
+                crate::Error::Scenario(format!("{file}: {msg}{at}"))
             } else {
-                anyhow::anyhow!("{file}: {path}: {msg}{at}")
+                crate::Error::Scenario(format!("{file}: {path}: {msg}{at}"))
             }
         })?;
         if !s.name.is_empty() {
-            check_name(&s.name).map_err(|e| anyhow::anyhow!("{file}: name: {e}"))?;
+            check_name(&s.name)
+                .map_err(|e| crate::Error::Scenario(format!("{file}: name: {e}")))?;
         }
         if s.name.is_empty() {
             s.name = Path::new(file)
@@ -450,7 +451,7 @@ impl Scenario {
 
     /// Reads and validates a scenario file. A relative `[security] auth_key_file` is taken
     /// relative to the file's directory.
-    pub fn from_file(path: &Path) -> anyhow::Result<Self> {
+    pub fn from_file(path: &Path) -> crate::Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading scenario {}", path.display()))?;
         let mut s = Self::from_toml_str(&path.display().to_string(), &text)?;

@@ -1,7 +1,7 @@
 //! From a [`Scenario`] to the configurations of the sim, the drivers, the planner and the
 //! formation node.
 
-use anyhow::Context;
+use crate::Context;
 use driver::DriverConfig;
 use formation::config::FormationConfig;
 use planner::config::PlannerConfig;
@@ -178,7 +178,7 @@ pub fn formation_config(s: &Scenario) -> Option<FormationConfig> {
 }
 
 /// Checks the assembled configurations (the crates' own validation).
-pub fn check(s: &Scenario) -> anyhow::Result<()> {
+pub fn check(s: &Scenario) -> crate::Result<()> {
     sim_config(s, s.seed)
         .validate()
         .context("simulator configuration")?;

@@ -1,38 +1,40 @@
 //! Validation of a [`Scenario`]: every impossible value is an error naming its key path.
 
-use anyhow::bail;
-
 use crate::scenario::{FaultKindSpec, Scenario, WorldKind, MAX_GRID_CELLS};
 
-fn positive(path: &str, v: f64) -> anyhow::Result<()> {
+fn positive(path: &str, v: f64) -> crate::Result<()> {
     if !(v.is_finite() && v > 0.0) {
-        bail!("{path}: must be a positive number, got {v}");
+        fail!(Scenario, "{path}: must be a positive number, got {v}");
     }
     Ok(())
 }
 
-fn non_negative(path: &str, v: f64) -> anyhow::Result<()> {
+fn non_negative(path: &str, v: f64) -> crate::Result<()> {
     if !(v.is_finite() && v >= 0.0) {
-        bail!("{path}: must be a non-negative number, got {v}");
+        fail!(Scenario, "{path}: must be a non-negative number, got {v}");
     }
     Ok(())
 }
 
-fn finite2(path: &str, v: &[f64; 2]) -> anyhow::Result<()> {
+fn finite2(path: &str, v: &[f64; 2]) -> crate::Result<()> {
     if v.iter().any(|x| !x.is_finite()) {
-        bail!("{path}: must be finite, got {v:?}");
+        fail!(Scenario, "{path}: must be finite, got {v:?}");
     }
     Ok(())
 }
 
 impl Scenario {
     /// Checks every value; each error names its key path.
-    pub fn validate(&self) -> anyhow::Result<()> {
+    pub fn validate(&self) -> crate::Result<()> {
         let r = &self.run;
         positive("run.duration_s", r.duration_s)?;
         positive("run.step_s", r.step_s)?;
         if !(1e-4..=0.1).contains(&r.step_s) {
-            bail!("run.step_s: must be in [0.0001, 0.1] s, got {}", r.step_s);
+            fail!(
+                Scenario,
+                "run.step_s: must be in [0.0001, 0.1] s, got {}",
+                r.step_s
+            );
         }
         positive("run.truth_rate_hz", r.truth_rate_hz)?;
         non_negative("run.end_after_goal_s", r.end_after_goal_s)?;
@@ -43,7 +45,8 @@ impl Scenario {
         finite2("world.max_m", &w.max_m)?;
         for axis in 0..2 {
             if w.max_m[axis] <= w.min_m[axis] {
-                bail!(
+                fail!(
+                    Scenario,
                     "world.max_m: must exceed world.min_m on every axis, got {:?} .. {:?}",
                     w.min_m,
                     w.max_m
@@ -57,7 +60,8 @@ impl Scenario {
         let m = &self.robot;
         positive("robot.radius_m", m.radius_m)?;
         if m.radius_m > 5.0 {
-            bail!(
+            fail!(
+                Scenario,
                 "robot.radius_m: {} m is not a small robot (at most 5 m)",
                 m.radius_m
             );
@@ -70,7 +74,8 @@ impl Scenario {
             positive("robot.velocity_gain_1_s", g)?;
         }
         if w.water_depth_m < 2.0 * m.radius_m {
-            bail!(
+            fail!(
+                Scenario,
                 "world.water_depth_m: {} m is shallower than a robot ({} m)",
                 w.water_depth_m,
                 2.0 * m.radius_m
@@ -79,7 +84,8 @@ impl Scenario {
 
         let (map_min, map_max) = self.map_bounds();
         if map_max[0] <= map_min[0] || map_max[1] <= map_min[1] {
-            bail!(
+            fail!(
+                Scenario,
                 "world: the tank leaves no room for a robot of radius {} m",
                 m.radius_m
             );
@@ -87,7 +93,8 @@ impl Scenario {
         let cells = ((map_max[0] - map_min[0]) / w.cell_size_m).ceil()
             * ((map_max[1] - map_min[1]) / w.cell_size_m).ceil();
         if cells > MAX_GRID_CELLS {
-            bail!(
+            fail!(
+                Scenario,
                 "world.cell_size_m: {} m gives {cells} cells (at most {MAX_GRID_CELLS})",
                 w.cell_size_m
             );
@@ -120,28 +127,34 @@ impl Scenario {
 
         if let Some(f) = &self.formation {
             f.validate()
-                .map_err(|e| anyhow::anyhow!("formation: {e}"))?;
+                .map_err(|e| crate::Error::Scenario(format!("formation: {e}")))?;
             for (i, id) in f.robot_ids.iter().enumerate() {
                 if self.robot_index(*id).is_none() {
-                    bail!("formation.robot_ids[{i}]: no robot with id {id} in [[robots]]");
+                    fail!(
+                        Scenario,
+                        "formation.robot_ids[{i}]: no robot with id {id} in [[robots]]"
+                    );
                 }
             }
         } else if self.robots.len() > 1 {
-            bail!("formation: required with more than one robot ([formation] table missing)");
+            fail!(
+                Scenario,
+                "formation: required with more than one robot ([formation] table missing)"
+            );
         }
         self.sensing
             .validate()
-            .map_err(|e| anyhow::anyhow!("sensing: {e}"))?;
+            .map_err(|e| crate::Error::Scenario(format!("sensing: {e}")))?;
         self.current
             .validate()
-            .map_err(|e| anyhow::anyhow!("current: {e}"))?;
+            .map_err(|e| crate::Error::Scenario(format!("current: {e}")))?;
         self.imu
             .validate()
-            .map_err(|e| anyhow::anyhow!("imu: {e}"))?;
+            .map_err(|e| crate::Error::Scenario(format!("imu: {e}")))?;
         Ok(())
     }
 
-    fn validate_obstacles(&self) -> anyhow::Result<()> {
+    fn validate_obstacles(&self) -> crate::Result<()> {
         for (i, o) in self.obstacles.iter().enumerate() {
             let at = format!("obstacles[{i}]");
             finite2(&format!("{at}.position_m"), &o.position_m)?;
@@ -149,14 +162,16 @@ impl Scenario {
             non_negative(&format!("{at}.appear_at_s"), o.appear_at_s)?;
             if let Some(v) = o.vanish_at_s {
                 if !(v.is_finite() && v > o.appear_at_s) {
-                    bail!(
+                    fail!(
+                        Scenario,
                         "{at}.vanish_at_s: must be after appear_at_s ({}), got {v}",
                         o.appear_at_s
                     );
                 }
             }
             if let Some(j) = self.obstacles[..i].iter().position(|p| p.id == o.id) {
-                bail!(
+                fail!(
+                    Scenario,
                     "{at}.id: duplicate obstacle id {} (also obstacles[{j}].id)",
                     o.id
                 );
@@ -165,22 +180,33 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_robots(&self, map_min: [f64; 2], map_max: [f64; 2]) -> anyhow::Result<()> {
+    fn validate_robots(&self, map_min: [f64; 2], map_max: [f64; 2]) -> crate::Result<()> {
         if self.robots.is_empty() {
-            bail!("robots: at least one [[robots]] entry is required");
+            fail!(
+                Scenario,
+                "robots: at least one [[robots]] entry is required"
+            );
         }
         let n = self.robots.len();
         let inflation = self.inflation_m();
         for (i, r) in self.robots.iter().enumerate() {
             let at = format!("robots[{i}]");
             if let Some(j) = self.robots[..i].iter().position(|p| p.id == r.id) {
-                bail!("{at}.id: duplicate robot id {} (also robots[{j}].id)", r.id);
+                fail!(
+                    Scenario,
+                    "{at}.id: duplicate robot id {} (also robots[{j}].id)",
+                    r.id
+                );
             }
             if r.id < 0 || r.id as usize >= n {
                 if n == 1 {
-                    bail!("{at}.id: the only robot must have id 0, got {}", r.id);
+                    fail!(
+                        Scenario,
+                        "{at}.id: the only robot must have id 0, got {}",
+                        r.id
+                    );
                 }
-                bail!(
+                fail!(Scenario,
                     "{at}.id: robot ids must be 0 to {} (one per robot: the scenario has {n}), got {}",
                     n - 1,
                     r.id
@@ -188,7 +214,7 @@ impl Scenario {
             }
             finite2(&format!("{at}.start_m"), &r.start_m)?;
             if !r.heading_rad.is_finite() {
-                bail!("{at}.heading_rad: must be finite");
+                fail!(Scenario, "{at}.heading_rad: must be finite");
             }
             let [x, y] = r.start_m;
             let eps = 1e-9;
@@ -197,7 +223,8 @@ impl Scenario {
                 || y < map_min[1] - eps
                 || y > map_max[1] + eps
             {
-                bail!(
+                fail!(
+                    Scenario,
                     "{at}.start_m: ({x}, {y}) is outside the map [{}, {}] x [{}, {}]{}",
                     map_min[0],
                     map_max[0],
@@ -213,7 +240,7 @@ impl Scenario {
             for o in self.obstacles.iter().filter(|o| o.appear_at_s <= 0.0) {
                 let d = (x - o.position_m[0]).hypot(y - o.position_m[1]);
                 if d < o.radius_m + inflation {
-                    bail!(
+                    fail!(Scenario,
                         "{at}.start_m: ({x}, {y}) is inside obstacle {} inflated by robot radius + safety margin \
                          (distance {d:.3} m < {:.3} m)",
                         o.id,
@@ -224,7 +251,8 @@ impl Scenario {
             for (j, q) in self.robots[..i].iter().enumerate() {
                 let d = (x - q.start_m[0]).hypot(y - q.start_m[1]);
                 if d < 2.0 * self.robot.radius_m {
-                    bail!(
+                    fail!(
+                        Scenario,
                         "{at}.start_m: overlaps robots[{j}] (distance {d:.3} m < {:.3} m)",
                         2.0 * self.robot.radius_m
                     );
@@ -232,7 +260,8 @@ impl Scenario {
             }
             let scheme = r.backend.split("://").next().unwrap_or("");
             if !r.backend.contains("://") || !["sim", "serial", "replay"].contains(&scheme) {
-                bail!(
+                fail!(
+                    Scenario,
                     "{at}.backend: {:?} is not a sim://, serial:// or replay:// URL",
                     r.backend
                 );
@@ -241,12 +270,13 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_goal(&self, map_min: [f64; 2], map_max: [f64; 2]) -> anyhow::Result<()> {
+    fn validate_goal(&self, map_min: [f64; 2], map_max: [f64; 2]) -> crate::Result<()> {
         let g = &self.goal;
         finite2("goal.position_m", &g.position_m)?;
         let [x, y] = g.position_m;
         if x < map_min[0] || x > map_max[0] || y < map_min[1] || y > map_max[1] {
-            bail!(
+            fail!(
+                Scenario,
                 "goal.position_m: ({x}, {y}) is outside the map [{}, {}] x [{}, {}]",
                 map_min[0],
                 map_max[0],
@@ -257,7 +287,8 @@ impl Scenario {
         positive("goal.tolerance_m", g.tolerance_m)?;
         non_negative("goal.at_s", g.at_s)?;
         if g.at_s >= self.run.duration_s {
-            bail!(
+            fail!(
+                Scenario,
                 "goal.at_s: {} s is not before run.duration_s ({} s)",
                 g.at_s,
                 self.run.duration_s
@@ -266,7 +297,8 @@ impl Scenario {
         positive("goal.depth_m", g.depth_m)?;
         let r = self.robot.radius_m;
         if g.depth_m < r || g.depth_m > self.world.water_depth_m - r {
-            bail!(
+            fail!(
+                Scenario,
                 "goal.depth_m: {} m does not fit a robot of radius {r} m in {} m of water",
                 g.depth_m,
                 self.world.water_depth_m
@@ -276,7 +308,7 @@ impl Scenario {
         for o in &self.obstacles {
             let d = (x - o.position_m[0]).hypot(y - o.position_m[1]);
             if d < o.radius_m + inflation && o.vanish_at_s.is_none() {
-                bail!(
+                fail!(Scenario,
                     "goal.position_m: ({x}, {y}) is inside obstacle {} inflated by robot radius + safety margin \
                      (distance {d:.3} m < {:.3} m)",
                     o.id,
@@ -287,15 +319,15 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_faults(&self) -> anyhow::Result<()> {
+    fn validate_faults(&self) -> crate::Result<()> {
         for (i, f) in self.faults.iter().enumerate() {
             let at = format!("faults[{i}]");
             match f.robot.id() {
                 Some(id) if self.robot_index(id).is_none() => {
-                    bail!("{at}.robot: no robot with id {id} in [[robots]]")
+                    fail!(Scenario, "{at}.robot: no robot with id {id} in [[robots]]")
                 }
                 Some(_) => {}
-                None if self.target_candidates(f.robot).is_empty() => bail!(
+                None if self.target_candidates(f.robot).is_empty() => fail!(Scenario,
                     "{at}.robot: no follower to draw from (the team has no robot besides its leader)"
                 ),
                 None => {}
@@ -304,7 +336,8 @@ impl Scenario {
             if matches!(f.at_s, crate::scenario::draw::TimeSpec::Uniform { .. })
                 && f.at_s.max_s() >= self.run.duration_s
             {
-                bail!(
+                fail!(
+                    Scenario,
                     "{at}.at_s.max: {} s is not before run.duration_s ({} s)",
                     f.at_s.max_s(),
                     self.run.duration_s
@@ -312,7 +345,8 @@ impl Scenario {
             }
             if let Some(u) = f.until_s {
                 if !(u.is_finite() && u > f.at_s.max_s()) {
-                    bail!(
+                    fail!(
+                        Scenario,
                         "{at}.until_s: must be after at_s ({}), got {u}",
                         f.at_s.max_s()
                     );
@@ -320,11 +354,12 @@ impl Scenario {
             }
             if let Some(len) = f.for_s {
                 if f.until_s.is_some() {
-                    bail!("{at}.for_s: not with until_s (give one of them)");
+                    fail!(Scenario, "{at}.for_s: not with until_s (give one of them)");
                 }
                 len.check(&format!("{at}.for_s"))?;
                 if len.min_s() <= 0.0 {
-                    bail!(
+                    fail!(
+                        Scenario,
                         "{at}.for_s: must be a positive duration, got {}",
                         len.min_s()
                     );
@@ -332,23 +367,29 @@ impl Scenario {
             }
             match (f.kind, f.thruster) {
                 (FaultKindSpec::ThrusterFailure, None) => {
-                    bail!("{at}.thruster: required for kind = \"thruster_failure\" (0..3)")
+                    fail!(
+                        Scenario,
+                        "{at}.thruster: required for kind = \"thruster_failure\" (0..3)"
+                    )
                 }
                 (FaultKindSpec::ThrusterFailure, Some(t)) if t >= hal::NUM_THRUSTERS => {
-                    bail!(
+                    fail!(
+                        Scenario,
                         "{at}.thruster: must be 0..{}, got {t}",
                         hal::NUM_THRUSTERS - 1
                     )
                 }
                 (FaultKindSpec::ThrusterFailure, Some(_)) => {}
-                (k, Some(_)) => bail!(
+                (k, Some(_)) => fail!(
+                    Scenario,
                     "{at}.thruster: only for kind = \"thruster_failure\", not {:?}",
                     k.name()
                 ),
                 _ => {}
             }
             if f.silent.is_some() && f.kind != FaultKindSpec::ImuDropout {
-                bail!(
+                fail!(
+                    Scenario,
                     "{at}.silent: only for kind = \"imu_dropout\", not {:?}",
                     f.kind.name()
                 );
@@ -379,7 +420,9 @@ mod tests {
     "#;
 
     fn err(text: &str) -> String {
-        format!("{:#}", Scenario::from_toml_str("s.toml", text).unwrap_err())
+        Scenario::from_toml_str("s.toml", text)
+            .unwrap_err()
+            .report()
     }
 
     #[test]

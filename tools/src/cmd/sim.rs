@@ -1,15 +1,16 @@
 //! `shoal sim SCENARIO.toml`: the mission's simulator as its own process, shared by robot
 //! processes (`shoal robot --backend sim://link?robot=N --clock bus`) on a udpm bus.
 //!
-//! The world is built exactly as `shoal run` builds it (`mission::setup`). Per step, paced at
+//! The world is built exactly as `shoal run` builds it (`mission::scenario::setup`). Per step, paced at
 //! `--speed` x real time (`sim_backend::Pacer`, the only wall-clock use besides the start-up
 //! wait and the summary's timing):
 //! 1. the actuator commands received since the last step are applied (`LinkHost`), and a
 //!    robot whose commands stopped has its thrust zeroed;
 //! 2. the world steps;
 //! 3. each robot's new sensor data (`SHOAL_SIM_IMU_<id>`, `SHOAL_SIM_OBSTACLE_<id>`), then
-//!    `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` (at its rate) and `SHOAL_GOAL`
-//!    (from `goal.at_s`, then at 1 Hz) are published, in the runner's order;
+//!    the simulator's messages of the lockstep run, from the same schedule
+//!    (`mission::run::schedule`: `SHOAL_CLOCK`, any `SHOAL_COLLISION`, `SHOAL_TRUTH` at its
+//!    rate, `SHOAL_GOAL` from `goal.at_s`, then at 1 Hz);
 //! 4. everything heard on the bus goes to the mission recorder (and with `--out` to
 //!    `run.lcmlog`), stamped with the sim time of the last `SHOAL_CLOCK` heard before it.
 //!
@@ -32,7 +33,8 @@ use anyhow::{bail, ensure, Context};
 use bus::eventlog::{LogReader, LogWriter};
 use bus::{Lcm, LcmUrl, Subscription};
 use clap::Args as ClapArgs;
-use lcm_types::shoal::{Goal, SimClock};
+use lcm_types::channels;
+use lcm_types::shoal::SimClock;
 use lcm_types::Message;
 use sim_backend::link_host::{LinkHost, COMMAND_REGEX};
 use sim_backend::{messages, World};
@@ -40,6 +42,7 @@ use sim_backend::{messages, World};
 use mission::measure::analysis::Recorder;
 use mission::measure::summary::{Summary, Timing};
 use mission::run::runner::{check_lcm_url, write_json};
+use mission::run::schedule::Schedule;
 use mission::scenario::setup;
 use mission::scenario::Scenario;
 
@@ -108,7 +111,7 @@ impl Default for SimTime {
 impl SimTime {
     /// The sim time to record `channel`'s message at.
     pub fn stamp(&mut self, channel: &str, data: &[u8]) -> i64 {
-        if channel == messages::CLOCK_CHANNEL {
+        if channels::CLOCK.is(channel) {
             if let Ok(c) = SimClock::decode(data) {
                 if !self.guard.observe(c.utime).is_accepted() {
                     self.rejected_ticks += 1;
@@ -244,10 +247,7 @@ struct LiveSim {
     time: SimTime,
     recorder: Recorder,
     log: Option<LogWriter>,
-    goal: Goal,
-    goal_first_us: i64,
-    next_goal_us: i64,
-    truth_every: u64,
+    schedule: Schedule,
     duration_us: i64,
     linger_us: i64,
     arrival_us: i64,
@@ -276,7 +276,6 @@ impl LiveSim {
             }
             None => None,
         };
-        let goal_first_us = (s.goal.at_s * 1e6).round() as i64;
         Ok(Self {
             lcm,
             world,
@@ -287,10 +286,7 @@ impl LiveSim {
             time: SimTime::default(),
             recorder: Recorder::new(s),
             log,
-            goal: setup::goal_msg(s),
-            goal_first_us,
-            next_goal_us: goal_first_us,
-            truth_every: setup::truth_every_steps(s),
+            schedule: Schedule::new(s),
             duration_us: (s.run.duration_s * 1e6).round() as i64,
             linger_us: (s.run.end_after_goal_s * 1e6).round() as i64,
             arrival_us: (s.run.arrival_timeout_s * 1e6).round() as i64,
@@ -314,26 +310,15 @@ impl LiveSim {
         Ok(())
     }
 
-    /// Sensor data, clock, collisions, truth and goal for the world's current step.
+    /// Sensor data, then the simulator's messages ([`Schedule`]) for the world's current step.
     fn publish_step(&mut self) -> anyhow::Result<()> {
-        let utime = self.world.utime();
         for (c, d) in self.host.sensor_messages(&mut self.world) {
             self.publish_raw(&c, &d);
         }
-        let clock = messages::clock_msg(&self.world);
-        self.publish(messages::CLOCK_CHANNEL, &clock)?;
-        for e in self.world.drain_collisions() {
-            self.publish(messages::COLLISION_CHANNEL, &messages::collision_msg(&e)?)?;
-        }
-        if self.world.step_count() % self.truth_every == 0 {
-            let truth = messages::truth_msg(&self.world.truth())?;
-            self.publish(messages::TRUTH_CHANNEL, &truth)?;
-        }
-        if utime >= self.goal_first_us && utime >= self.next_goal_us {
-            let mut g = self.goal.clone();
-            g.utime = utime;
-            self.publish(lcm_types::channels::GOAL.name(), &g)?;
-            self.next_goal_us = utime + 1_000_000;
+        let mut due = Vec::new();
+        self.schedule.after_step(&mut self.world, &mut due)?;
+        for (c, d) in &due {
+            self.publish_raw(c, d);
         }
         Ok(())
     }
@@ -393,7 +378,7 @@ impl LiveSim {
                 );
                 next_report += WAIT_REPORT_EVERY;
             }
-            self.publish(messages::CLOCK_CHANNEL, &clock)?;
+            self.publish(channels::CLOCK.name(), &clock)?;
         }
         Ok(false)
     }
@@ -533,16 +518,19 @@ mod tests {
     #[test]
     fn sim_time_is_the_last_clock_before_a_message() {
         let mut t = SimTime::default();
-        assert_eq!(t.stamp("SHOAL_POSE_0", b"x"), 0);
-        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(20_000)), 20_000);
-        assert_eq!(t.stamp("SHOAL_POSE_0", b"x"), 20_000);
+        assert_eq!(t.stamp(&channels::POSE.name(0), b"x"), 0);
+        assert_eq!(t.stamp(channels::CLOCK.name(), &clock(20_000)), 20_000);
+        assert_eq!(t.stamp(&channels::POSE.name(0), b"x"), 20_000);
         // Garbage and a clock going backwards leave the time alone.
-        assert_eq!(t.stamp("SHOAL_CLOCK", b"bad"), 20_000);
-        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(10_000)), 20_000);
-        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(30_000)), 30_000);
+        assert_eq!(t.stamp(channels::CLOCK.name(), b"bad"), 20_000);
+        assert_eq!(t.stamp(channels::CLOCK.name(), &clock(10_000)), 20_000);
+        assert_eq!(t.stamp(channels::CLOCK.name(), &clock(30_000)), 30_000);
         // A forged tick one hour ahead is ignored.
-        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(3_600_030_000)), 30_000);
-        assert_eq!(t.stamp("SHOAL_CLOCK", &clock(40_000)), 40_000);
+        assert_eq!(
+            t.stamp(channels::CLOCK.name(), &clock(3_600_030_000)),
+            30_000
+        );
+        assert_eq!(t.stamp(channels::CLOCK.name(), &clock(40_000)), 40_000);
         assert_eq!(t.rejected_ticks, 2);
     }
 

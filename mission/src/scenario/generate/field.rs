@@ -91,7 +91,7 @@ pub fn passable(
     starts_m: &[[f64; 2]],
     goal_m: [f64; 2],
     obstacles: &[Pillar],
-) -> anyhow::Result<bool> {
+) -> crate::Result<bool> {
     let mut grid = Grid::new(config)?;
     for (i, o) in obstacles.iter().enumerate() {
         grid.upsert_circle(i as u64, o.circle())?;
@@ -114,7 +114,7 @@ pub fn passable(
 
 /// Checks a scenario's passability as the generator promises it: every robot's start to the
 /// goal with every obstacle (also those that appear later) in place.
-pub fn check_passable(s: &Scenario) -> anyhow::Result<()> {
+pub fn check_passable(s: &Scenario) -> crate::Result<()> {
     let config = setup::planner_config(s).grid;
     let starts: Vec<[f64; 2]> = s.robots_by_id().iter().map(|r| r.start_m).collect();
     let obstacles: Vec<Pillar> = s
@@ -127,8 +127,9 @@ pub fn check_passable(s: &Scenario) -> anyhow::Result<()> {
             appear_at_s: o.appear_at_s,
         })
         .collect();
-    anyhow::ensure!(
+    ensure!(
         passable(&config, &starts, s.goal.position_m, &obstacles)?,
+        Scenario,
         "{}: the planner finds no path from every robot's start to the goal",
         s.name
     );
@@ -180,7 +181,7 @@ pub fn draw(
     config: &GridConfig,
     rng: &mut ChaCha8Rng,
     appearing_rng: &mut ChaCha8Rng,
-) -> anyhow::Result<Field> {
+) -> crate::Result<Field> {
     let width_m = uniform(
         rng,
         2.0 * layout.team_reach_m + 4.0,
@@ -222,7 +223,7 @@ fn draw_appearing(
     config: &GridConfig,
     rng: &mut ChaCha8Rng,
     pillars: &[Pillar],
-) -> anyhow::Result<(Vec<Pillar>, usize)> {
+) -> crate::Result<(Vec<Pillar>, usize)> {
     if !rng.gen_bool(APPEARING_SHARE) {
         return Ok((Vec::new(), 0));
     }

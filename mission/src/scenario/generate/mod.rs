@@ -224,7 +224,7 @@ pub const NOMINAL_SPEED_M_S: f64 = 0.15;
 
 /// Draws the mission of `seed` (of `family`, or of the family the default mix gives the seed),
 /// writes it and checks it: the text parses, validates, and the field is passable.
-pub fn generate(seed: u64, family: Option<Family>) -> anyhow::Result<Generated> {
+pub fn generate(seed: u64, family: Option<Family>) -> crate::Result<Generated> {
     let family_given = family.is_some();
     let family = family.unwrap_or_else(|| Family::draw(seed));
     let layout = layout::draw(&mut stream(seed, STREAM_LAYOUT), family);
@@ -420,7 +420,7 @@ mod tests {
     #[test]
     fn every_drawn_scenario_validates_is_passable_and_repeats_itself() {
         for seed in 1..=60 {
-            let a = generate(seed, None).unwrap_or_else(|e| panic!("seed {seed}: {e:#}"));
+            let a = generate(seed, None).unwrap_or_else(|e| panic!("seed {seed}: {}", e.report()));
             let b = generate(seed, None).unwrap();
             assert_eq!(a.text, b.text, "seed {seed} drew two different files");
             assert_eq!(a.scenario.seed, seed);
