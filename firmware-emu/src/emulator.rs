@@ -45,13 +45,26 @@ pub enum UnplugMode {
 /// A fault at a time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FaultAction {
-    Stall { for_us: i64 },
-    Unplug { for_us: i64, mode: UnplugMode },
+    /// Every port's output paused (frames queue in the TX buffer, the overflow dropped);
+    /// input still reaches the firmware.
+    Stall {
+        /// Duration, µs.
+        for_us: i64,
+    },
+    /// Every port unplugged; bytes queued in either direction are lost.
+    Unplug {
+        /// Duration, µs.
+        for_us: i64,
+        /// Whether the pty goes away or just goes quiet.
+        mode: UnplugMode,
+    },
 }
 
 /// One port of the robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PortSpec {
+    /// The firmware on this port; its `link_role` makes it the controller or the obstacle
+    /// link.
     pub firmware: FirmwareConfig,
     /// A symlink kept pointing at the current pty.
     pub symlink: Option<PathBuf>,
@@ -60,11 +73,16 @@ pub struct PortSpec {
 /// Everything about one emulated robot but its devices.
 #[derive(Debug, Clone)]
 pub struct EmulatorConfig {
+    /// The robot's baud rate: the ptys are opened at it and bytes paced to it; a host set to
+    /// another rate reads resampled garbage.
     pub baud: u32,
     /// Delay bytes to their wire time at `baud` (on by default; off: pty speed).
     pub pace: bool,
+    /// Wire faults on bytes robot → host.
     pub faults_to_host: WireFaults,
+    /// Wire faults on bytes host → robot.
     pub faults_to_robot: WireFaults,
+    /// Seed of the fault generators; each port and direction draws its own stream from it.
     pub seed: u64,
     /// Faults at robot-clock times, µs.
     pub schedule: Vec<(i64, FaultAction)>,
@@ -75,6 +93,8 @@ pub struct EmulatorConfig {
 }
 
 impl EmulatorConfig {
+    /// At `baud`: paced, no wire faults, seed 0, no scheduled faults, a 4096-byte TX buffer,
+    /// the epoch when the emulator starts.
     pub fn new(baud: u32) -> Self {
         Self {
             baud,
@@ -94,17 +114,25 @@ impl EmulatorConfig {
 pub struct EmulatorStatus {
     /// The pty each port is on now.
     pub pty_paths: Vec<PathBuf>,
+    /// Each port's firmware counters, in port order.
     pub firmware: Vec<FirmwareStats>,
+    /// Faults injected robot → host, summed over the ports.
     pub faults_to_host: FaultStats,
+    /// Faults injected host → robot, summed over the ports.
     pub faults_to_robot: FaultStats,
+    /// Stalls begun.
     pub stalls: u64,
+    /// Unplugs begun, either mode (one per fault, whatever the number of ports).
     pub unplugs: u64,
+    /// Ptys reopened after a [`UnplugMode::Close`] unplug (one per port).
     pub replugs: u64,
+    /// Frames dropped because they did not fit in the TX buffer.
     pub tx_overflow_frames: u64,
     /// Bytes that went through the wrong-baud resampler.
     pub baud_mismatch_bytes: u64,
     /// Watchdog currently holding thrust at zero (controller port).
     pub watchdog_tripped: bool,
+    /// The latest pty or symlink error, if any; the emulator keeps running.
     pub last_error: Option<String>,
 }
 
@@ -122,7 +150,8 @@ pub struct Emulator {
 }
 
 impl Emulator {
-    /// Opens the ptys (one per port) and starts the robot's thread.
+    /// Opens the ptys (one per port) and starts the robot's thread. Fails on a fault rate
+    /// that is not a probability, no ports, or a pty, symlink or thread that cannot be made.
     pub fn spawn(
         cfg: EmulatorConfig,
         ports: Vec<PortSpec>,
@@ -180,6 +209,7 @@ impl Emulator {
         self.paths.get(port).map(PathBuf::as_path)
     }
 
+    /// A snapshot of the status, refreshed at every step of the robot's thread.
     pub fn status(&self) -> EmulatorStatus {
         self.status.lock().map(|s| s.clone()).unwrap_or_default()
     }

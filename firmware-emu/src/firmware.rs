@@ -30,15 +30,24 @@ use serial_protocol::protocol::{
 /// The robot's own devices, as the firmware sees them. Commands reaching these methods
 /// have passed every check.
 pub trait Onboard: Send {
+    /// Sets the four thrusts, N along each thruster's axis (negative = reverse), each within
+    /// ±`max_thrust_n`. Also called with zeros when a session opens and when the watchdog
+    /// trips (controller port).
     fn apply_thrust(&mut self, thrust_n: [f64; 4]);
+    /// Sets the eight servo angles, rad: index `2k` is thruster `k`'s azimuth, `2k+1` its
+    /// elevation, each within its limit.
     fn apply_servos(&mut self, angle_rad: [f64; 8]);
     /// The newest IMU sample at or before `now_us` not returned before.
     fn read_imu(&mut self, now_us: i64) -> Option<ImuReading>;
     /// Obstacle reports sensed at or before `now_us` not returned before.
     fn poll_obstacles(&mut self, now_us: i64) -> Vec<ObstacleReading>;
+    /// Depth below the surface, m (positive down), sent with each IMU sample; `None` (the
+    /// default: no depth sensor) is sent as NaN.
     fn read_depth_m(&mut self) -> Option<f64> {
         None
     }
+    /// Measured thrust and motor current, sent every `feedback_period_us` in a session;
+    /// `None` (the default) sends nothing.
     fn read_feedback(&mut self) -> Option<ThrusterMeasurement> {
         None
     }
@@ -51,20 +60,31 @@ pub trait Onboard: Send {
 /// What the firmware announces and enforces.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FirmwareConfig {
+    /// Robot id announced in `HELLO_ACK`.
     pub robot_id: u16,
     /// [`link_role`] of this port.
     pub link_role: u8,
     /// [`capability`] bits.
     pub capabilities: u8,
+    /// Protocol major version announced; a `HELLO` of another major is answered but opens no
+    /// session.
     pub version_major: u8,
+    /// Protocol minor version announced (additions a host may ignore).
     pub version_minor: u8,
+    /// Free-form firmware version announced in `HELLO_ACK` (reference: `0x0001_0000`).
     pub firmware_version: u32,
+    /// Largest accepted |thrust|, N; a command beyond it is NACKed `OUT_OF_RANGE`, never
+    /// clamped.
     pub max_thrust_n: f32,
+    /// Largest accepted |azimuth| (even servo indices), rad.
     pub azimuth_limit_rad: f32,
+    /// Largest accepted |elevation| (odd servo indices), rad.
     pub elevation_limit_rad: f32,
     /// Watchdog when the host asks for 0 ms. Default 300 ms.
     pub default_watchdog_ms: u16,
+    /// Time between `DEVICE_HEARTBEAT`s, µs, sent with or without a session.
     pub heartbeat_period_us: i64,
+    /// Time between `THRUSTER_FEEDBACK` frames in a session, µs.
     pub feedback_period_us: i64,
 }
 
@@ -104,23 +124,102 @@ impl FirmwareConfig {
 /// What the firmware has counted.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FirmwareStats {
+    /// Frames received that passed COBS, length and CRC checks.
     pub frames_ok: u64,
+    /// Frames received whose CRC did not match (unanswerable; reported in the heartbeat).
     pub crc_errors: u64,
+    /// Received segments that were not valid COBS, too short or too long.
     pub framing_errors: u64,
+    /// CRC-valid frames that could not be used: unknown type, wrong length, or a
+    /// robot → host type.
     pub malformed: u64,
+    /// Frames dropped in a session because their `seq` was a repeat.
     pub duplicates: u64,
+    /// `ACK`s sent.
     pub acks_sent: u64,
+    /// `NACK`s sent.
     pub nacks_sent: u64,
+    /// Valid `THRUST_CMD`s applied (the zeroing at session open and by the watchdog is not
+    /// counted).
     pub thrust_applied: u64,
+    /// Valid `SERVO_CMD`s applied.
     pub servos_applied: u64,
+    /// Times the watchdog zeroed the thrust.
     pub watchdog_trips: u64,
+    /// Sessions opened: every `HELLO` of the same major version, restarts included.
     pub sessions: u64,
+    /// `IMU_SAMPLE` frames sent.
     pub imu_sent: u64,
+    /// `OBSTACLE` frames sent.
     pub obstacles_sent: u64,
+    /// Frames of any type queued for sending ([`Firmware::take_output`]); the emulator can
+    /// still lose some to a full TX buffer or an unplug.
     pub frames_sent: u64,
 }
 
 /// The firmware state machine of one port. See the module docs.
+///
+/// ```
+/// use firmware_emu::firmware::{Firmware, FirmwareConfig, Onboard};
+/// use hal::{imu::ImuReading, obstacles::ObstacleReading};
+/// use serial_protocol::frame::{encode_frame, FrameDecoder};
+/// use serial_protocol::protocol::{error_code, Message, Packet, VERSION_MAJOR};
+///
+/// #[derive(Default)]
+/// struct Plant {
+///     thrust_n: [f64; 4],
+/// }
+/// impl Onboard for Plant {
+///     fn apply_thrust(&mut self, thrust_n: [f64; 4]) {
+///         self.thrust_n = thrust_n;
+///     }
+///     fn apply_servos(&mut self, _angle_rad: [f64; 8]) {}
+///     fn read_imu(&mut self, _now_us: i64) -> Option<ImuReading> {
+///         None
+///     }
+///     fn poll_obstacles(&mut self, _now_us: i64) -> Vec<ObstacleReading> {
+///         Vec::new()
+///     }
+/// }
+/// let frame = |seq, msg| {
+///     let mut bytes = Vec::new();
+///     encode_frame(&Packet { seq, msg }.encode(), &mut bytes).unwrap();
+///     bytes
+/// };
+///
+/// let mut fw = Firmware::new(FirmwareConfig::controller(3));
+/// let mut plant = Plant::default();
+/// let hello = Message::Hello {
+///     version_major: VERSION_MAJOR,
+///     version_minor: 0,
+///     watchdog_ms: 300,
+///     session_id: 42,
+/// };
+/// fw.on_bytes(&frame(0, hello), 0, &mut plant);
+/// assert!(fw.in_session());
+/// let thrust = Message::ThrustCmd { thrust_n: [1.0, 1.0, 0.0, 0.0] };
+/// fw.on_bytes(&frame(1, thrust), 10_000, &mut plant);
+/// assert_eq!(plant.thrust_n, [1.0, 1.0, 0.0, 0.0]);
+///
+/// // No thrust command for more than 300 ms: the watchdog zeroes the thrust.
+/// fw.tick(400_000, &mut plant, &[]);
+/// assert!(fw.watchdog_tripped());
+/// assert_eq!(plant.thrust_n, [0.0; 4]);
+///
+/// let mut decoder = FrameDecoder::new();
+/// let mut bodies = Vec::new();
+/// for f in fw.take_output() {
+///     decoder.push(&f, &mut bodies);
+/// }
+/// let sent: Vec<Message> = bodies.iter().map(|b| Packet::decode(b).unwrap().msg).collect();
+/// assert!(matches!(sent[0], Message::HelloAck(ack) if ack.session_id == 42));
+/// assert!(matches!(sent[1], Message::Ack { acked_seq: 1, .. }));
+/// assert!(matches!(
+///     sent[2],
+///     Message::ErrorReport { code: error_code::WATCHDOG, detail: 390, .. } // ms since the command
+/// ));
+/// assert!(matches!(sent[3], Message::DeviceHeartbeat(_)));
+/// ```
 #[derive(Debug, Clone)]
 pub struct Firmware {
     cfg: FirmwareConfig,
@@ -139,6 +238,8 @@ pub struct Firmware {
 }
 
 impl Firmware {
+    /// A port with no session yet and the watchdog at `cfg.default_watchdog_ms`; its first
+    /// [`Self::tick`] sends a heartbeat.
     pub fn new(cfg: FirmwareConfig) -> Self {
         let watchdog_us = i64::from(cfg.default_watchdog_ms) * 1000;
         Self {
@@ -158,10 +259,12 @@ impl Firmware {
         }
     }
 
+    /// What this port announces and enforces.
     pub fn config(&self) -> &FirmwareConfig {
         &self.cfg
     }
 
+    /// Counters since [`Self::new`] (not reset by a new session).
     pub fn stats(&self) -> FirmwareStats {
         let d = self.decoder.stats();
         FirmwareStats {
@@ -177,6 +280,8 @@ impl Firmware {
         self.watchdog_tripped
     }
 
+    /// True once a compatible `HELLO` has opened a session. A session never closes; a new
+    /// `HELLO` restarts it.
     pub fn in_session(&self) -> bool {
         self.session.is_some()
     }

@@ -10,9 +10,6 @@
 //!
 //! It depends on `hal` and `serial-protocol` only: the host side (`serial-backend`) is not a
 //! dependency, so the emulator tests a host the way real firmware would.
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 pub mod emulator;
 pub mod firmware;

@@ -100,9 +100,13 @@ impl WireFaults {
 /// Faults injected so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct FaultStats {
+    /// Bytes handed in.
     pub bytes: u64,
+    /// Bits flipped (at most one per byte).
     pub bits_flipped: u64,
+    /// Bytes lost.
     pub bytes_dropped: u64,
+    /// Bytes sent twice.
     pub bytes_duplicated: u64,
 }
 
@@ -115,6 +119,9 @@ pub struct FaultInjector {
 }
 
 impl FaultInjector {
+    /// Applies `faults` with ChaCha8 seeded by `seed`: the same seed and stream give the same
+    /// damage. Check `faults` with [`WireFaults::validate`] first: a rate outside 0..=1 may
+    /// panic in [`Self::apply`].
     pub fn new(faults: WireFaults, seed: u64) -> Self {
         Self {
             faults,
@@ -148,6 +155,7 @@ impl FaultInjector {
         }
     }
 
+    /// Faults injected so far.
     pub fn stats(&self) -> FaultStats {
         self.stats
     }

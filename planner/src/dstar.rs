@@ -90,7 +90,10 @@ use crate::{Error, Result};
 /// A path found by a search: the vertices from start to goal and the sum of edge costs.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SearchPath {
+    /// Vertices from start to goal, both included (one vertex when they are the same).
     pub nodes: Vec<NodeId>,
+    /// Sum of the edge costs along `nodes` (on a grid, fixed point:
+    /// [`ORTHO`](crate::cost::ORTHO) per orthogonal step).
     pub cost: Cost,
 }
 

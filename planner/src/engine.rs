@@ -59,13 +59,17 @@ pub enum Observation {
     Stale,
     /// Not usable (a goal off the grid): ignored.
     Refused,
-    /// Taken; `replan` says whether the plan must be recomputed.
-    Taken { replan: bool },
+    /// Taken.
+    Taken {
+        /// Whether the plan must be recomputed.
+        replan: bool,
+    },
 }
 
 /// What the engine has done.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct EngineCounters {
+    /// Plans computed (a D* Lite run that failed is logged, not counted).
     pub replans: u64,
     /// Sum of D* Lite expansions over all replans.
     pub expansions: u64,
@@ -75,8 +79,9 @@ pub struct EngineCounters {
     pub map_updates: u64,
     /// Circles the grid refused (out of range).
     pub invalid_circles: u64,
-    /// Replans whose path was kept back (hysteresis) or published.
+    /// Replans whose path was kept back: the current one stays ([`crate::path_choice`]).
     pub paths_kept: u64,
+    /// Replans whose path replaced the current one and was published.
     pub paths_replaced: u64,
     /// Published paths whose route differs substantially from the previous one
     /// ([`path_choice::is_flip`]).
@@ -146,6 +151,7 @@ impl PlannerEngine {
         &self.cfg
     }
 
+    /// What the engine has done so far.
     pub fn counters(&self) -> EngineCounters {
         self.counters
     }

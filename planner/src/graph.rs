@@ -36,8 +36,11 @@ pub trait Graph {
 /// (the graph already holds the new one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct EdgeChange {
+    /// The vertex the edge leaves.
     pub from: NodeId,
+    /// The vertex the edge enters.
     pub to: NodeId,
+    /// Cost before the change; [`INF`](crate::cost::INF) if the edge did not exist.
     pub old_cost: Cost,
 }
 

@@ -25,9 +25,14 @@ pub const MAX_CELLS: u64 = 1 << 26;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridConfig {
+    /// Lower world x bound, m: column 0 starts here.
     pub x_min_m: f64,
+    /// Upper world x bound, m (> `x_min_m`); the width is rounded up to whole cells, so the
+    /// last column may reach past it.
     pub x_max_m: f64,
+    /// Lower world y bound, m: row 0 starts here.
     pub y_min_m: f64,
+    /// Upper world y bound, m (> `y_min_m`), rounded up to whole cells like `x_max_m`.
     pub y_max_m: f64,
     /// Cell size, m.
     pub resolution_m: f64,
@@ -87,6 +92,7 @@ pub type Cell = (u32, u32);
 /// One cell whose blocked state changed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct CellChange {
+    /// The cell's id.
     pub cell: NodeId,
     /// The new state.
     pub blocked: bool,
@@ -162,14 +168,17 @@ impl Grid {
         }
     }
 
+    /// Number of columns (cells along world x).
     pub fn width(&self) -> u32 {
         self.width
     }
 
+    /// Number of rows (cells along world y).
     pub fn height(&self) -> u32 {
         self.height
     }
 
+    /// Side of a (square) cell, m.
     pub fn resolution_m(&self) -> f64 {
         self.resolution_m
     }

@@ -27,11 +27,17 @@ use crate::Result;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(i8)]
 pub enum PlanStatus {
+    /// A path from the start to the goal.
     Ok = 0,
+    /// Start and goal are free but not connected.
     NoPath = 1,
+    /// No start (outside the grid), or the start cell is blocked.
     StartBlocked = 2,
+    /// The goal cell is blocked (a wall or an inflated obstacle).
     GoalBlocked = 3,
+    /// The start is the goal cell.
     AtGoal = 4,
+    /// No goal is set.
     NoGoal = 5,
 }
 
@@ -57,7 +63,9 @@ impl PlanStatus {
 /// A plan: status, cells from start to goal (empty unless OK or AT_GOAL) and costs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
+    /// What the search found.
     pub status: PlanStatus,
+    /// Cell ids from start to goal, both included; empty unless OK or AT_GOAL (one cell).
     pub cells: Vec<NodeId>,
     /// Fixed-point cost (see [`crate::cost`]); INF without a path.
     pub cost: Cost,
@@ -104,6 +112,7 @@ pub struct GridPlanner {
 }
 
 impl GridPlanner {
+    /// A planner on `grid` with no start, no goal and no search yet.
     pub fn new(grid: Grid) -> Self {
         Self {
             grid,
@@ -114,6 +123,7 @@ impl GridPlanner {
         }
     }
 
+    /// The grid planned on.
     pub fn grid(&self) -> &Grid {
         &self.grid
     }
@@ -128,6 +138,7 @@ impl GridPlanner {
         self.start = start.filter(|&s| self.grid.contains(s));
     }
 
+    /// The start cell, `None` if unset or outside the grid.
     pub fn start(&self) -> Option<NodeId> {
         self.start
     }
@@ -141,6 +152,7 @@ impl GridPlanner {
         }
     }
 
+    /// The goal cell, `None` if unset or outside the grid.
     pub fn goal(&self) -> Option<NodeId> {
         self.goal
     }

@@ -11,8 +11,11 @@ use crate::{Error, Result};
 /// A circular obstacle in the world frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
+    /// Centre, world x, m.
     pub x_m: f64,
+    /// Centre, world y, m.
     pub y_m: f64,
+    /// Radius before inflation, m (>= 0).
     pub radius_m: f64,
 }
 

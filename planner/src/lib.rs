@@ -18,9 +18,6 @@
 //!   clearly longer), path flips;
 //! - [`tracking`]: the leader's setpoint on its path (velocity feed-forward);
 //! - [`node`]: the planner bus node ([`config`]: its TOML configuration).
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 pub mod astar;
 pub mod config;
@@ -52,26 +49,47 @@ struct ReadmeDoctests;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
+    /// A grid or planner configuration that cannot be used: TOML that does not parse, a
+    /// value that is not finite or out of range, a grid of more than
+    /// [`MAX_CELLS`](grid::MAX_CELLS) cells. The message says which.
     #[error("invalid grid configuration: {0}")]
     InvalidConfig(String),
+    /// A circle with a non-finite centre or a negative or non-finite radius; the grid is left
+    /// unchanged.
     #[error("invalid obstacle: {0}")]
     InvalidObstacle(String),
+    /// D* Lite cannot vouch for its answer (the message says why): a queue key did not fit
+    /// its 48 bits (costs or facets beyond what the queue supports; never on a grid, see
+    /// [`dstar`], "Keys"), or the path descent dead-ended or did not reach the goal.
     #[error("planner state inconsistent: {0}")]
     Inconsistent(&'static str),
+    /// A malformed line of a Moving AI `.map` or `.scen` file.
     #[error("{file}:{line}: {message}")]
     Parse {
+        /// The file, as the caller named it.
         file: String,
+        /// 1-based line number.
         line: usize,
+        /// What is wrong with the line.
         message: String,
     },
+    /// A file could not be read.
     #[error("{file}: {source}")]
     Io {
+        /// The file's path.
         file: String,
+        /// Why reading it failed.
         #[source]
         source: std::io::Error,
     },
+    /// A world file (`shoal plan --scenario`) that does not parse or holds invalid values.
     #[error("invalid world file {file}: {message}")]
-    World { file: String, message: String },
+    World {
+        /// The file, as the caller named it.
+        file: String,
+        /// What is wrong (for an obstacle, with its index in the list).
+        message: String,
+    },
 }
 
 /// Result with the planner [`Error`].

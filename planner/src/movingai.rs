@@ -27,7 +27,9 @@ use crate::{Error, Result};
 /// A parsed `.map` file.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct MovingAiMap {
+    /// Columns (x).
     pub width: u32,
+    /// Rows (y; row 0 is the file's first map row).
     pub height: u32,
     /// Row-major, `true` = blocked.
     pub cells: Vec<bool>,
@@ -76,12 +78,19 @@ impl MovingAiMap {
 pub struct Problem {
     /// 1-based line number in the `.scen` file.
     pub line: usize,
+    /// The benchmark's bucket (problems of similar optimal length share one).
     pub bucket: u32,
+    /// The `.map` file name, as written in the `.scen` file.
     pub map: String,
+    /// Width of the map the problem was made for, cells.
     pub width: u32,
+    /// Height of the map the problem was made for, cells.
     pub height: u32,
+    /// Start cell (column, row), within `width` x `height`.
     pub start: (u32, u32),
+    /// Goal cell (column, row), within `width` x `height`.
     pub goal: (u32, u32),
+    /// Optimal path length, cells (sqrt(2) diagonals, no corner cutting; >= 0).
     pub optimal: f64,
 }
 

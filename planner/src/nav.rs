@@ -16,7 +16,9 @@ use crate::Result;
 
 /// Brackets each planning call (replans and next-step queries); the benchmarks time them.
 pub trait PlanTimer {
+    /// Called just before a planning call.
     fn begin(&mut self) {}
+    /// Called just after it.
     fn end(&mut self) {}
 }
 
@@ -121,12 +123,14 @@ impl Replanner for AStarReplanner {
 /// assert!(r.expansions.is_empty());
 /// ```
 pub struct RecordExpansions<R> {
+    /// The replanner doing the work.
     pub inner: R,
     /// Expansions of each replan so far.
     pub expansions: Vec<u64>,
 }
 
 impl<R> RecordExpansions<R> {
+    /// Wraps `inner`, nothing recorded yet.
     pub fn new(inner: R) -> Self {
         Self {
             inner,
@@ -190,6 +194,7 @@ pub fn cells_below_bar(
 /// ```
 #[derive(Default)]
 pub struct BoundedDStar {
+    /// The replanner doing the work.
     pub inner: DStarReplanner,
     backward: AStar,
     /// Sum of the per-replan bounds so far.
@@ -221,9 +226,15 @@ impl Replanner for BoundedDStar {
 /// What a navigation run did.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct NavStats {
+    /// Whether the robot reached the goal. False when the known map has no path, the
+    /// replanner gives no next cell, the next cell is a wall, or 4 x cells + 16 steps ran
+    /// out.
     pub reached: bool,
+    /// Moves to a neighbouring cell.
     pub steps: u64,
+    /// Replanner calls: the first plan and one at each step where the known map changed.
     pub replans: u64,
+    /// Sum of the expansions the replanner reported.
     pub expansions: u64,
     /// Cells the robot visited, start first.
     pub trajectory: Vec<NodeId>,

@@ -82,6 +82,8 @@ impl PlannerNode {
         })
     }
 
+    /// The node's and the engine's counters so far; circles the grid refused are counted
+    /// as invalid values.
     pub fn counters(&self) -> NodeCounters {
         let engine = self.engine.counters();
         let mut input = self.input;

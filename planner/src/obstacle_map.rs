@@ -30,6 +30,7 @@ pub struct ObstacleMap {
 }
 
 impl ObstacleMap {
+    /// An empty map fusing with `cfg`.
     pub fn new(cfg: FusionConfig) -> Self {
         Self {
             fusion: CircleFusion::new(cfg),

@@ -38,13 +38,18 @@ use crate::polyline::{self, P2};
 /// A planned route in world coordinates, as published on `SHOAL_PATH`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Route {
+    /// The plan's status, as [`Route::from_plan`] adjusted it.
     pub status: PlanStatus,
     /// The robot it was planned for (-1: the virtual leader).
     pub robot_id: i32,
     /// The goal (position, tolerance) it was planned for.
     pub goal: Option<([f64; 3], f64)>,
+    /// Waypoints (x, y) in the world frame, m; empty unless OK or AT_GOAL.
     pub waypoints_m: Vec<P2>,
+    /// Length of the cell path, m (AT_GOAL: the leader's distance to the goal; 0 without
+    /// waypoints).
     pub cost_m: f64,
+    /// D* Lite expansions of the plan.
     pub expansions: u64,
 }
 
@@ -128,7 +133,9 @@ pub enum Reason {
 /// Keep the current route or replace it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Decision {
+    /// The current route stays.
     Keep,
+    /// The new route replaces it, for this reason.
     Replace(Reason),
 }
 

@@ -39,7 +39,9 @@ pub struct WorldObstacle {
     /// Optional id (defaults to the position in the list).
     #[serde(default)]
     pub id: Option<u64>,
+    /// Centre (x, y) in the world frame, m.
     pub position_m: [f64; 2],
+    /// Radius before inflation, m (finite, >= 0).
     pub radius_m: f64,
 }
 
@@ -47,9 +49,13 @@ pub struct WorldObstacle {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct World {
+    /// Grid bounds, resolution and inflation (the `[grid]` table).
     pub grid: GridConfig,
+    /// Start (x, y) in the world frame, m.
     pub start_m: [f64; 2],
+    /// Goal (x, y) in the world frame, m; outside the grid, the plan is GOAL_BLOCKED.
     pub goal_m: [f64; 2],
+    /// The obstacles (`[[obstacles]]`), none by default.
     #[serde(default)]
     pub obstacles: Vec<WorldObstacle>,
 }

@@ -29,14 +29,18 @@ const MAX_QUEUED_OBSTACLES: usize = 1024;
 /// Where and how to connect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SerialConfig {
+    /// The controller link's device, e.g. `/dev/ttyUSB0`.
     pub device: PathBuf,
+    /// Baud rate of both links (8N1); must be the robot's, there is no auto-detection.
     pub baud: u32,
     /// A separate obstacle link, if any.
     pub obstacles: Option<PathBuf>,
+    /// Timing of both links.
     pub link: LinkConfig,
 }
 
 impl SerialConfig {
+    /// The controller link on `device` at `baud`, no obstacle link, default timing.
     pub fn new(device: impl Into<PathBuf>, baud: u32) -> Self {
         Self {
             device: device.into(),
@@ -54,6 +58,8 @@ pub struct BackendStats {
     pub bad_values: u64,
     /// Commands refused before framing (non-finite or beyond the robot's limits).
     pub refused_commands: u64,
+    /// Obstacle reports dropped, oldest first, because 1024 were already waiting for
+    /// [`ObstacleFeed::poll_reports`].
     pub obstacles_dropped: u64,
 }
 
@@ -325,6 +331,36 @@ impl ObstacleFeed for SerialObstacles {
 }
 
 /// A robot over serial links: every hal trait, plus [`LinkCounters`].
+///
+/// Against the firmware emulator on a pseudo-terminal (as the tests run it):
+///
+/// ```
+/// use firmware_emu::emulator::{Emulator, EmulatorConfig, PortSpec};
+/// use firmware_emu::firmware::{FirmwareConfig, Onboard};
+/// use hal::{backend::LinkCounters, imu::ImuReading, obstacles::ObstacleReading};
+/// use serial_backend::{MonotonicClock, SerialBackend, SerialConfig};
+///
+/// struct Idle;
+/// impl Onboard for Idle {
+///     fn apply_thrust(&mut self, _thrust_n: [f64; 4]) {}
+///     fn apply_servos(&mut self, _angle_rad: [f64; 8]) {}
+///     fn read_imu(&mut self, _now_us: i64) -> Option<ImuReading> {
+///         None
+///     }
+///     fn poll_obstacles(&mut self, _now_us: i64) -> Vec<ObstacleReading> {
+///         Vec::new()
+///     }
+/// }
+/// let port = PortSpec { firmware: FirmwareConfig::controller(5), symlink: None };
+/// let emu = Emulator::spawn(EmulatorConfig::new(921_600), vec![port], Box::new(Idle))?;
+///
+/// let cfg = SerialConfig::new(emu.path(0).unwrap(), 921_600);
+/// let robot = SerialBackend::open(&cfg, &MonotonicClock::new())?; // returns after the handshake
+/// assert!(robot.link_up());
+/// let info = robot.device_info().unwrap();
+/// assert_eq!((info.robot_id, info.max_thrust_n), (5, 4.0));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 #[derive(Debug)]
 pub struct SerialBackend {
     shared: Arc<Mutex<Shared>>,

@@ -20,9 +20,6 @@
 //! robot.devices().thrusters.set_thrusts_n([0.5, 0.5, 0.5, 0.5])?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 pub mod backend;
 pub mod clock_map;
@@ -42,6 +39,7 @@ use std::time::Instant;
 pub struct MonotonicClock(Instant);
 
 impl MonotonicClock {
+    /// A clock that reads 0 now.
     pub fn new() -> Self {
         Self(Instant::now())
     }

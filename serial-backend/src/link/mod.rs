@@ -36,7 +36,10 @@ use std::time::Duration;
 /// A data message from the robot, stamped in host time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inbound {
+    /// The robot's `device_time_us` mapped to host time, µs ([`ClockMap`]).
     pub host_utime: i64,
+    /// A `Message::Imu`, `Message::Obstacle` or `Message::Feedback` received while Up; other
+    /// messages are handled by the link.
     pub msg: Message,
 }
 
@@ -163,9 +166,11 @@ impl Link {
         link
     }
 
+    /// The device this link opens and reopens.
     pub fn path(&self) -> &Path {
         &self.path
     }
+    /// True in the Up state: handshake done, no timeout or port error since.
     pub fn is_up(&self) -> bool {
         self.state == State::Up
     }
@@ -177,6 +182,7 @@ impl Link {
     pub fn device_heartbeat(&self) -> Option<&DeviceHeartbeat> {
         self.heartbeat.as_ref()
     }
+    /// Counters since the link was made (kept across reconnects).
     pub fn stats(&self) -> LinkStats {
         let d = self.decoder.stats();
         LinkStats {

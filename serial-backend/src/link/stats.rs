@@ -3,33 +3,49 @@
 /// Counters of one link (published in `robot_status_t`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct LinkStats {
+    /// Bytes read from the port.
     pub bytes_rx: u64,
+    /// Bytes written to the port.
     pub bytes_tx: u64,
+    /// Frames received that passed COBS, length and CRC checks.
     pub frames_ok: u64,
+    /// Frames received whose CRC did not match.
     pub crc_errors: u64,
+    /// Received segments that were not valid COBS, too short or too long.
     pub framing_errors: u64,
+    /// Times received bytes were thrown away up to the next delimiter
+    /// (`crc_errors + framing_errors`).
     pub resyncs: u64,
-    /// CRC-valid frames that were still unusable (unknown type, wrong length, bad values,
-    /// wrong direction).
+    /// CRC-valid frames that were still unusable (unknown type, wrong length, a host → robot
+    /// type coming back). Values out of range are counted by the backend, not here.
     pub malformed: u64,
     /// Robot frames missing according to sequence numbers.
     pub seq_lost: u64,
+    /// Robot frames dropped because their `seq` was a repeat.
     pub duplicates: u64,
+    /// Frames queued for sending, any type (those later counted in `tx_dropped` included).
     pub frames_tx: u64,
     /// Queued frames dropped because the port did not take them.
     pub tx_dropped: u64,
     /// Link timeouts: no valid frame for `link_timeout_us`.
     pub timeouts: u64,
+    /// Handshakes that failed: no matching `HELLO_ACK` within `handshake_timeout_us`, another
+    /// major version, or the wrong link role.
     pub handshake_failures: u64,
+    /// Commands neither ACKed nor NACKed within `ack_timeout_us` (never resent).
     pub ack_timeouts: u64,
+    /// `NACK`s received: commands the robot refused.
     pub nacks: u64,
     /// Port closed after an I/O error or end of file.
     pub disconnects: u64,
     /// Returns to Up after a loss.
     pub reconnects: u64,
+    /// `ERROR_REPORT`s received.
     pub error_reports: u64,
-    /// From the robot's heartbeat: its watchdog trips and the CRC errors it saw.
+    /// The robot's watchdog trips, from the increases of its heartbeat's counter.
     pub device_watchdog_trips: u64,
+    /// CRC errors the robot found in what the host sent, from the increases of its
+    /// heartbeat's counter.
     pub device_rx_crc_errors: u64,
 }
 
