@@ -15,9 +15,6 @@
 //! assert_eq!(Pose::decode(&bytes).unwrap(), pose);
 //! assert_eq!(Pose::TYPE_NAME, "shoal.pose_t");
 //! ```
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 pub mod channels;
 pub mod codegen;

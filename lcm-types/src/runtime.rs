@@ -16,22 +16,32 @@ pub enum DecodeError {
     /// The first 8 bytes are not this type's fingerprint.
     #[error("wrong fingerprint for {type_name}: expected {expected:#018x}, found {found:#018x}")]
     WrongFingerprint {
+        /// The type being decoded, e.g. `shoal.pose_t`.
         type_name: &'static str,
+        /// That type's fingerprint.
         expected: u64,
+        /// The buffer's first 8 bytes, big-endian.
         found: u64,
     },
     /// The buffer ended before the message did.
     #[error("truncated buffer: needed {needed} more bytes at offset {offset}, {available} left")]
     Truncated {
+        /// Offset of the read that failed, bytes from the start of the buffer.
         offset: usize,
+        /// Bytes that read needed.
         needed: usize,
+        /// Bytes left from `offset`.
         available: usize,
     },
     /// An array length or string length field is negative.
     #[error("negative length {length} for `{field}` at offset {offset}")]
     NegativeLength {
+        /// The member, as `type_t.member` (the struct's short name).
         field: &'static str,
+        /// The length as read.
         length: i64,
+        /// Where the elements (or the string's bytes) would start, bytes from the start of
+        /// the buffer.
         offset: usize,
     },
     /// An array or string claims more elements than the bytes left could hold.
@@ -39,31 +49,56 @@ pub enum DecodeError {
         "impossible length {length} for `{field}` at offset {offset}: only {available} bytes left"
     )]
     ImpossibleLength {
+        /// The member, as `type_t.member` (the struct's short name).
         field: &'static str,
+        /// The element count claimed (for a string, its length prefix).
         length: i64,
+        /// Where the elements (or the string's bytes) would start, bytes from the start of
+        /// the buffer.
         offset: usize,
+        /// Bytes left from `offset`.
         available: usize,
     },
     /// A string's last byte is not NUL (or its length is zero, which leaves no room for one).
     #[error("string `{field}` at offset {offset} is not NUL-terminated")]
-    StringMissingNul { field: &'static str, offset: usize },
+    StringMissingNul {
+        /// The member, as `type_t.member` (the struct's short name).
+        field: &'static str,
+        /// Offset of the string's length prefix, bytes from the start of the buffer.
+        offset: usize,
+    },
     /// A string holds a NUL before its terminator (it could not be encoded again).
     #[error("string `{field}` at offset {offset} contains a NUL byte before its end")]
-    StringInteriorNul { field: &'static str, offset: usize },
+    StringInteriorNul {
+        /// The member, as `type_t.member` (the struct's short name).
+        field: &'static str,
+        /// Offset of the string's length prefix, bytes from the start of the buffer.
+        offset: usize,
+    },
     /// A string's bytes are not UTF-8.
     #[error("string `{field}` at offset {offset} is not valid UTF-8")]
-    InvalidUtf8 { field: &'static str, offset: usize },
+    InvalidUtf8 {
+        /// The member, as `type_t.member` (the struct's short name).
+        field: &'static str,
+        /// Offset of the string's length prefix, bytes from the start of the buffer.
+        offset: usize,
+    },
     /// Recursive types nested deeper than [`MAX_NESTING`] (guards the decoder's stack).
     #[error("{type_name} nested more than {max} levels deep at offset {offset}")]
     NestingTooDeep {
+        /// The recursive type, e.g. `lcmtest.node_t`.
         type_name: &'static str,
+        /// The limit, [`MAX_NESTING`].
         max: u32,
+        /// Where the value one level too deep starts, bytes from the start of the buffer.
         offset: usize,
     },
     /// Bytes were left over after a complete message.
     #[error("{extra} trailing bytes after a complete {type_name}")]
     TrailingBytes {
+        /// The type decoded.
         type_name: &'static str,
+        /// Bytes left over.
         extra: usize,
     },
 }
@@ -75,19 +110,35 @@ pub enum EncodeError {
     /// A variable-length array's element count differs from its length member.
     #[error("`{field}` has {actual} elements but its length member says {declared}")]
     LengthMismatch {
+        /// The array, as `type_t.member` (the struct's short name).
         field: &'static str,
+        /// The length member's value.
         declared: i64,
+        /// The array's element count.
         actual: usize,
     },
     /// A length member is negative.
     #[error("length member for `{field}` is negative ({declared})")]
-    NegativeLength { field: &'static str, declared: i64 },
+    NegativeLength {
+        /// The array, as `type_t.member` (the struct's short name).
+        field: &'static str,
+        /// The length member's value.
+        declared: i64,
+    },
     /// A string holds a NUL byte, which the wire format cannot carry.
     #[error("string `{field}` contains a NUL byte")]
-    StringContainsNul { field: &'static str },
+    StringContainsNul {
+        /// The string member, as `type_t.member` (the struct's short name).
+        field: &'static str,
+    },
     /// A string is longer than an `int32` length can describe.
     #[error("string `{field}` is too long for the wire format ({len} bytes)")]
-    StringTooLong { field: &'static str, len: usize },
+    StringTooLong {
+        /// The string member, as `type_t.member` (the struct's short name).
+        field: &'static str,
+        /// The string's length, bytes (without the NUL).
+        len: usize,
+    },
 }
 
 /// A type that LCM can put on the wire. Implemented by generated code.
@@ -167,6 +218,7 @@ pub struct Writer {
 macro_rules! put_num {
     ($($name:ident: $t:ty),* $(,)?) => {
         $(
+            #[doc = concat!("Writes one `", stringify!($t), "`, big-endian.")]
             #[inline]
             pub fn $name(&mut self, v: $t) {
                 self.buf.extend_from_slice(&v.to_be_bytes());
@@ -197,10 +249,12 @@ macro_rules! put_nums {
 impl Writer {
     // `#[inline]`: `Message::encode` is instantiated in the caller's crate, and an out-of-line
     // `with_capacity` there made `Pose::encode` 1.3-1.5x slower than lcm-gen's C (BENCHMARKS.md).
+    /// An empty writer.
     #[inline]
     pub fn new() -> Self {
         Self::default()
     }
+    /// An empty writer with room for `n` bytes.
     #[inline]
     pub fn with_capacity(n: usize) -> Self {
         Self {
@@ -217,27 +271,33 @@ impl Writer {
     pub fn reserve(&mut self, n: usize) {
         self.buf.reserve(n);
     }
+    /// The bytes written (including those of the `Vec` given to [`Writer::from_vec`]).
     #[inline]
     pub fn into_bytes(self) -> Vec<u8> {
         self.buf
     }
+    /// Bytes written so far.
     #[inline]
     pub fn len(&self) -> usize {
         self.buf.len()
     }
+    /// True when nothing has been written.
     #[inline]
     pub fn is_empty(&self) -> bool {
         self.buf.is_empty()
     }
     put_num!(put_i8: i8, put_i16: i16, put_i32: i32, put_i64: i64, put_u64: u64, put_f32: f32, put_f64: f64);
+    /// Writes one `byte`.
     #[inline]
     pub fn put_u8(&mut self, v: u8) {
         self.buf.push(v);
     }
+    /// Writes a boolean as one byte, 1 or 0.
     #[inline]
     pub fn put_bool(&mut self, v: bool) {
         self.buf.push(u8::from(v));
     }
+    /// Writes raw bytes as they are.
     #[inline]
     pub fn put_bytes(&mut self, v: &[u8]) {
         self.buf.extend_from_slice(v);
@@ -322,6 +382,10 @@ pub fn row_size(var_dims: &[i64], fixed: usize) -> usize {
 macro_rules! get_num {
     ($($name:ident: $t:ty),* $(,)?) => {
         $(
+            #[doc = concat!(
+                "Reads one big-endian `", stringify!($t), "`; ",
+                "[`DecodeError::Truncated`] if too few bytes are left."
+            )]
             #[inline]
             pub fn $name(&mut self) -> Result<$t, DecodeError> {
                 const N: usize = std::mem::size_of::<$t>();
@@ -354,6 +418,8 @@ macro_rules! get_nums {
 }
 
 impl<'a> Reader<'a> {
+    /// A reader at the start of `buf`, at nesting depth 0 with a full zero-size budget
+    /// ([`ZERO_SIZE_ELEMENTS`]).
     pub fn new(buf: &'a [u8]) -> Self {
         Self {
             buf,
@@ -387,6 +453,7 @@ impl<'a> Reader<'a> {
         Ok(s)
     }
     get_num!(get_i8: i8, get_i16: i16, get_i32: i32, get_i64: i64, get_u64: u64, get_f32: f32, get_f64: f64);
+    /// Reads one `byte`.
     #[inline]
     pub fn get_u8(&mut self) -> Result<u8, DecodeError> {
         Ok(self.take(1)?[0])

@@ -164,6 +164,7 @@ impl Default for FrameDecoder {
 }
 
 impl FrameDecoder {
+    /// An empty decoder, its counts at zero.
     pub fn new() -> Self {
         Self {
             buf: Vec::with_capacity(MAX_ENCODED_LEN),
@@ -196,6 +197,7 @@ impl FrameDecoder {
         self.overflow = false;
     }
 
+    /// What the decoder has seen since it was made ([`FrameDecoder::reset`] keeps the counts).
     pub fn stats(&self) -> DecoderStats {
         self.stats
     }

@@ -8,9 +8,6 @@
 //! - [`port`]: termios serial ports and pseudo-terminals (the OS edge).
 //! - [`SerialError`]: everything that can go wrong on a serial link, each error mapped onto a
 //!   `hal::ErrorKind`.
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 mod error;
 pub mod frame;

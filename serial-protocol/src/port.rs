@@ -127,10 +127,12 @@ impl SerialPort {
         })
     }
 
+    /// The device path the port was opened with (as given, not resolved).
     pub fn path(&self) -> &Path {
         &self.path
     }
 
+    /// The baud rate the port was opened at.
     pub fn baud(&self) -> u32 {
         self.baud
     }

@@ -19,19 +19,37 @@ pub const VERSION_MAJOR: u8 = 1;
 /// Minor protocol version: additions a peer may ignore.
 pub const VERSION_MINOR: u8 = 0;
 
-/// Message type codes.
+/// Message type codes: the first byte of a frame body. `0x01..=0x7F` go host → robot,
+/// `0x80..=0xFF` robot → host; [`payload_len`] gives each one's payload length.
 pub mod msg_type {
+    /// Host → robot, 8-byte payload: opens (or restarts) a session; sent every 100 ms until
+    /// answered ([`Message::Hello`](super::Message::Hello)).
     pub const HELLO: u8 = 0x01;
+    /// Host → robot, 1-byte payload: the host's heartbeat, every 100 ms in a session.
     pub const HOST_HEARTBEAT: u8 = 0x02;
+    /// Host → robot, 16-byte payload: all four thrusts at once, acknowledged.
     pub const THRUST_CMD: u8 = 0x10;
+    /// Host → robot, 32-byte payload: all eight servo angles at once, acknowledged.
     pub const SERVO_CMD: u8 = 0x11;
+    /// Robot → host, 36-byte payload: the answer to every `HELLO` ([`super::HelloAck`]).
     pub const HELLO_ACK: u8 = 0x81;
+    /// Robot → host, 20-byte payload: the robot's heartbeat, every 100 ms, with or without a
+    /// session ([`super::DeviceHeartbeat`]).
     pub const DEVICE_HEARTBEAT: u8 = 0x82;
+    /// Robot → host, 3-byte payload: a `THRUST_CMD` or `SERVO_CMD` was applied.
     pub const ACK: u8 = 0x83;
+    /// Robot → host, 4-byte payload: a CRC-valid frame was refused, with a
+    /// [`nack_reason`](super::nack_reason).
     pub const NACK: u8 = 0x84;
+    /// Robot → host, 92-byte payload: one IMU (and depth) sample ([`super::ImuSampleMsg`]).
     pub const IMU_SAMPLE: u8 = 0x90;
+    /// Robot → host, 24-byte payload: one sensed obstacle ([`super::ObstacleMsg`]).
     pub const OBSTACLE: u8 = 0x91;
+    /// Robot → host, 40-byte payload: measured thrust and motor current, every 100 ms in a
+    /// session ([`super::FeedbackMsg`]).
     pub const THRUSTER_FEEDBACK: u8 = 0x92;
+    /// Robot → host, 12-byte payload: an event on the robot, with an
+    /// [`error_code`](super::error_code).
     pub const ERROR_REPORT: u8 = 0x9F;
 }
 
@@ -45,9 +63,13 @@ pub mod link_role {
 
 /// `HELLO_ACK.capabilities` bits.
 pub mod capability {
+    /// The robot streams `IMU_SAMPLE`s in a session.
     pub const IMU: u8 = 1;
+    /// The robot has a depth sensor: `IMU_SAMPLE.depth_m` is a measurement, not NaN.
     pub const DEPTH: u8 = 2;
+    /// The robot sends `THRUSTER_FEEDBACK` (measured thrust and motor current).
     pub const THRUSTER_FEEDBACK: u8 = 4;
+    /// This link carries `OBSTACLE` reports.
     pub const OBSTACLES: u8 = 8;
 }
 
@@ -57,7 +79,9 @@ pub mod device_flags {
     pub const SESSION: u8 = 1;
     /// The watchdog has zeroed the thrusters and holds them until the next thrust command.
     pub const WATCHDOG_TRIPPED: u8 = 2;
+    /// The IMU reports a fault.
     pub const IMU_FAULT: u8 = 4;
+    /// The obstacle sensor reports a fault.
     pub const OBSTACLE_FAULT: u8 = 8;
 }
 
@@ -67,13 +91,20 @@ pub mod host_flags {
     pub const FAILSAFE: u8 = 1;
 }
 
-/// `NACK.reason` codes.
+/// `NACK.reason` codes: why the robot refused a CRC-valid frame (nothing was applied).
 pub mod nack_reason {
+    /// The payload length is not the one of its type.
     pub const MALFORMED: u8 = 1;
+    /// A value is NaN or infinite.
     pub const NON_FINITE: u8 = 2;
+    /// A value is beyond the limits announced in `HELLO_ACK` (never clamped).
     pub const OUT_OF_RANGE: u8 = 3;
+    /// An unknown type, a robot → host type, or a command on a link that takes none (the
+    /// obstacle link).
     pub const UNKNOWN_TYPE: u8 = 4;
+    /// A command arrived while no session is open: send `HELLO` first.
     pub const NO_SESSION: u8 = 5;
+    /// The frame's protocol version is not supported.
     pub const VERSION: u8 = 6;
 
     /// A short name for logs and counters.
@@ -94,8 +125,11 @@ pub mod nack_reason {
 pub mod error_code {
     /// Host commands stopped for longer than the watchdog: thrusters zeroed. Detail: ms.
     pub const WATCHDOG: u16 = 1;
+    /// The IMU reported a fault.
     pub const IMU_FAULT: u16 = 2;
+    /// The obstacle sensor reported a fault.
     pub const OBSTACLE_FAULT: u16 = 3;
+    /// A thruster reported a fault.
     pub const THRUSTER_FAULT: u16 = 4;
     /// Received bytes were lost (UART overrun). Detail: bytes.
     pub const RX_OVERRUN: u16 = 5;
@@ -103,18 +137,25 @@ pub mod error_code {
     pub const RESET: u16 = 6;
 }
 
-/// The robot's answer to `HELLO`.
+/// The robot's answer to `HELLO` (also to one of another major version, then without
+/// opening a session).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HelloAck {
+    /// The robot's major protocol version; the host refuses one other than [`VERSION_MAJOR`].
     pub version_major: u8,
+    /// The robot's minor protocol version (additions the host may ignore).
     pub version_minor: u8,
+    /// Which kind of link answered: a [`link_role`] code.
     pub link_role: u8,
+    /// What the robot has: [`capability`] bits.
     pub capabilities: u8,
+    /// The robot's id.
     pub robot_id: u16,
     /// Watchdog timeout in force, ms.
     pub watchdog_ms: u16,
     /// Echo of `HELLO.session_id`.
     pub session_id: u32,
+    /// Firmware version, free form (the reference firmware sends `0x00010000`).
     pub firmware_version: u32,
     /// Largest |thrust| the robot accepts, N.
     pub max_thrust_n: f32,
@@ -129,84 +170,129 @@ pub struct HelloAck {
 /// The robot's periodic heartbeat (sent even without a session, 10 Hz).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct DeviceHeartbeat {
+    /// Robot clock, µs since its boot.
     pub device_time_us: u64,
     /// [`device_flags`] bits.
     pub flags: u8,
+    /// Times the watchdog zeroed the thrusters since boot.
     pub watchdog_trips: u16,
-    /// CRC failures the robot has seen on what the host sent.
+    /// CRC failures the robot has seen on what the host sent, since boot.
     pub rx_crc_errors: u32,
+    /// `NACK`s the robot has sent since boot.
     pub nacks_sent: u32,
 }
 
 /// One IMU (and depth) sample on the robot's clock.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuSampleMsg {
+    /// Sample time on the robot clock, µs since its boot.
     pub device_time_us: u64,
-    /// Orientation body → world, (w, x, y, z).
+    /// Orientation body → world as a unit quaternion (w, x, y, z).
     pub orientation_wxyz: [f32; 4],
+    /// Angular rate in the body frame (x forward, y left, z up), rad/s.
     pub angular_rate_in_body_rad_s: [f32; 3],
+    /// Linear acceleration in the body frame with gravity removed, m/s².
     pub linear_accel_in_body_m_s2: [f32; 3],
+    /// The IMU's own dead-reckoned position in the world frame (x east, y north, z up), m.
     pub position_in_world_m: [f32; 3],
     /// Position covariance (xx, xy, xz, yy, yz, zz), m².
     pub position_cov_m2: [f32; 6],
-    /// Depth below the surface, m; NaN when the robot has no depth sensor.
+    /// Depth below the surface (positive down), m; NaN when the robot has no depth sensor.
     pub depth_m: f32,
+    /// Sensor self-assessed quality, 0 (unusable) to 1 (nominal).
     pub quality: f32,
 }
 
 /// One obstacle circle in the world's horizontal plane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObstacleMsg {
+    /// Time the obstacle was sensed, robot clock, µs since its boot.
     pub device_time_us: u64,
+    /// Obstacle identity, stable across reports of the same obstacle.
     pub obstacle_id: i32,
+    /// Centre (x, y) in the world frame, m.
     pub position_in_world_m: [f32; 2],
+    /// Radius, m (≥ 0).
     pub radius_m: f32,
 }
 
 /// Measured thrust and motor current.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeedbackMsg {
+    /// Measurement time, robot clock, µs since its boot.
     pub device_time_us: u64,
+    /// Measured thrust of each thruster along its own axis, N.
     pub thrust_n: [f32; 4],
+    /// Motor current of each thruster, A.
     pub current_a: [f32; 4],
 }
 
 /// Every message of the protocol.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Message {
+    /// `HELLO`, host → robot: opens a session (a `HELLO` during a session restarts it).
     Hello {
+        /// The host's major protocol version, [`VERSION_MAJOR`].
         version_major: u8,
+        /// The host's minor protocol version, [`VERSION_MINOR`].
         version_minor: u8,
-        /// Watchdog timeout the host asks for, ms (0: the robot's default).
+        /// Watchdog timeout the host asks for, ms (0: the robot's default; the robot clamps
+        /// it to 50..=5000).
         watchdog_ms: u16,
+        /// Session id, a new value per attempt; echoed in `HELLO_ACK`.
         session_id: u32,
     },
+    /// `HOST_HEARTBEAT`, host → robot, every 100 ms in a session.
     HostHeartbeat {
+        /// [`host_flags`] bits.
         flags: u8,
     },
+    /// `THRUST_CMD`, host → robot: all four thrusts, applied atomically.
     ThrustCmd {
+        /// Thrust of each thruster along its own axis, N (negative = reverse);
+        /// |t| ≤ `HELLO_ACK.max_thrust_n`.
         thrust_n: [f32; 4],
     },
+    /// `SERVO_CMD`, host → robot: all eight servo angles, applied atomically.
     ServoCmd {
+        /// Servo angles, rad: servo 2k is thruster k's azimuth (|a| ≤ `azimuth_limit_rad`),
+        /// servo 2k+1 its elevation (|a| ≤ `elevation_limit_rad`).
         angle_rad: [f32; 8],
     },
+    /// `HELLO_ACK`, robot → host.
     HelloAck(HelloAck),
+    /// `DEVICE_HEARTBEAT`, robot → host.
     DeviceHeartbeat(DeviceHeartbeat),
+    /// `ACK`, robot → host: the command was applied.
     Ack {
+        /// Type code of the frame answered.
         acked_type: u8,
+        /// Sequence number of the frame answered.
         acked_seq: u16,
     },
+    /// `NACK`, robot → host: the frame was refused and nothing changed.
     Nack {
+        /// Type code of the frame answered.
         acked_type: u8,
+        /// Sequence number of the frame answered.
         acked_seq: u16,
+        /// Why: a [`nack_reason`] code.
         reason: u8,
     },
+    /// `IMU_SAMPLE`, robot → host.
     Imu(ImuSampleMsg),
+    /// `OBSTACLE`, robot → host.
     Obstacle(ObstacleMsg),
+    /// `THRUSTER_FEEDBACK`, robot → host.
     Feedback(FeedbackMsg),
+    /// `ERROR_REPORT`, robot → host: an event on the robot.
     ErrorReport {
+        /// Time of the event, robot clock, µs since its boot.
         device_time_us: u64,
+        /// What happened: an [`error_code`].
         code: u16,
+        /// Depends on `code`: watchdog, ms since the last command; overrun, bytes lost;
+        /// reset, the reset cause.
         detail: u16,
     },
 }
@@ -258,16 +344,25 @@ pub fn payload_len(type_code: u8) -> Option<usize> {
 pub enum DecodeError {
     /// Shorter than the 3-byte header.
     TooShort {
+        /// Length of the body, bytes (0..=2).
         len: usize,
     },
+    /// The type code is not one of [`msg_type`].
     UnknownType {
+        /// The type code received.
         type_code: u8,
+        /// The frame's sequence number (for the `NACK`).
         seq: u16,
     },
+    /// The payload length is not the one of its type ([`payload_len`]).
     BadLength {
+        /// The type code received.
         type_code: u8,
+        /// The frame's sequence number (for the `NACK`).
         seq: u16,
+        /// Payload length of this type, bytes.
         expected: usize,
+        /// Payload length received, bytes.
         got: usize,
     },
 }
@@ -295,7 +390,10 @@ impl fmt::Display for DecodeError {
 /// A sequence-numbered message: one frame body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Packet {
+    /// The sender's sequence number: per link and direction, u16 wrapping, restarting at 0
+    /// with each session ([`SeqTracker`]).
     pub seq: u16,
+    /// The message; its type code is [`Message::type_code`].
     pub msg: Message,
 }
 

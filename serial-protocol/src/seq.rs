@@ -10,7 +10,10 @@ pub struct SeqTracker {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SeqCheck {
     /// The next one, or the first: `lost` frames were skipped before it.
-    New { lost: u16 },
+    New {
+        /// Sequence numbers skipped since the last new one (frames lost in between).
+        lost: u16,
+    },
     /// Seen already (the same or an older number): drop the frame.
     Repeat,
 }

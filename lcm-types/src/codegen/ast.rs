@@ -5,7 +5,9 @@ use std::fmt;
 /// A position in a schema file (1-based line and column, columns count characters).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, Hash)]
 pub struct Pos {
+    /// Line, from 1 (0 in [`Pos::default`]: no position, the error is about a whole file).
     pub line: u32,
+    /// Column, from 1, in characters (not bytes).
     pub col: u32,
 }
 
@@ -18,14 +20,24 @@ impl fmt::Display for Pos {
 /// LCM's primitive types.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Primitive {
+    /// `int8_t`: Rust `i8`, 1 byte.
     Int8,
+    /// `int16_t`: Rust `i16`, 2 bytes.
     Int16,
+    /// `int32_t`: Rust `i32`, 4 bytes.
     Int32,
+    /// `int64_t`: Rust `i64`, 8 bytes.
     Int64,
+    /// `byte`: Rust `u8`, 1 byte.
     Byte,
+    /// `float`: Rust `f32`, 4 bytes.
     Float,
+    /// `double`: Rust `f64`, 8 bytes.
     Double,
+    /// `string`: Rust `String`; on the wire an `int32` length counting the NUL, the UTF-8
+    /// bytes, then the NUL.
     String,
+    /// `boolean`: Rust `bool`, 1 byte (0 or 1; any non-zero byte decodes as true).
     Boolean,
 }
 
@@ -117,12 +129,14 @@ impl Primitive {
 /// The type of a member: a primitive or a (fully qualified) struct name.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TypeRef {
+    /// A primitive type.
     Primitive(Primitive),
     /// Fully qualified: `pkg.name_t`, or just `name_t` for a file without a package.
     Struct(String),
 }
 
 impl TypeRef {
+    /// The primitive, or `None` for a struct.
     pub fn primitive(&self) -> Option<Primitive> {
         match self {
             Self::Primitive(p) => Some(*p),
@@ -135,15 +149,29 @@ impl TypeRef {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dim {
     /// A fixed size; `text` is the literal as written (hashed into the fingerprint).
-    Fixed { size: usize, text: String, pos: Pos },
+    Fixed {
+        /// The number of elements, 1..=`i32::MAX`.
+        size: usize,
+        /// The literal as written, e.g. `3` or `0x10`.
+        text: String,
+        /// Position of the literal.
+        pos: Pos,
+    },
     /// A size given by an earlier integer member.
-    Var { member: String, pos: Pos },
+    Var {
+        /// Name of the length member (in the same struct).
+        member: String,
+        /// Position of the name in the brackets.
+        pos: Pos,
+    },
 }
 
 impl Dim {
+    /// True for a variable dimension (one named by a length member).
     pub fn is_var(&self) -> bool {
         matches!(self, Self::Var { .. })
     }
+    /// Where the dimension is written in the schema.
     pub fn pos(&self) -> Pos {
         match self {
             Self::Fixed { pos, .. } | Self::Var { pos, .. } => *pos,
@@ -154,13 +182,17 @@ impl Dim {
 /// A member of a struct.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Member {
+    /// The member's name as written (Rust keywords become raw identifiers in generated code).
     pub name: String,
+    /// Position of the name.
     pub pos: Pos,
+    /// The element type (resolved to a fully qualified name for structs).
     pub ty: TypeRef,
     /// Position of the type name (for "unknown type" errors).
     pub ty_pos: Pos,
     /// The type as written in the schema.
     pub ty_text: String,
+    /// Array dimensions, outermost first; empty for a scalar.
     pub dims: Vec<Dim>,
     /// `///` or `/** */` comments before the member.
     pub docs: Vec<String>,
@@ -169,19 +201,28 @@ pub struct Member {
 /// The value of a const.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ConstValue {
+    /// The value of an integer const, checked to fit its type.
     Int(i64),
+    /// The value of a `float` or `double` const (finite; a `float` is rounded to `f32` when
+    /// emitted).
     Float(f64),
 }
 
 /// A `const` declaration inside a struct.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConstDef {
+    /// The const's name as written.
     pub name: String,
+    /// Position of the name.
     pub pos: Pos,
+    /// An integer type, `float` or `double` ([`Primitive::is_const_type`]).
     pub ty: Primitive,
+    /// The parsed value.
     pub value: ConstValue,
     /// The literal as written.
     pub text: String,
+    /// `///` or `/** */` comments before the `const` (one declaration listing several
+    /// consts gives them to the first).
     pub docs: Vec<String>,
 }
 
@@ -190,13 +231,17 @@ pub struct ConstDef {
 pub struct StructDef {
     /// File the struct was read from (as given to the parser).
     pub file: String,
+    /// Position of the struct's name.
     pub pos: Pos,
     /// Package (dotted), empty when the file has none.
     pub package: String,
     /// Short name, e.g. `pose_t`.
     pub name: String,
+    /// `///` or `/** */` comments before `struct`, one entry per line.
     pub docs: Vec<String>,
+    /// Consts in schema order.
     pub consts: Vec<ConstDef>,
+    /// Members in schema order (the order on the wire).
     pub members: Vec<Member>,
 }
 
@@ -206,6 +251,7 @@ impl StructDef {
         full_name(&self.package, &self.name)
     }
 
+    /// The member called `name`, if any.
     pub fn member(&self, name: &str) -> Option<&Member> {
         self.members.iter().find(|m| m.name == name)
     }

@@ -1,6 +1,6 @@
 //! Emits Rust types implementing `lcm_types::Message` for a [`TypeSet`].
 
-use super::ast::{ConstValue, Dim, Pos, StructDef, TypeRef};
+use super::ast::{ConstDef, ConstValue, Dim, Member, Pos, StructDef, TypeRef};
 use super::doc::doc_lines;
 use super::emit_codec::{join_size, Elem, MemberCode};
 use super::naming::{rust_field_name, rust_module_path, rust_type_name};
@@ -180,7 +180,12 @@ impl<'a> Ctx<'a> {
         // `pub mod` line as well would be clippy::duplicated_attributes in a user's crate.
         for (seg, child) in &node.children {
             let name = self.module_name(seg, child)?;
-            out.push_str(&format!("pub mod {name};\n"));
+            let mut child_path = path.to_vec();
+            child_path.push(seg.clone());
+            out.push_str(&format!(
+                "/// Types of the LCM package `{}`.\npub mod {name};\n",
+                child_path.join(".")
+            ));
         }
         if let Some(pkg) = &node.package {
             self.check_children(node, pkg)?;
@@ -368,12 +373,12 @@ impl<'a> Ctx<'a> {
             .info(&s.full_name())
             .ok_or_else(|| Error::at(&s.file, s.pos, "type missing from its set"))?;
         let mut o = String::new();
-        o.push_str(&doc_lines(&s.docs, ""));
+        o.push_str(&doc_lines(&struct_docs(s), ""));
         o.push_str(&format!(
             "{allow}#[derive(Clone, Debug, PartialEq)]\npub struct {name} {{\n"
         ));
         for m in &members {
-            o.push_str(&doc_lines(&m.member.docs, "    "));
+            o.push_str(&doc_lines(&member_docs(s, m.member), "    "));
             o.push_str(&format!("    pub {}: {},\n", m.field, m.rust_type(0)));
         }
         o.push_str("}\n");
@@ -382,7 +387,7 @@ impl<'a> Ctx<'a> {
             o.push_str(&format!("\n{allow}impl {name} {{\n"));
             for c in &s.consts {
                 let cname = rust_field_name(&c.name).map_err(|e| Error::at(&s.file, c.pos, e))?;
-                o.push_str(&doc_lines(&c.docs, "    "));
+                o.push_str(&doc_lines(&const_docs(c), "    "));
                 let value = match c.value {
                     ConstValue::Int(v)
                         if v >= 0 && c.text.to_ascii_lowercase().starts_with("0x") =>
@@ -483,6 +488,115 @@ impl<'a> Ctx<'a> {
         ));
         Ok(o)
     }
+}
+
+/// The struct's schema docs or, without any, a line naming its LCM type (so that generated
+/// code passes `missing_docs`).
+fn struct_docs(s: &StructDef) -> Vec<String> {
+    if !s.docs.is_empty() {
+        return s.docs.clone();
+    }
+    vec![format!("The LCM type `{}`.", s.full_name())]
+}
+
+/// The member's schema docs or, without any, its declaration as written in the schema; a
+/// length member also names the arrays it sizes.
+fn member_docs(s: &StructDef, m: &Member) -> Vec<String> {
+    if !m.docs.is_empty() {
+        return m.docs.clone();
+    }
+    let dims: String = m
+        .dims
+        .iter()
+        .map(|d| match d {
+            Dim::Fixed { text, .. } => format!("[{text}]"),
+            Dim::Var { member, .. } => format!("[{member}]"),
+        })
+        .collect();
+    let decl = format!("LCM `{} {}{dims}`", m.ty_text, m.name);
+    // The arrays this member sizes, grouped by the dimension it gives (0: the outermost).
+    let mut sized: BTreeMap<usize, Vec<String>> = BTreeMap::new();
+    for other in &s.members {
+        for (k, d) in other.dims.iter().enumerate() {
+            if matches!(d, Dim::Var { member, .. } if member == &m.name) {
+                sized
+                    .entry(k)
+                    .or_default()
+                    .push(format!("`{}`", other.name));
+            }
+        }
+    }
+    if sized.is_empty() {
+        return vec![format!("{decl}.")];
+    }
+    let groups: Vec<String> = sized
+        .iter()
+        .map(|(&k, names)| {
+            let names = and_list(names);
+            if k == 0 {
+                names
+            } else {
+                format!("dimension {} of {names}", k + 1)
+            }
+        })
+        .collect();
+    wrap(&format!(
+        "{decl}: the length of {}. `encode` fails when an array it sizes has another length.",
+        groups.join(", and of ")
+    ))
+}
+
+/// `a`, `a and b`, `a, b and c`.
+fn and_list(items: &[String]) -> String {
+    match items.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+        _ => items.concat(),
+    }
+}
+
+/// Splits a generated doc sentence into lines of at most 80 characters where it can, at
+/// spaces outside code spans.
+fn wrap(text: &str) -> Vec<String> {
+    let mut words: Vec<String> = Vec::new();
+    let mut word = String::new();
+    let mut in_code = false;
+    for ch in text.chars() {
+        if ch == '`' {
+            in_code = !in_code;
+        }
+        if ch == ' ' && !in_code {
+            words.push(std::mem::take(&mut word));
+        } else {
+            word.push(ch);
+        }
+    }
+    words.push(word);
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for w in words.into_iter().filter(|w| !w.is_empty()) {
+        if !line.is_empty() && line.chars().count() + 1 + w.chars().count() > 80 {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(&w);
+    }
+    lines.push(line);
+    lines
+}
+
+/// The const's schema docs or, without any, its declaration as written in the schema.
+fn const_docs(c: &ConstDef) -> Vec<String> {
+    if !c.docs.is_empty() {
+        return c.docs.clone();
+    }
+    vec![format!(
+        "LCM `const {} {} = {}`.",
+        c.ty.lcm_name(),
+        c.name,
+        c.text
+    )]
 }
 
 /// Largest block of static-size members encoded through one stack buffer.

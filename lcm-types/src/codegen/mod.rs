@@ -41,9 +41,13 @@ use std::path::Path;
 /// (or `file: error: message` when the error concerns the whole file, `line == 0`).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Error {
+    /// The schema file as given to the parser (or what the error is about, e.g. `package p`).
     pub file: String,
+    /// Line, from 1; 0 when the error concerns the whole file.
     pub line: u32,
+    /// Column, from 1, in characters; 0 with `line == 0`.
     pub col: u32,
+    /// What is wrong, without the location.
     pub message: String,
 }
 
@@ -64,6 +68,7 @@ impl fmt::Display for Error {
 impl std::error::Error for Error {}
 
 impl Error {
+    /// An error at `pos` in `file`.
     pub fn at(file: &str, pos: Pos, message: impl Into<String>) -> Self {
         Self {
             file: file.to_string(),
@@ -79,6 +84,7 @@ impl Error {
     }
 }
 
+/// Result of the code generator's functions: a schema [`Error`] on failure.
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Parses schema text. `file_name` is only used in error messages and `StructDef::file`.

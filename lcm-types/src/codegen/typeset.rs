@@ -126,14 +126,18 @@ impl TypeSet {
         &self.structs
     }
 
+    /// The type called `full_name` (`package.name_t`, or `name_t` without a package).
     pub fn get(&self, full_name: &str) -> Option<&StructDef> {
         self.index.get(full_name).map(|&i| &self.structs[i])
     }
 
+    /// Fingerprint, smallest encoded size and recursion of the type called `full_name`.
     pub fn info(&self, full_name: &str) -> Option<TypeInfo> {
         self.index.get(full_name).map(|&i| self.info[i])
     }
 
+    /// The fingerprint lcm-gen computes for the type called `full_name` (the 8 bytes that
+    /// start its encoded messages).
     pub fn fingerprint(&self, full_name: &str) -> Option<u64> {
         self.info(full_name).map(|i| i.fingerprint)
     }

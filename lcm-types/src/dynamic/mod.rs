@@ -35,6 +35,7 @@ use std::path::{Path, PathBuf};
 /// A schema file [`TypeRegistry::add_dir_lenient`] left out.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SkippedFile {
+    /// The schema file, as found under the directory given.
     pub path: PathBuf,
     /// Why, as the parser or resolver put it (names the file, line and column where it can).
     pub reason: String,
@@ -58,9 +59,15 @@ pub enum Error {
     Decode(#[from] DecodeError),
     /// The JSON does not fit the type; `path` is like `robots[2].heading_rad`.
     #[error("{path}: {message}")]
-    Encode { path: String, message: String },
+    Encode {
+        /// Where in the value, e.g. `robots[2].heading_rad`; `(top level)` for the value itself.
+        path: String,
+        /// What does not fit, e.g. `expected an integer, found "soon"`.
+        message: String,
+    },
 }
 
+/// Result of the dynamic codec's functions.
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Known types with precompiled layouts, found by name or fingerprint.
