@@ -1,9 +1,11 @@
 //! The validated intake of a bus node: the checks every node makes on what it receives, and
-//! the counters of what it accepted and rejected, shared by the planner and formation nodes.
+//! the counters of what it accepted and rejected, shared by the planner, formation and driver
+//! nodes and the simulator's link.
 //! Every malformed or out-of-place message is counted by reason and ignored:
 //!
-//! - [`InputCounters::decode_on`] / [`InputCounters::decode_from`]: the bytes decode as the
-//!   channel's type, and a per-robot message names the robot of its channel;
+//! - [`InputCounters::decode_on`] / [`InputCounters::decode_from`] /
+//!   [`InputCounters::decode_robot`]: the bytes decode as the channel's type, and a per-robot
+//!   message names the robot of its channel;
 //! - [`InputCounters::accept_stamp`]: the clock rule ([`crate::stamp`]);
 //! - [`InputCounters::accept_source`]: one writer per state channel ([`crate::source`]).
 //!
@@ -95,6 +97,24 @@ impl InputCounters {
         Some(m)
     }
 
+    /// Decodes `data` received on `channel`, one of `family`'s per-robot channels, for a node
+    /// that takes every robot's channel (`SHOAL_POSE_.*`) without parsing the id itself:
+    /// counted in `decode_errors` if it does not decode, in `id_mismatches` if the channel
+    /// names no robot ([`RobotChannel::robot_id`]) or the message names another one.
+    pub fn decode_robot<T: RobotMessage>(
+        &mut self,
+        family: &RobotChannel<T>,
+        channel: &str,
+        data: &[u8],
+    ) -> Option<T> {
+        let m = self.decoded(family.decode(data), channel)?;
+        if family.robot_id(channel) != Some(m.robot_id()) {
+            self.id_mismatches += 1;
+            return None;
+        }
+        Some(m)
+    }
+
     fn decoded<T>(
         &mut self,
         r: std::result::Result<T, lcm_types::DecodeError>,
@@ -173,5 +193,37 @@ impl InputCounters {
             }
             _ => true,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lcm_types::channels;
+    use lcm_types::shoal::Pose;
+
+    fn pose(id: i32) -> Vec<u8> {
+        Pose {
+            robot_id: id,
+            ..Pose::default()
+        }
+        .encode()
+        .unwrap()
+    }
+
+    #[test]
+    fn decode_robot_takes_the_id_from_the_channel_and_counts_what_does_not_match() {
+        let mut c = InputCounters::default();
+        let p3 = channels::POSE.name(3);
+        assert_eq!(
+            c.decode_robot(&channels::POSE, &p3, &pose(3))
+                .map(|p| p.robot_id),
+            Some(3)
+        );
+        assert!(c.decode_robot(&channels::POSE, &p3, &pose(4)).is_none());
+        let no_id = format!("{}+3", channels::POSE.prefix());
+        assert!(c.decode_robot(&channels::POSE, &no_id, &pose(3)).is_none());
+        assert!(c.decode_robot(&channels::POSE, &p3, b"garbage").is_none());
+        assert_eq!((c.id_mismatches, c.decode_errors), (2, 1));
     }
 }

@@ -8,7 +8,7 @@
 
 use crate::{Outgoing, RobotDriver};
 use bus::node::{Node, Outbox};
-use bus::source::{SourceCheck, SourceLatch};
+use bus::source::SourceLatch;
 use bus::stamp::{Stamp, TickGuard};
 use hal::backend::Backend;
 use lcm_types::channels;
@@ -35,7 +35,6 @@ pub struct DriverNode<B: Backend> {
     clock: TickGuard,
     /// The formation node followed.
     formation_source: SourceLatch,
-    foreign_source_warning: crate::throttle::WarnThrottle,
 }
 
 /// The largest step between two `SHOAL_CLOCK` ticks the driver follows, µs. The simulator
@@ -54,7 +53,6 @@ impl<B: Backend> DriverNode<B> {
             formation_utime: None,
             clock: TickGuard::new(MAX_CLOCK_STEP_US, bus::stamp::DEFAULT_RESYNC_AFTER),
             formation_source: SourceLatch::default(),
-            foreign_source_warning: crate::throttle::WarnThrottle::default(),
         }
     }
 
@@ -82,10 +80,11 @@ impl<B: Backend> DriverNode<B> {
     /// driver refusing to step, counted in `clock_backwards`: restart a robot with its
     /// simulator).
     fn on_clock_tick(&mut self, utime: i64, out: &mut Outbox) {
+        let c = &mut self.driver.counters.clock_in;
         match self.clock.observe(utime) {
             Stamp::Accepted => self.step(utime, out),
             Stamp::Resynced => {
-                self.driver.counters.clock_resyncs += 1;
+                c.clock_resyncs += 1;
                 tracing::error!(
                     robot = self.driver.robot_id(),
                     utime,
@@ -93,58 +92,43 @@ impl<B: Backend> DriverNode<B> {
                 );
                 self.step(utime, out);
             }
-            Stamp::Backwards => self.driver.counters.clock_backwards += 1,
-            Stamp::AheadOfClock | Stamp::Negative => self.driver.counters.clock_jumps += 1,
+            Stamp::Backwards => c.stale_messages += 1,
+            Stamp::AheadOfClock | Stamp::Negative => c.bad_utimes += 1,
         }
     }
 
     /// Takes the robot's role from a formation state unless it is invalid or out of order.
     fn handle_formation(&mut self, f: &FormationState) {
         let finite = f.virtual_leader_in_world_m.iter().all(|v| v.is_finite());
+        let now = self.driver.now_utime();
+        let within_clock = self.driver.stamp_within_clock(f.utime);
+        let c = &mut self.driver.counters.formation_in;
         if !finite || f.ranks.len() != f.fault_flags.len() {
-            self.driver.counters.formation_invalid += 1;
-        } else if !self.driver.stamp_within_clock(f.utime) {
-            self.driver.counters.formation_bad_utimes += 1;
-        } else if !self.accept_formation_source(f.source_id) {
-            self.driver.counters.formation_foreign_sources += 1;
-        } else if self.formation_utime.is_some_and(|t| f.utime < t) {
-            self.driver.counters.formation_stale += 1;
+            c.invalid_values += 1;
+            return;
+        }
+        if !within_clock {
+            c.bad_utimes += 1;
+            return;
+        }
+        let followed = self.formation_source.followed();
+        if !c.accept_source(
+            &mut self.formation_source,
+            f.source_id,
+            now,
+            channels::FORMATION.name(),
+        ) {
+            return;
+        }
+        if followed.is_some_and(|s| s != f.source_id) {
+            // Another formation node took over: its states are ordered afresh.
+            self.formation_utime = None;
+        }
+        if self.formation_utime.is_some_and(|t| f.utime < t) {
+            c.stale_messages += 1;
         } else {
             self.formation_utime = Some(f.utime);
             self.driver.handle_formation(f);
-        }
-    }
-}
-
-impl<B: Backend> DriverNode<B> {
-    /// One formation node at a time (`bus::source`): on a takeover the new source's states are
-    /// ordered afresh.
-    fn accept_formation_source(&mut self, source_id: i64) -> bool {
-        let now = self.driver.now_utime().unwrap_or(i64::MIN);
-        match self.formation_source.check(source_id, now) {
-            SourceCheck::Foreign { followed } => {
-                if let Some(suppressed) = self.foreign_source_warning.allow(now) {
-                    tracing::warn!(
-                        robot = self.driver.robot_id(),
-                        source_id,
-                        followed,
-                        suppressed,
-                        "SHOAL_FORMATION from a second source refused"
-                    );
-                }
-                false
-            }
-            SourceCheck::TakenOver { previous } => {
-                tracing::warn!(
-                    robot = self.driver.robot_id(),
-                    source_id,
-                    previous,
-                    "SHOAL_FORMATION: the followed source fell silent, following a new one"
-                );
-                self.formation_utime = None;
-                true
-            }
-            SourceCheck::First | SourceCheck::Followed => true,
         }
     }
 }
@@ -263,30 +247,25 @@ impl<B: Backend> Node for DriverNode<B> {
     }
 
     fn on_message(&mut self, channel: &str, data: &[u8], out: &mut Outbox) {
+        let c = &mut self.driver.counters;
         if channel == self.setpoint_channel {
             self.driver.handle_setpoint_bytes(data);
         } else if channels::FORMATION.is(channel) {
-            match channels::FORMATION.decode(data) {
-                Ok(f) => self.handle_formation(&f),
-                Err(_) => self.driver.counters.formation_decode_errors += 1,
+            if let Some(f) = c.formation_in.decode_on(&channels::FORMATION, data) {
+                self.handle_formation(&f);
             }
         } else if channels::OBSTACLES.is(channel) {
-            match channels::OBSTACLES.decode(data) {
-                Ok(l) => self.driver.handle_obstacles(&l),
-                Err(_) => self.driver.counters.obstacle_list_decode_errors += 1,
+            if let Some(l) = c.obstacle_list_in.decode_on(&channels::OBSTACLES, data) {
+                self.driver.handle_obstacles(&l);
             }
         } else if channel.starts_with(channels::POSE.prefix()) {
-            let id = channels::POSE.robot_id(channel);
-            match channels::POSE.decode(data) {
-                // A pose whose id disagrees with its channel is not trusted.
-                Ok(p) if id == Some(p.robot_id) => self.driver.handle_pose(&p),
-                Ok(_) => self.driver.counters.pose_invalid += 1,
-                Err(_) => self.driver.counters.pose_decode_errors += 1,
+            // A pose whose id disagrees with its channel is not trusted.
+            if let Some(p) = c.pose_in.decode_robot(&channels::POSE, channel, data) {
+                self.driver.handle_pose(&p);
             }
         } else if channels::CLOCK.is(channel) && self.time == TimeSource::BusClock {
-            match channels::CLOCK.decode(data) {
-                Ok(c) => self.on_clock_tick(c.utime, out),
-                Err(_) => self.driver.counters.clock_decode_errors += 1,
+            if let Some(t) = c.clock_in.decode_on(&channels::CLOCK, data) {
+                self.on_clock_tick(t.utime, out);
             }
         }
     }

@@ -86,7 +86,10 @@ fn clock_driven_node_publishes_on_robot_channels() {
         }
     }
     let c = node.driver().counters();
-    assert_eq!((c.clock_decode_errors, c.formation_decode_errors), (1, 1));
+    assert_eq!(
+        (c.clock_in.decode_errors, c.formation_in.decode_errors),
+        (1, 1)
+    );
     assert_eq!(c.setpoints_accepted, 1);
     assert_eq!(node.driver().last_thrust_n(), [0.0; 4]);
 }
@@ -157,7 +160,10 @@ fn invalid_and_out_of_order_formation_states_keep_the_role() {
     node.on_message("SHOAL_FORMATION", &nan.encode().unwrap(), &mut out);
     assert_eq!(role(&node), RobotStatus::ROLE_LEADER);
     let c = node.driver().counters();
-    assert_eq!((c.formation_stale, c.formation_invalid), (1, 1));
+    assert_eq!(
+        (c.formation_in.stale_messages, c.formation_in.invalid_values),
+        (1, 1)
+    );
     // A newer valid state is taken.
     node.on_message(
         "SHOAL_FORMATION",
@@ -199,8 +205,8 @@ fn teammate_poses_and_fused_obstacles_reach_the_safety_layer_and_bad_ones_are_co
     node.on_message("SHOAL_OBSTACLES", &list.encode().unwrap(), &mut out);
     node.on_message("SHOAL_OBSTACLES", b"\x00\x01", &mut out);
     let c = node.driver().counters();
-    assert_eq!((c.pose_invalid, c.pose_decode_errors), (1, 1));
-    assert_eq!(c.obstacle_list_decode_errors, 1);
+    assert_eq!((c.pose_in.id_mismatches, c.pose_in.decode_errors), (1, 1));
+    assert_eq!(c.obstacle_list_in.decode_errors, 1);
     // The layer now knows teammate 4 (0.5 m east: 0.1 m of water) and pillar 9 (0.2 m of
     // water to the north): a wish to go north-east is cut on both sides.
     let mut safety = node.driver().safety().clone();
@@ -239,10 +245,17 @@ fn a_clock_jump_or_a_future_formation_state_cannot_freeze_the_driver() {
     assert_eq!(d.status(190_000).role, RobotStatus::ROLE_LEADER);
     let c = d.counters();
     assert_eq!(
-        (c.clock_jumps, c.clock_backwards, c.formation_bad_utimes),
+        (
+            c.clock_in.bad_utimes,
+            c.clock_in.stale_messages,
+            c.formation_in.bad_utimes
+        ),
         (1, 1, 1)
     );
-    assert_eq!((c.clock_resyncs, c.formation_stale), (0, 0));
+    assert_eq!(
+        (c.clock_in.clock_resyncs, c.formation_in.stale_messages),
+        (0, 0)
+    );
 }
 
 #[test]
@@ -260,7 +273,7 @@ fn a_clock_that_persistently_moved_on_is_followed_and_reported() {
     let c = node.driver().counters();
     let resync_after = i64::from(bus::stamp::DEFAULT_RESYNC_AFTER);
     assert_eq!(
-        (c.clock_resyncs, c.clock_jumps),
+        (c.clock_in.clock_resyncs, c.clock_in.bad_utimes),
         (1, resync_after as u64 - 1)
     );
     assert_eq!(node.driver().now_utime(), Some(60_290_000));
@@ -292,15 +305,15 @@ fn a_second_formation_source_is_refused_until_the_followed_one_falls_silent() {
         node.on_message("SHOAL_FORMATION", &from(1, t, 3), &mut out);
         assert_eq!(role(&node), RobotStatus::ROLE_LEADER, "at {t} µs");
     }
-    assert_eq!(node.driver().counters().formation_foreign_sources, 19);
+    assert_eq!(node.driver().counters().formation_in.foreign_sources, 19);
     // Source 1 falls silent (a formation node restarted under a new id): 2 s later on the
     // driver's clock the new source is followed, although its stamps are older than source 1's.
     node.step(3_900_000, &mut out);
     node.on_message("SHOAL_FORMATION", &from(2, 1_000_000, 4), &mut out);
     assert_eq!(role(&node), RobotStatus::ROLE_FOLLOWER);
-    assert_eq!(node.driver().counters().formation_foreign_sources, 19);
+    assert_eq!(node.driver().counters().formation_in.foreign_sources, 19);
     // The old source is now the foreign one.
     node.on_message("SHOAL_FORMATION", &from(1, 3_900_000, 3), &mut out);
     assert_eq!(role(&node), RobotStatus::ROLE_FOLLOWER);
-    assert_eq!(node.driver().counters().formation_foreign_sources, 20);
+    assert_eq!(node.driver().counters().formation_in.foreign_sources, 20);
 }

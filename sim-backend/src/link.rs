@@ -48,6 +48,7 @@ use std::collections::VecDeque;
 use std::sync::atomic::{AtomicI64, AtomicU64, Ordering};
 use std::sync::Arc;
 
+use bus::rejects::InputCounters;
 use bus::{Lcm, Subscription};
 use hal::backend::{DevicesMut, LinkCounters};
 use hal::{
@@ -55,42 +56,15 @@ use hal::{
     NUM_SERVOS, NUM_THRUSTERS,
 };
 use hal_lcm::{imu_from_msg, obstacle_from_msg};
-use lcm_types::shoal::{ImuSample, ObstacleReport, ServoCommand, SimClock, ThrusterCommand};
+use lcm_types::shoal::{ServoCommand, ThrusterCommand};
 use lcm_types::{channels, Message};
 
 use crate::error::{Error, Result};
 
-/// Channel prefix of thruster commands to the sim (`SHOAL_SIM_THRUST_<id>`).
-pub const THRUST_PREFIX: &str = channels::SIM_THRUST.prefix();
-/// Channel prefix of servo commands to the sim.
-pub const SERVO_PREFIX: &str = channels::SIM_SERVO.prefix();
-/// Channel prefix of IMU samples from the sim.
-pub const IMU_PREFIX: &str = channels::SIM_IMU.prefix();
-/// Channel prefix of obstacle reports from the sim.
-pub const OBSTACLE_PREFIX: &str = channels::SIM_OBSTACLE.prefix();
-/// The sim's clock (delivery marker for the sensor stream).
-pub const CLOCK_CHANNEL: &str = channels::CLOCK.name();
 /// Default stale timeout, µs of sim time.
 pub const DEFAULT_STALE_TIMEOUT_US: i64 = 100_000;
 /// Sensor items held for a lagging driver; beyond this the oldest are dropped (counted).
 const MAX_HELD: usize = 4096;
-
-/// `SHOAL_SIM_THRUST_<id>`.
-pub fn thrust_channel(robot_id: i32) -> String {
-    format!("{THRUST_PREFIX}{robot_id}")
-}
-/// `SHOAL_SIM_SERVO_<id>`.
-pub fn servo_channel(robot_id: i32) -> String {
-    format!("{SERVO_PREFIX}{robot_id}")
-}
-/// `SHOAL_SIM_IMU_<id>`.
-pub fn imu_channel(robot_id: i32) -> String {
-    format!("{IMU_PREFIX}{robot_id}")
-}
-/// `SHOAL_SIM_OBSTACLE_<id>`.
-pub fn obstacle_channel(robot_id: i32) -> String {
-    format!("{OBSTACLE_PREFIX}{robot_id}")
-}
 
 /// How a link is set up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -143,12 +117,9 @@ struct Counters {
     publish_errors: AtomicU64,
     imu_samples: AtomicU64,
     obstacle_reports: AtomicU64,
-    bad_packets: AtomicU64,
-    bad_samples: AtomicU64,
     superseded: AtomicU64,
     overflow: AtomicU64,
     stale_reads: AtomicU64,
-    ahead_of_clock: AtomicU64,
 }
 
 fn bump(c: &AtomicU64) {
@@ -156,19 +127,20 @@ fn bump(c: &AtomicU64) {
 }
 
 impl Counters {
-    fn snapshot(&self) -> LinkStats {
+    /// The counters, with what the stream's intake refused folded in.
+    fn snapshot(&self, input: &InputCounters) -> LinkStats {
         let g = |c: &AtomicU64| c.load(Ordering::Relaxed);
         LinkStats {
             commands_sent: g(&self.commands_sent),
             publish_errors: g(&self.publish_errors),
             imu_samples: g(&self.imu_samples),
             obstacle_reports: g(&self.obstacle_reports),
-            bad_packets: g(&self.bad_packets),
-            bad_samples: g(&self.bad_samples),
+            bad_packets: input.decode_errors,
+            bad_samples: input.id_mismatches + input.invalid_values + input.stale_messages,
             superseded: g(&self.superseded),
             overflow: g(&self.overflow),
             stale_reads: g(&self.stale_reads),
-            ahead_of_clock: g(&self.ahead_of_clock),
+            ahead_of_clock: input.bad_utimes,
         }
     }
 }
@@ -221,9 +193,14 @@ struct Stream {
     clock: bus::stamp::TickGuard,
     last_imu_utime: Option<i64>,
     disconnected: bool,
+    /// What the intake refused ([`bus::rejects`]).
+    input: InputCounters,
 }
 
 impl Stream {
+    /// Takes everything received so far through the bus intake: decoded as its channel's
+    /// type, naming this robot, stamped within the stream's clock, in order and finite;
+    /// what fails is counted in `input` ([`LinkStats`] folds it in) and skipped.
     fn pull(&mut self, counters: &Counters, robot_id: i32) {
         loop {
             let m = match self.sub.try_recv() {
@@ -233,44 +210,52 @@ impl Stream {
                     break;
                 }
             };
-            if m.channel == CLOCK_CHANNEL {
-                match SimClock::decode(&m.msg) {
-                    Ok(c) if !self.clock.observe(c.utime).is_accepted() => {
-                        bump(&counters.ahead_of_clock)
-                    }
-                    Ok(c) => {
-                        self.last_clock_utime = Some(c.utime);
-                        for item in self.untagged.drain(..) {
-                            self.tagged.push_back((c.utime, item));
-                        }
-                    }
-                    Err(_) => bump(&counters.bad_packets),
+            if channels::CLOCK.is(&m.channel) {
+                let Some(c) = self.input.decode_on(&channels::CLOCK, &m.msg) else {
+                    continue;
+                };
+                if !self.clock.observe(c.utime).is_accepted() {
+                    self.input.bad_utimes += 1;
+                    continue;
+                }
+                self.last_clock_utime = Some(c.utime);
+                for item in self.untagged.drain(..) {
+                    self.tagged.push_back((c.utime, item));
                 }
             } else if m.channel == self.imu_channel {
-                match ImuSample::decode(&m.msg) {
-                    Ok(s) if s.robot_id != robot_id => bump(&counters.bad_samples),
-                    Ok(s) if !self.within_clock(s.utime) => bump(&counters.ahead_of_clock),
-                    Ok(s) => match imu_from_msg(&s) {
-                        Ok(r) if self.last_imu_utime.is_some_and(|t| r.utime <= t) => {
-                            bump(&counters.bad_samples)
-                        }
-                        Ok(r) => {
-                            self.last_imu_utime = Some(r.utime);
-                            self.untagged.push_back(Item::Imu(r));
-                        }
-                        Err(_) => bump(&counters.bad_samples),
-                    },
-                    Err(_) => bump(&counters.bad_packets),
+                let Some(s) =
+                    self.input
+                        .decode_from(&channels::SIM_IMU, robot_id, &m.channel, &m.msg)
+                else {
+                    continue;
+                };
+                if !self.within_clock(s.utime) {
+                    self.input.bad_utimes += 1;
+                    continue;
+                }
+                match imu_from_msg(&s) {
+                    Ok(r) if self.last_imu_utime.is_some_and(|t| r.utime <= t) => {
+                        self.input.stale_messages += 1
+                    }
+                    Ok(r) => {
+                        self.last_imu_utime = Some(r.utime);
+                        self.untagged.push_back(Item::Imu(r));
+                    }
+                    Err(_) => self.input.invalid_values += 1,
                 }
             } else if m.channel == self.obstacle_channel {
-                match ObstacleReport::decode(&m.msg) {
-                    Ok(r) if r.robot_id != robot_id => bump(&counters.bad_samples),
-                    Ok(r) if !self.within_clock(r.utime) => bump(&counters.ahead_of_clock),
-                    Ok(r) => self
-                        .untagged
-                        .push_back(Item::Obstacle(obstacle_from_msg(&r))),
-                    Err(_) => bump(&counters.bad_packets),
+                let Some(r) =
+                    self.input
+                        .decode_from(&channels::SIM_OBSTACLE, robot_id, &m.channel, &m.msg)
+                else {
+                    continue;
+                };
+                if !self.within_clock(r.utime) {
+                    self.input.bad_utimes += 1;
+                    continue;
                 }
+                self.untagged
+                    .push_back(Item::Obstacle(obstacle_from_msg(&r)));
             }
             while self.tagged.len() + self.untagged.len() > MAX_HELD {
                 bump(&counters.overflow);
@@ -463,8 +448,12 @@ impl SimLink {
             ));
         }
         let id = config.robot_id;
-        let (imu_channel, obstacle_channel) = (imu_channel(id), obstacle_channel(id));
-        let regex = format!("{CLOCK_CHANNEL}|{imu_channel}|{obstacle_channel}");
+        let (imu_channel, obstacle_channel) =
+            (channels::SIM_IMU.name(id), channels::SIM_OBSTACLE.name(id));
+        let regex = format!(
+            "{}|{imu_channel}|{obstacle_channel}",
+            channels::CLOCK.name()
+        );
         let sub = lcm
             .subscribe_raw(&regex, config.queue_capacity)
             .map_err(|e| Error::LinkDown(format!("subscribing {regex}: {e}")))?;
@@ -489,6 +478,7 @@ impl SimLink {
                 ),
                 last_imu_utime: None,
                 disconnected: false,
+                input: InputCounters::default(),
             },
             imu_ready: None,
             obstacles_ready: Vec::new(),
@@ -497,11 +487,11 @@ impl SimLink {
         Ok(Self {
             thrusters: LinkThrusters {
                 shared: shared.clone(),
-                channel: thrust_channel(id),
+                channel: channels::SIM_THRUST.name(id),
             },
             servos: LinkServos {
                 shared: shared.clone(),
-                channel: servo_channel(id),
+                channel: channels::SIM_SERVO.name(id),
             },
             imu: LinkImu(sensors.clone()),
             obstacles: LinkObstacles(sensors.clone()),
@@ -512,7 +502,10 @@ impl SimLink {
 
     /// The link's counters.
     pub fn stats(&self) -> LinkStats {
-        self.shared.counters.snapshot()
+        let input = lock_sensors(&self.sensors)
+            .map(|s| s.stream.input)
+            .unwrap_or_default();
+        self.shared.counters.snapshot(&input)
     }
 
     /// The link's configuration.
@@ -582,6 +575,7 @@ mod tests {
     use crate::link_host::LinkHost;
     use crate::{SimConfig, World};
     use hal::{DeviceError, ErrorKind};
+    use lcm_types::shoal::SimClock;
 
     fn manual_bus() -> Arc<Lcm> {
         Arc::new(Lcm::new_manual("memq://").unwrap())
@@ -615,8 +609,9 @@ mod tests {
         let lcm = manual_bus();
         let mut link = SimLink::open(lcm.clone(), LinkConfig::new(0)).unwrap();
         for t in [20_000, 40_000] {
-            lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, t)).unwrap();
-            lcm.publish_raw(CLOCK_CHANNEL, &clock(t)).unwrap();
+            lcm.publish_raw(&channels::SIM_IMU.name(0), &imu(0, t))
+                .unwrap();
+            lcm.publish_raw(channels::CLOCK.name(), &clock(t)).unwrap();
         }
         lcm.drain().unwrap();
         let d = link.devices();
@@ -624,7 +619,8 @@ mod tests {
         assert!(d.imu.read_sample(30_000).unwrap().is_none());
         assert_eq!(d.imu.read_sample(40_000).unwrap().unwrap().utime, 40_000);
         // A sample not yet followed by its clock is due once the driver is past every clock.
-        lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, 60_000)).unwrap();
+        lcm.publish_raw(&channels::SIM_IMU.name(0), &imu(0, 60_000))
+            .unwrap();
         lcm.drain().unwrap();
         assert_eq!(d.imu.read_sample(60_000).unwrap().unwrap().utime, 60_000);
         assert_eq!(link.stats().imu_samples, 3);
@@ -638,9 +634,10 @@ mod tests {
         assert!(link.devices().imu.read_sample(0).unwrap().is_none());
         let e = link.devices().imu.read_sample(150_000).unwrap_err();
         assert_eq!(e.kind(), ErrorKind::Timeout);
-        lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, 160_000))
+        lcm.publish_raw(&channels::SIM_IMU.name(0), &imu(0, 160_000))
             .unwrap();
-        lcm.publish_raw(CLOCK_CHANNEL, &clock(160_000)).unwrap();
+        lcm.publish_raw(channels::CLOCK.name(), &clock(160_000))
+            .unwrap();
         lcm.drain().unwrap();
         assert!(link.devices().imu.read_sample(160_000).unwrap().is_some());
         assert!(link.devices().imu.read_sample(260_000).unwrap().is_none());
@@ -653,17 +650,20 @@ mod tests {
     fn a_forged_far_future_clock_or_sample_holds_nothing_back() {
         let lcm = manual_bus();
         let mut link = SimLink::open(lcm.clone(), LinkConfig::new(0)).unwrap();
-        lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, 20_000)).unwrap();
-        lcm.publish_raw(CLOCK_CHANNEL, &clock(20_000)).unwrap();
+        lcm.publish_raw(&channels::SIM_IMU.name(0), &imu(0, 20_000))
+            .unwrap();
+        lcm.publish_raw(channels::CLOCK.name(), &clock(20_000))
+            .unwrap();
         // One hour ahead, and 2^62: before the guard the first tagged every later sample for
         // a time the driver never reaches, the second outdated every real sample.
-        lcm.publish_raw(CLOCK_CHANNEL, &clock(3_600_020_000))
+        lcm.publish_raw(channels::CLOCK.name(), &clock(3_600_020_000))
             .unwrap();
-        lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, 1 << 62))
+        lcm.publish_raw(&channels::SIM_IMU.name(0), &imu(0, 1 << 62))
             .unwrap();
         for t in [40_000, 60_000] {
-            lcm.publish_raw("SHOAL_SIM_IMU_0", &imu(0, t)).unwrap();
-            lcm.publish_raw(CLOCK_CHANNEL, &clock(t)).unwrap();
+            lcm.publish_raw(&channels::SIM_IMU.name(0), &imu(0, t))
+                .unwrap();
+            lcm.publish_raw(channels::CLOCK.name(), &clock(t)).unwrap();
         }
         lcm.drain().unwrap();
         let d = link.devices();
@@ -686,13 +686,13 @@ mod tests {
         nan.utime = 10_000;
         nan.angular_rate_rad_s[1] = f64::NAN;
         for (c, d) in [
-            ("SHOAL_SIM_IMU_0", vec![0u8; 3]),
-            ("SHOAL_SIM_IMU_0", imu(1, 10_000)),
-            ("SHOAL_SIM_IMU_0", nan.encode().unwrap()),
-            ("SHOAL_SIM_OBSTACLE_0", vec![0xff; 40]),
-            (CLOCK_CHANNEL, vec![1, 2]),
-            ("SHOAL_SIM_IMU_0", imu(0, 20_000)),
-            ("SHOAL_SIM_IMU_0", imu(0, 20_000)),
+            (&channels::SIM_IMU.name(0), vec![0u8; 3]),
+            (&channels::SIM_IMU.name(0), imu(1, 10_000)),
+            (&channels::SIM_IMU.name(0), nan.encode().unwrap()),
+            (&channels::SIM_OBSTACLE.name(0), vec![0xff; 40]),
+            (&channels::CLOCK.name().to_string(), vec![1, 2]),
+            (&channels::SIM_IMU.name(0), imu(0, 20_000)),
+            (&channels::SIM_IMU.name(0), imu(0, 20_000)),
         ] {
             lcm.publish_raw(c, &d).unwrap();
         }
@@ -716,10 +716,10 @@ mod tests {
     fn commands_go_out_stamped_with_the_driver_time() {
         let lcm = manual_bus();
         let cmds = lcm
-            .subscribe::<ThrusterCommand>("SHOAL_SIM_THRUST_3", 16)
+            .subscribe::<ThrusterCommand>(&channels::SIM_THRUST.name(3), 16)
             .unwrap();
         let servos = lcm
-            .subscribe::<ServoCommand>("SHOAL_SIM_SERVO_3", 16)
+            .subscribe::<ServoCommand>(&channels::SIM_SERVO.name(3), 16)
             .unwrap();
         let mut link = SimLink::open(lcm.clone(), LinkConfig::new(3)).unwrap();
         link.advance_to(70_000).unwrap();
@@ -755,7 +755,7 @@ mod tests {
         let mut host = LinkHost::new(vec![0, 1, 2], 500_000).unwrap();
         let mut link = SimLink::open(lcm.clone(), LinkConfig::new(1)).unwrap();
         let cmds = lcm
-            .subscribe_raw(crate::link_host::COMMAND_REGEX, 64)
+            .subscribe_raw(&crate::link_host::command_regex(), 64)
             .unwrap();
         let mut got = 0;
         for k in 0..30 {
@@ -764,7 +764,8 @@ mod tests {
             for (c, d) in host.sensor_messages(&mut w) {
                 lcm.publish_raw(&c, &d).unwrap();
             }
-            lcm.publish_raw(CLOCK_CHANNEL, &clock(w.utime())).unwrap();
+            lcm.publish_raw(channels::CLOCK.name(), &clock(w.utime()))
+                .unwrap();
             lcm.drain().unwrap();
             let now = w.utime();
             link.advance_to(now).unwrap();

@@ -15,23 +15,32 @@
 //! use sim_backend::{SimConfig, World};
 //! let mut w = World::new(SimConfig::default()).unwrap();
 //! let mut host = LinkHost::new(vec![0, 1, 2], 500_000).unwrap();
-//! host.on_command(&mut w, "SHOAL_SIM_THRUST_1", b"garbage");
+//! host.on_command(&mut w, &lcm_types::channels::SIM_THRUST.name(1), b"garbage");
 //! assert_eq!(host.stats().bad_packets, 1);
 //! w.step();
 //! let sensors = host.sensor_messages(&mut w);
 //! assert!(sensors.iter().all(|(c, _)| c.starts_with("SHOAL_SIM_")));
 //! ```
 
+use bus::rejects::InputCounters;
 use hal_lcm::{imu_to_msg, obstacle_to_msg};
+use lcm_types::channels;
 use lcm_types::shoal::{ServoCommand, ThrusterCommand};
 use lcm_types::Message;
 
 use crate::error::{Error, Result};
-use crate::link::{imu_channel, obstacle_channel, SERVO_PREFIX, THRUST_PREFIX};
+
 use crate::world::World;
 
-/// Regex of the command channels the sim subscribes to.
-pub const COMMAND_REGEX: &str = "SHOAL_SIM_(THRUST|SERVO)_[0-9]+";
+/// Regex of the command channels the sim subscribes to (`SHOAL_SIM_THRUST_<id>` and
+/// `SHOAL_SIM_SERVO_<id>`).
+pub fn command_regex() -> String {
+    format!(
+        "({}|{})",
+        channels::SIM_THRUST.pattern(),
+        channels::SIM_SERVO.pattern()
+    )
+}
 
 /// Counters of the sim side.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -75,11 +84,28 @@ pub struct LinkHost {
     robots: Vec<RobotLink>,
     command_timeout_us: i64,
     stats: HostStats,
+    /// What the intake refused (folded into [`HostStats`] by [`LinkHost::stats`]).
+    input: InputCounters,
 }
 
 enum Kind {
     Thrust,
     Servo,
+}
+
+/// A decoded command.
+enum Command {
+    Thrust(ThrusterCommand),
+    Servo(ServoCommand),
+}
+
+impl Command {
+    fn utime(&self) -> i64 {
+        match self {
+            Command::Thrust(m) => m.utime,
+            Command::Servo(m) => m.utime,
+        }
+    }
 }
 
 impl LinkHost {
@@ -106,12 +132,20 @@ impl LinkHost {
                 .collect(),
             command_timeout_us,
             stats: HostStats::default(),
+            input: InputCounters::default(),
         })
     }
 
     /// The counters.
     pub fn stats(&self) -> HostStats {
-        self.stats
+        let i = &self.input;
+        HostStats {
+            bad_packets: i.decode_errors + i.unknown_channels,
+            rejected: self.stats.rejected + i.id_mismatches + i.invalid_values,
+            out_of_order: i.stale_messages,
+            ahead_of_clock: i.bad_utimes,
+            ..self.stats
+        }
     }
 
     /// Ids of the robots that have sent at least one command (their link is up).
@@ -128,21 +162,32 @@ impl LinkHost {
         self.robots.iter().all(|r| r.last_rx_utime.is_some())
     }
 
-    /// Applies one command packet (bad ones are counted and skipped).
+    /// Applies one command packet (bad ones are counted and skipped). The packet goes
+    /// through the bus intake ([`bus::rejects::InputCounters`]): it decodes as its channel's
+    /// type and names the robot of its channel, its stamp passes the robot's command clock,
+    /// and it is not older than the last command of its kind.
     pub fn on_command(&mut self, w: &mut World, channel: &str, data: &[u8]) {
-        let (kind, id_text) = if let Some(rest) = channel.strip_prefix(THRUST_PREFIX) {
-            (Kind::Thrust, rest)
-        } else if let Some(rest) = channel.strip_prefix(SERVO_PREFIX) {
-            (Kind::Servo, rest)
-        } else {
-            self.stats.bad_packets += 1;
+        let id = channels::SIM_THRUST
+            .robot_id(channel)
+            .map(|id| (Kind::Thrust, id))
+            .or_else(|| {
+                channels::SIM_SERVO
+                    .robot_id(channel)
+                    .map(|id| (Kind::Servo, id))
+            });
+        let Some((kind, id)) = id else {
+            let command_channel = [channels::SIM_THRUST.prefix(), channels::SIM_SERVO.prefix()]
+                .iter()
+                .any(|p| channel.starts_with(p));
+            if command_channel {
+                // A command channel with no robot id (`SHOAL_SIM_THRUST_x`): no such robot.
+                self.stats.rejected += 1;
+            } else {
+                self.input.unknown_channels += 1;
+            }
             return;
         };
-        let Some(index) = id_text
-            .parse::<i32>()
-            .ok()
-            .and_then(|id| self.robots.iter().position(|r| r.id == id))
-        else {
+        let Some(index) = self.robots.iter().position(|r| r.id == id) else {
             self.stats.rejected += 1;
             return;
         };
@@ -150,64 +195,49 @@ impl LinkHost {
         let Some(r) = self.robots.get_mut(index) else {
             return;
         };
-        let utime = match kind {
-            Kind::Thrust => ThrusterCommand::decode(data).map(|m| m.utime),
-            Kind::Servo => ServoCommand::decode(data).map(|m| m.utime),
+        let command = match kind {
+            Kind::Thrust => self
+                .input
+                .decode_from(&channels::SIM_THRUST, id, channel, data)
+                .map(Command::Thrust),
+            Kind::Servo => self
+                .input
+                .decode_from(&channels::SIM_SERVO, id, channel, data)
+                .map(Command::Servo),
         };
-        if let Ok(utime) = utime {
-            if !r.clock.observe(utime).is_accepted() {
-                self.stats.ahead_of_clock += 1;
-                return;
-            }
+        let Some(command) = command else {
+            return;
+        };
+        let utime = command.utime();
+        if !self
+            .input
+            .accept_stamp(&mut r.clock, utime, "sim link host")
+        {
+            return;
         }
-        let (msg_id, msg_utime, applied) = match kind {
-            Kind::Thrust => match ThrusterCommand::decode(data) {
-                Ok(m) => {
-                    let stale = r.last_thrust_utime.is_some_and(|t| m.utime < t);
-                    let ok = m.robot_id == r.id
-                        && !stale
-                        && w.set_thrust_command(index, m.thrust_n).is_ok();
-                    if ok {
-                        r.last_thrust_utime = Some(m.utime);
-                    }
-                    (m.robot_id, m.utime, (ok, stale))
-                }
-                Err(_) => {
-                    self.stats.bad_packets += 1;
-                    return;
-                }
-            },
-            Kind::Servo => match ServoCommand::decode(data) {
-                Ok(m) => {
-                    let stale = r.last_servo_utime.is_some_and(|t| m.utime < t);
-                    let ok = m.robot_id == r.id
-                        && !stale
-                        && w.set_servo_command(index, m.angle_rad).is_ok();
-                    if ok {
-                        r.last_servo_utime = Some(m.utime);
-                    }
-                    (m.robot_id, m.utime, (ok, stale))
-                }
-                Err(_) => {
-                    self.stats.bad_packets += 1;
-                    return;
-                }
-            },
+        let last = match command {
+            Command::Thrust(_) => &mut r.last_thrust_utime,
+            Command::Servo(_) => &mut r.last_servo_utime,
         };
-        match applied {
-            (true, _) => {
-                self.stats.commands_applied += 1;
-                r.last_rx_utime = Some(now);
-                if r.timed_out {
-                    r.timed_out = false;
-                    tracing::info!(robot = r.id, "sim link: commands back");
-                }
-            }
-            (false, true) => self.stats.out_of_order += 1,
-            (false, false) => {
-                self.stats.rejected += 1;
-                tracing::debug!(robot = r.id, msg_id, msg_utime, "sim link: command refused");
-            }
+        if last.is_some_and(|t| utime < t) {
+            self.input.stale_messages += 1;
+            return;
+        }
+        let applied = match &command {
+            Command::Thrust(m) => w.set_thrust_command(index, m.thrust_n),
+            Command::Servo(m) => w.set_servo_command(index, m.angle_rad),
+        };
+        if applied.is_err() {
+            self.input.invalid_values += 1;
+            tracing::debug!(robot = r.id, utime, "sim link: command refused");
+            return;
+        }
+        *last = Some(utime);
+        self.stats.commands_applied += 1;
+        r.last_rx_utime = Some(now);
+        if r.timed_out {
+            r.timed_out = false;
+            tracing::info!(robot = r.id, "sim link: commands back");
         }
     }
 
@@ -237,7 +267,7 @@ impl LinkHost {
                 Ok(Some(reading)) => {
                     if let Ok(bytes) = imu_to_msg(r.id, &reading).encode() {
                         self.stats.imu_samples_sent += 1;
-                        out.push((imu_channel(r.id), bytes));
+                        out.push((channels::SIM_IMU.name(r.id), bytes));
                     }
                 }
                 Ok(None) => {}
@@ -247,7 +277,7 @@ impl LinkHost {
                 for rep in reports {
                     if let Ok(bytes) = obstacle_to_msg(r.id, &rep).encode() {
                         self.stats.obstacle_reports_sent += 1;
-                        out.push((obstacle_channel(r.id), bytes));
+                        out.push((channels::SIM_OBSTACLE.name(r.id), bytes));
                     }
                 }
             }
@@ -260,7 +290,15 @@ impl LinkHost {
 mod tests {
     use super::*;
     use crate::config::SimConfig;
-    use crate::link::{servo_channel, thrust_channel};
+    use lcm_types::channels;
+
+    fn thrust_channel(id: i32) -> String {
+        channels::SIM_THRUST.name(id)
+    }
+
+    fn servo_channel(id: i32) -> String {
+        channels::SIM_SERVO.name(id)
+    }
 
     fn thrust(id: i32, utime: i64, t: f64) -> Vec<u8> {
         ThrusterCommand {
@@ -289,7 +327,11 @@ mod tests {
         h.on_command(&mut w, &thrust_channel(7), &thrust(7, 20, 2.0));
         h.on_command(&mut w, &thrust_channel(1), &thrust(1, 20, f64::NAN));
         h.on_command(&mut w, &servo_channel(1), &[1, 2, 3]);
-        h.on_command(&mut w, "SHOAL_SIM_THRUST_x", &thrust(1, 20, 2.0));
+        h.on_command(
+            &mut w,
+            &format!("{}x", channels::SIM_THRUST.prefix()),
+            &thrust(1, 20, 2.0),
+        );
         h.on_command(&mut w, &thrust_channel(1), &thrust(1, 5, 3.0));
         let s = h.stats();
         assert_eq!(

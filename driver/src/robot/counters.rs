@@ -1,6 +1,11 @@
 //! The driver's named counters (published in `robot_status_t`).
 
+use bus::rejects::InputCounters;
+
 /// Everything the driver counts. Names in [`Counters::named`] are the status counter names.
+/// What the driver receives from the bus is counted by the shared intake
+/// ([`bus::rejects`]), one [`InputCounters`] per input; [`Counters::named`] keeps the status
+/// names of each (`pose_stale`, `formation_bad_utimes`, ...).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Counters {
     pub setpoints_accepted: u64,
@@ -23,38 +28,28 @@ pub struct Counters {
     pub servo_errors: u64,
     pub backend_errors: u64,
     pub actuator_guard_trips: u64,
-    pub clock_decode_errors: u64,
-    pub clock_backwards: u64,
-    /// `SHOAL_CLOCK` ticks more than [`crate::node::MAX_CLOCK_STEP_US`] past the last one,
-    /// ignored.
-    pub clock_jumps: u64,
-    /// Times a persistent, self-consistent disagreement with the clock was adopted (reported
-    /// as a fault).
-    pub clock_resyncs: u64,
-    pub formation_decode_errors: u64,
-    /// Formation states stamped further ahead of this driver's clock than the tolerance.
-    pub formation_bad_utimes: u64,
-    /// Formation states from a second source while the followed one is alive (`bus::source`).
-    pub formation_foreign_sources: u64,
-    /// Formation states with a non-finite virtual leader (the planner's rule), ignored.
-    pub formation_invalid: u64,
-    /// Formation states older than the latest one taken, ignored.
-    pub formation_stale: u64,
-    /// Teammates' poses that did not decode, or whose id disagrees with the channel.
-    pub pose_decode_errors: u64,
-    /// ... with non-finite values, or whose id disagrees with the channel.
-    pub pose_invalid: u64,
-    /// ... older than the last one from that teammate.
-    pub pose_stale: u64,
-    /// ... stamped further ahead of this driver's clock than the safety layer's pose timeout.
-    pub pose_bad_utimes: u64,
-    /// Fused obstacle lists that did not decode, held invalid entries, or were older than the
-    /// last one taken.
-    pub obstacle_list_decode_errors: u64,
-    pub obstacle_list_invalid: u64,
-    pub obstacle_list_stale: u64,
-    /// Fused obstacle lists stamped further ahead of this driver's clock than the tolerance.
-    pub obstacle_list_bad_utimes: u64,
+    /// `SHOAL_CLOCK` ticks, through the bus intake: `decode_errors`, `stale_messages` (a tick
+    /// behind the last one: `clock_backwards`), `bad_utimes` (more than
+    /// [`crate::node::MAX_CLOCK_STEP_US`] past the last one, or negative: `clock_jumps`,
+    /// ignored) and `clock_resyncs` (a persistent, self-consistent disagreement adopted,
+    /// reported as a fault).
+    pub clock_in: InputCounters,
+    /// `SHOAL_FORMATION` states: `decode_errors`, `invalid_values` (a non-finite virtual
+    /// leader, ranks and flags of different lengths), `bad_utimes` (stamped further ahead of
+    /// this driver's clock than the tolerance), `foreign_sources` (from a second formation
+    /// node while the followed one is alive, `bus::source`) and `stale_messages` (older than
+    /// the latest one taken).
+    pub formation_in: InputCounters,
+    /// Teammates' `SHOAL_POSE_<id>`: `decode_errors`, `id_mismatches` (the id disagrees with
+    /// the channel) and `invalid_values` (non-finite values; both are `pose_invalid` in the
+    /// status), `stale_messages` (older than the last one from that teammate) and
+    /// `bad_utimes` (stamped further ahead of this driver's clock than the safety layer's
+    /// pose timeout).
+    pub pose_in: InputCounters,
+    /// The fused `SHOAL_OBSTACLES` list: `decode_errors`, `invalid_values` (invalid entries),
+    /// `stale_messages` (older than the last one taken) and `bad_utimes` (stamped further
+    /// ahead of this driver's clock than the tolerance).
+    pub obstacle_list_in: InputCounters,
     /// Times the propulsion watch raised its alarm.
     pub propulsion_alarms: u64,
     /// Packets the bus dropped on the driver's subscription by signature checks (unsigned,
@@ -86,25 +81,34 @@ impl Counters {
             ("servo_errors", self.servo_errors),
             ("backend_errors", self.backend_errors),
             ("actuator_guard_trips", self.actuator_guard_trips),
-            ("clock_decode_errors", self.clock_decode_errors),
-            ("clock_backwards", self.clock_backwards),
-            ("clock_jumps", self.clock_jumps),
-            ("clock_resyncs", self.clock_resyncs),
-            ("formation_decode_errors", self.formation_decode_errors),
-            ("formation_invalid", self.formation_invalid),
-            ("formation_stale", self.formation_stale),
-            ("formation_bad_utimes", self.formation_bad_utimes),
-            ("formation_foreign_sources", self.formation_foreign_sources),
-            ("pose_decode_errors", self.pose_decode_errors),
-            ("pose_invalid", self.pose_invalid),
-            ("pose_stale", self.pose_stale),
-            ("pose_bad_utimes", self.pose_bad_utimes),
-            ("obstacle_list_invalid", self.obstacle_list_invalid),
-            ("obstacle_list_stale", self.obstacle_list_stale),
-            ("obstacle_list_bad_utimes", self.obstacle_list_bad_utimes),
+            ("clock_decode_errors", self.clock_in.decode_errors),
+            ("clock_backwards", self.clock_in.stale_messages),
+            ("clock_jumps", self.clock_in.bad_utimes),
+            ("clock_resyncs", self.clock_in.clock_resyncs),
+            ("formation_decode_errors", self.formation_in.decode_errors),
+            ("formation_invalid", self.formation_in.invalid_values),
+            ("formation_stale", self.formation_in.stale_messages),
+            ("formation_bad_utimes", self.formation_in.bad_utimes),
+            (
+                "formation_foreign_sources",
+                self.formation_in.foreign_sources,
+            ),
+            ("pose_decode_errors", self.pose_in.decode_errors),
+            (
+                "pose_invalid",
+                self.pose_in.invalid_values + self.pose_in.id_mismatches,
+            ),
+            ("pose_stale", self.pose_in.stale_messages),
+            ("pose_bad_utimes", self.pose_in.bad_utimes),
+            (
+                "obstacle_list_invalid",
+                self.obstacle_list_in.invalid_values,
+            ),
+            ("obstacle_list_stale", self.obstacle_list_in.stale_messages),
+            ("obstacle_list_bad_utimes", self.obstacle_list_in.bad_utimes),
             (
                 "obstacle_list_decode_errors",
-                self.obstacle_list_decode_errors,
+                self.obstacle_list_in.decode_errors,
             ),
             ("propulsion_alarms", self.propulsion_alarms),
             ("bus_auth_rejected", self.bus_auth_rejected),

@@ -299,7 +299,7 @@ impl<B: Backend> RobotDriver<B> {
             .all(|v| v.is_finite())
             && p.position_std_m >= 0.0;
         if !finite {
-            self.counters.pose_invalid += 1;
+            self.counters.pose_in.invalid_values += 1;
             return;
         }
         let tolerance_us = (self.config.safety.pose_timeout_s * 1e6) as i64;
@@ -307,7 +307,7 @@ impl<B: Backend> RobotDriver<B> {
             .now_utime
             .is_none_or(|now| p.utime > now.saturating_add(tolerance_us));
         if ahead {
-            self.counters.pose_bad_utimes += 1;
+            self.counters.pose_in.bad_utimes += 1;
             return;
         }
         if self
@@ -315,7 +315,7 @@ impl<B: Backend> RobotDriver<B> {
             .last_pose_utime(p.robot_id)
             .is_some_and(|t| p.utime < t)
         {
-            self.counters.pose_stale += 1;
+            self.counters.pose_in.stale_messages += 1;
             return;
         }
         self.safety.observe_teammate(
@@ -332,11 +332,11 @@ impl<B: Backend> RobotDriver<B> {
     /// radius are skipped (the list counted invalid once).
     pub fn handle_obstacles(&mut self, list: &ObstacleList) {
         if !self.stamp_within_clock(list.utime) {
-            self.counters.obstacle_list_bad_utimes += 1;
+            self.counters.obstacle_list_in.bad_utimes += 1;
             return;
         }
         if self.obstacle_list_utime.is_some_and(|t| list.utime < t) {
-            self.counters.obstacle_list_stale += 1;
+            self.counters.obstacle_list_in.stale_messages += 1;
             return;
         }
         self.obstacle_list_utime = Some(list.utime);
@@ -346,7 +346,7 @@ impl<B: Backend> RobotDriver<B> {
                 && o.radius_m >= 0.0
         };
         if !list.obstacles.iter().all(valid) {
-            self.counters.obstacle_list_invalid += 1;
+            self.counters.obstacle_list_in.invalid_values += 1;
         }
         for o in list.obstacles.iter().filter(|o| valid(o)) {
             self.safety.observe_obstacle(
@@ -383,7 +383,7 @@ impl<B: Backend> RobotDriver<B> {
     /// Time going backwards is counted and the step ignored.
     pub fn step(&mut self, now_utime: i64) -> Vec<Outgoing> {
         if self.now_utime.is_some_and(|prev| now_utime < prev) {
-            self.counters.clock_backwards += 1;
+            self.counters.clock_in.stale_messages += 1;
             return Vec::new();
         }
         self.now_utime = Some(now_utime);

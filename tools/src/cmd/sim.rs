@@ -36,7 +36,7 @@ use clap::Args as ClapArgs;
 use lcm_types::channels;
 use lcm_types::shoal::SimClock;
 use lcm_types::Message;
-use sim_backend::link_host::{LinkHost, COMMAND_REGEX};
+use sim_backend::link_host::{command_regex, LinkHost};
 use sim_backend::{messages, World};
 
 use mission::measure::analysis::Recorder;
@@ -266,7 +266,7 @@ impl LiveSim {
             false,
             s.auth_key_file(args.auth_key.as_deref()),
         )?);
-        let cmds = lcm.subscribe_raw(COMMAND_REGEX, 1 << 16)?;
+        let cmds = lcm.subscribe_raw(&command_regex(), 1 << 16)?;
         let all = lcm.subscribe_raw(".*", 1 << 20)?;
         let log = match &args.out {
             Some(dir) => {
