@@ -119,7 +119,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("other.lcmlog");
         let mut w = bus::eventlog::LogWriter::create(&path).unwrap();
-        w.write_event(0, "SHOAL_GOAL", b"not this robot's").unwrap();
+        w.write_event(0, lcm_types::channels::GOAL.name(), b"not this robot's")
+            .unwrap();
         drop(w);
         let err = open(&format!("replay://{}?robot=2", path.display()))
             .err()
@@ -127,7 +128,7 @@ mod tests {
             .unwrap_or_default();
         assert!(err.contains("no IMU samples for robot 2"), "{err}");
         assert!(
-            err.contains("SHOAL_IMU_2") && err.contains("sit idle"),
+            err.contains(&lcm_types::channels::IMU.name(2)) && err.contains("sit idle"),
             "{err}"
         );
         assert!(!err.contains("ReplayStats"), "{err}");

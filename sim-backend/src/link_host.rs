@@ -383,7 +383,7 @@ mod tests {
             b.step();
             let msgs = h.sensor_messages(&mut a);
             let direct = b.read_imu(0, b.utime()).unwrap();
-            let sent = msgs.iter().find(|(c, _)| c == "SHOAL_SIM_IMU_0");
+            let sent = msgs.iter().find(|(c, _)| *c == channels::SIM_IMU.name(0));
             assert_eq!(direct.is_some(), sent.is_some());
             if let (Some(r), Some((_, bytes))) = (direct, sent) {
                 let m = lcm_types::shoal::ImuSample::decode(bytes).unwrap();

@@ -402,7 +402,7 @@ mod tests {
             robot_id: id,
             ..Setpoint::default()
         };
-        ev(&format!("SHOAL_SETPOINT_{id}"), s.encode().unwrap())
+        ev(&channels::SETPOINT.name(id), s.encode().unwrap())
     }
 
     #[test]
@@ -410,7 +410,7 @@ mod tests {
         use Module::{Formation as F, Planner as P};
         let log = vec![
             setpoint(0),
-            ev("SHOAL_PATH", vec![]),
+            ev(channels::PATH.name(), vec![]),
             formation(-1),
             setpoint(0),
             setpoint(1),
@@ -422,8 +422,8 @@ mod tests {
             formation(1),
             setpoint(0),
             setpoint(1),
-            ev("SHOAL_POSE_0", vec![]),
-            ev("SHOAL_SETPOINT_x", vec![]),
+            ev(&channels::POSE.name(0), vec![]),
+            ev(&format!("{}x", channels::SETPOINT.prefix()), vec![]),
         ];
         let o = owners(&log);
         let want = [
@@ -448,15 +448,22 @@ mod tests {
 
     #[test]
     fn setpoint_ids() {
-        assert_eq!(setpoint_id("SHOAL_SETPOINT_12"), Some(12));
-        assert_eq!(setpoint_id("SHOAL_SETPOINT_"), None);
-        assert_eq!(setpoint_id("SHOAL_SETPOINT_+1"), None);
-        assert_eq!(setpoint_id("SHOAL_SETPOINTS"), None);
+        let prefix = channels::SETPOINT.prefix();
+        assert_eq!(setpoint_id(&channels::SETPOINT.name(12)), Some(12));
+        assert_eq!(setpoint_id(prefix), None);
+        assert_eq!(setpoint_id(&format!("{prefix}+1")), None);
+        assert_eq!(
+            setpoint_id(&format!("{}S", prefix.trim_end_matches('_'))),
+            None
+        );
     }
 
     #[test]
     fn a_log_without_run_info_needs_a_scenario() {
-        let log = vec![ev("SHOAL_CLOCK", SimClock::default().encode().unwrap())];
+        let log = vec![ev(
+            channels::CLOCK.name(),
+            SimClock::default().encode().unwrap(),
+        )];
         let e = run_source(&log, None, None).unwrap_err().to_string();
         assert!(e.contains("--scenario"), "{e}");
         let twice = vec![ev(RUN_CHANNEL, vec![]), ev(RUN_CHANNEL, vec![])];
@@ -557,7 +564,8 @@ mod tests {
         let path = dir.path().join("x.lcmlog");
         let mut w = bus::eventlog::LogWriter::create(&path).unwrap();
         for i in 0..3 {
-            w.write_event(i, "SHOAL_GOAL", &[1, 2, 3, 4]).unwrap();
+            w.write_event(i, channels::GOAL.name(), &[1, 2, 3, 4])
+                .unwrap();
         }
         w.finish().unwrap();
         assert_eq!(read_log(&path).unwrap().len(), 3);

@@ -107,6 +107,12 @@ mod tests {
         let mut msg = message(&s, 1).unwrap();
         msg.scenario_toml = msg.scenario_toml.replace("[world]", "[wrld]");
         let e = scenario_of(&msg).unwrap_err().to_string();
-        assert!(e.contains("SHOAL_RUN scenario tank"), "{e}");
+        assert!(
+            e.contains(&format!(
+                "{} scenario tank",
+                lcm_types::channels::RUN.name()
+            )),
+            "{e}"
+        );
     }
 }

@@ -488,6 +488,7 @@ pub fn check_lcm_url(url: &str) -> crate::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lcm_types::channels;
 
     const SHORT_TANK: &str = include_str!("../../../scenarios/tank.toml");
 
@@ -526,8 +527,8 @@ mod tests {
         };
         // Out of file order on purpose; 0.505 s is not a step time (10 ms steps).
         opts.inject = vec![
-            event(505_000, "SHOAL_POSE_0", b"garbage"),
-            event(200_000, "SHOAL_GOAL", b"\x01"),
+            event(505_000, &channels::POSE.name(0), b"garbage"),
+            event(200_000, channels::GOAL.name(), b"\x01"),
         ];
         let out = run(&scenario, &opts).unwrap();
         let (events, _) = bus::eventlog::LogReader::read_all(&out.log_path).unwrap();
@@ -538,14 +539,14 @@ mod tests {
                 .unwrap()
         };
         for (channel, data, step_us) in [
-            ("SHOAL_GOAL", &b"\x01"[..], 200_000),
-            ("SHOAL_POSE_0", &b"garbage"[..], 510_000),
+            (channels::GOAL.name().to_string(), &b"\x01"[..], 200_000),
+            (channels::POSE.name(0), &b"garbage"[..], 510_000),
         ] {
-            let i = at(channel, data);
+            let i = at(&channel, data);
             assert_eq!(events[i].utime, step_us);
             // First of its step: the step's clock comes right after it.
             assert!(events[i - 1].utime < step_us);
-            assert_eq!(events[i + 1].channel, "SHOAL_CLOCK");
+            assert_eq!(events[i + 1].channel, channels::CLOCK.name());
         }
         let c: RunCounters =
             serde_json::from_slice(&std::fs::read(&out.counters_path).unwrap()).unwrap();
