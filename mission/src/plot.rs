@@ -3,7 +3,6 @@
 //! snapshots, mode switches and faults.
 
 use std::fmt::Write as _;
-use std::path::Path;
 
 use lcm_types::shoal::Path as PathMsg;
 
@@ -577,13 +576,6 @@ fn fmt_num(x: f64) -> String {
     } else {
         format!("{x:.1}")
     }
-}
-
-/// Renders `svg` to a PNG file with resvg (system fonts for the labels); never writes
-/// through a symlink at `png`.
-pub fn rasterize(svg: &str, png: &Path) -> crate::Result<()> {
-    let bytes = rasterize_png(svg)?;
-    crate::run::rundir::write_file(png, &bytes)
 }
 
 /// Renders `svg` to PNG bytes with resvg (system fonts for the labels).

@@ -27,11 +27,11 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Setpoint};
 
+use crate::circle::Circle;
 use crate::config::PlannerConfig;
 use crate::fusion::FusionConfig;
 use crate::grid::Grid;
 use crate::grid_planner::{escape_cell, GridPlanner, PlanStatus};
-use crate::inflation::Circle;
 use crate::obstacle_map::{Observed, ObstacleMap};
 use crate::path_choice::{self, Decision, HysteresisConfig, Route};
 use crate::polyline::{self, P2};

@@ -33,7 +33,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::inflation::Circle;
+use crate::circle::Circle;
 
 /// How far circle `a` reaches beyond circle `b` (largest over directions), m; negative when
 /// `a` lies strictly inside `b`.
@@ -48,7 +48,7 @@ pub fn sticks_out_m(a: &Circle, b: &Circle) -> f64 {
 ///
 /// ```
 /// use planner::fusion::needs_update;
-/// use planner::inflation::Circle;
+/// use planner::circle::Circle;
 /// let c = |x_m, radius_m| Circle { x_m, y_m: 0.0, radius_m };
 /// assert!(needs_update(None, &c(0.0, 1.0), 0.025));
 /// assert!(!needs_update(Some(&c(0.0, 1.0)), &c(0.02, 1.0), 0.025));

@@ -13,9 +13,9 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use crate::circle::Circle;
 use crate::cost::{octile, Cost, DIAG, INF, ORTHO};
 use crate::graph::{EdgeChange, Graph, NodeId};
-use crate::inflation::Circle;
 use crate::{Error, Result};
 
 /// Most cells a grid may have (keeps ids in `u32` and memory bounded).

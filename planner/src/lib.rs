@@ -20,6 +20,7 @@
 //! - [`node`]: the planner bus node ([`config`]: its TOML configuration).
 
 pub mod astar;
+pub mod circle;
 pub mod config;
 pub mod cost;
 pub mod dstar;

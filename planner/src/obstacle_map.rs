@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use lcm_types::shoal::{ObstacleList, ObstacleReport};
 
+use crate::circle::Circle;
 use crate::fusion::{CircleFusion, FusionConfig, Update};
-use crate::inflation::Circle;
 
 /// What one (validated) report did.
 #[derive(Debug, Clone, Copy, PartialEq)]

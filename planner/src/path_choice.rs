@@ -252,7 +252,7 @@ pub fn decide(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::inflation::Circle;
+    use crate::circle::Circle;
 
     fn cfg() -> HysteresisConfig {
         HysteresisConfig {

@@ -27,9 +27,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::circle::Circle;
 use crate::grid::{Grid, GridConfig};
 use crate::grid_planner::{GridPlanner, Plan, PlanStatus};
-use crate::inflation::Circle;
 use crate::{Error, Result};
 
 /// One circular obstacle of a world file.

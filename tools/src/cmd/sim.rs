@@ -493,7 +493,9 @@ fn write_outputs(
         let svg_path = dir.join("plot.svg");
         std::fs::write(&svg_path, &svg)
             .with_context(|| format!("writing {}", svg_path.display()))?;
-        if let Err(e) = mission::plot::rasterize(&svg, &dir.join("plot.png")) {
+        let png = mission::plot::rasterize_png(&svg)
+            .and_then(|bytes| mission::run::rundir::write_file(&dir.join("plot.png"), &bytes));
+        if let Err(e) = png {
             tracing::warn!(error = %e, "plot.png not written");
         }
     }
