@@ -6,6 +6,7 @@ use hal::backend_url::BackendUrl;
 
 /// An opened backend and where its time starts.
 pub struct Opened {
+    /// The backend, boxed and type-erased, ready for a driver.
     pub backend: DynBackend,
     /// The backend's own time origin, µs: `Some(0)` for a fresh simulated world, the first
     /// logged sample for a replay; `None` when the backend lives in host time (hardware).

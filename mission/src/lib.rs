@@ -12,9 +12,6 @@
 //! - [`plot`]: `plot.svg` / `plot.png`; [`backend`]: backend URLs to opened backends.
 //!
 //! Every fallible function returns [`Result`] with this crate's [`Error`].
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 /// Returns `Err(Error::$kind(format!(...)))`: `fail!(Scenario, "{key}: must be positive")`.
 macro_rules! fail {

@@ -1,9 +1,6 @@
 //! The `shoal` command-line tool as a library: every subcommand ([`cmd`]) over the `mission`
 //! crate (scenarios, runs, measurement, replay, eval, plots) and the firmware emulator
 //! ([`firmware`]). The binary (`src/main.rs`) is only the clap front end.
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 // The subcommands' doc comments are also their `--help` text, which names placeholders the
 // way clap and every CLI do (`runs/<scenario-name>-seed<N>`); rustdoc would take them for HTML.
 #![allow(rustdoc::invalid_html_tags)]

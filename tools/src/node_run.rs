@@ -19,12 +19,15 @@ use serde::Serialize;
 /// What a module process reports when it stops (`--stats-out`).
 #[derive(Debug, Clone, Serialize)]
 pub struct NodeReport {
+    /// The node's name (`Node::name`).
     pub node: String,
     /// The channel regexes the node subscribed to.
     pub subscriptions: Vec<String>,
     /// Messages passed to the node.
     pub handled: u64,
+    /// Messages published from its outbox.
     pub published: u64,
+    /// Publishes liblcm rejected.
     pub publish_errors: u64,
     /// Outbox messages skipped (encode errors, invalid channels).
     pub outbox_rejected: u64,
@@ -38,6 +41,8 @@ pub struct NodeReport {
 }
 
 impl NodeReport {
+    /// The report of node `node` from its thread's statistics and its own counters; no bus
+    /// rejections yet (filled in by [`run_node`]).
     pub fn new(
         node: &str,
         subscriptions: Vec<String>,

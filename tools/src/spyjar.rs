@@ -20,7 +20,9 @@ pub const JCHART2D_JAR: &str = "/usr/share/java/jchart2d.jar";
 /// One schema: a display name (for error messages) and its text.
 #[derive(Debug, Clone)]
 pub struct Schema {
+    /// `shoal/<file>.lcm` for shoal's own schemas, the file's path for `--types` ones.
     pub name: String,
+    /// The schema source (LCM's IDL).
     pub text: String,
 }
 
@@ -94,6 +96,7 @@ pub fn default_cache_root() -> PathBuf {
 /// Result of [`build_types_jar`].
 #[derive(Debug, Clone)]
 pub struct TypesJar {
+    /// The jar: `<cache root>/<content hash>/types.jar`.
     pub path: PathBuf,
     /// False when the jar came from the cache.
     pub built: bool,

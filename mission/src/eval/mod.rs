@@ -23,26 +23,39 @@ use crate::scenario::Scenario;
 /// How to evaluate.
 #[derive(Debug, Clone)]
 pub struct EvalOptions {
+    /// The first seed: runs are seeds `first_seed..first_seed + seeds`.
     pub first_seed: u64,
+    /// How many seeds to run.
     pub seeds: u64,
+    /// Runs at once, one thread each (0 counts as 1).
     pub jobs: usize,
     /// `eval.json` and `summaries/seed-<N>.json` go here.
     pub out_dir: PathBuf,
     /// Keep each run's directory (log, plot) under `runs/seed-<N>/`.
     pub keep_runs: bool,
+    /// Draw a progress bar (only when stderr is a terminal).
     pub progress: bool,
+    /// Set to stop early (SIGINT): no new seed starts, the runs under way end as interrupted and
+    /// the report is marked partial.
     pub stop: Arc<AtomicBool>,
 }
 
 /// Order statistics of a sample.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Stats {
+    /// Finite values in the sample (the others are left out of every figure).
     pub n: usize,
+    /// Arithmetic mean.
     pub mean: f64,
+    /// Smallest value.
     pub min: f64,
+    /// Sorted value at rank `round(0.5 (n - 1))` (nearest rank, no interpolation).
     pub median: f64,
+    /// Sorted value at rank `round(0.9 (n - 1))`.
     pub p90: f64,
+    /// Sorted value at rank `round(0.95 (n - 1))`.
     pub p95: f64,
+    /// Largest value.
     pub max: f64,
 }
 
@@ -70,7 +83,10 @@ impl Stats {
 /// A run that did not succeed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Failure {
+    /// The run's seed.
     pub seed: u64,
+    /// Why: what the summary missed (`not complete (...)`, `N collisions`, `robot K not at its
+    /// place ...`), or for [`EvalReport::errors`] the run's error or `interrupted`.
     pub reason: String,
     /// Generated missions: the seed's family.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -86,7 +102,11 @@ pub enum Missions<'a> {
     /// One scenario, run at every seed.
     Scenario(&'a Scenario),
     /// A generated mission per seed (`shoal gen --seed K`), of one family or of the mix.
-    Generated { family: Option<Family> },
+    Generated {
+        /// The family of every mission; `None`: each seed's family drawn from the default mix
+        /// ([`Family::MIX`]).
+        family: Option<Family>,
+    },
 }
 
 impl Missions<'_> {
@@ -116,13 +136,17 @@ impl Missions<'_> {
 /// One family's share of a generated evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FamilyReport {
+    /// The family's name ([`Family::name`]).
     pub family: String,
+    /// The figures of this family's runs alone (its `total_wall_s`: their wall times summed).
     pub report: EvalReport,
 }
 
 /// The aggregate written to `eval.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
+    /// The scenario's name, `generated` or `generated-<family>` ([`Missions::name`]); in
+    /// [`FamilyReport::report`], the family's name.
     pub scenario: String,
     /// Interrupted (SIGINT/SIGTERM/SIGHUP): the figures cover only the runs that finished.
     #[serde(default)]
@@ -130,40 +154,61 @@ pub struct EvalReport {
     /// Seeds asked for but not run to their end (interrupted or never started).
     #[serde(default)]
     pub seeds_not_run: usize,
+    /// The first seed of the evaluation.
     pub first_seed: u64,
+    /// Runs that finished (no error, not interrupted): the figures cover these only.
     pub runs: usize,
+    /// Runs at once ([`EvalOptions::jobs`]).
     pub jobs: usize,
+    /// Runs whose summary says `success`.
     pub successes: usize,
+    /// `successes / runs` (0 without runs).
     pub success_rate: f64,
+    /// Runs with at least one collision, powered or not.
     pub runs_with_collisions: usize,
     /// Runs where a robot with propulsion hit something (these runs fail).
     pub runs_with_powered_collisions: usize,
+    /// Collisions summed over runs.
     pub collisions_total: u64,
+    /// Of those, collisions of a robot whose propulsion had failed (they do not fail a run).
     pub collisions_unpowered: u64,
+    /// Per run: planned path length over the optimal one (runs where both are known).
     pub planned_over_optimal: Stats,
+    /// Per run with samples: RMS distance of the leader to its plan, m.
     pub tracking_rms_m: Stats,
+    /// Per run: the smallest hull-to-pillar gap of any robot, m.
     pub min_obstacle_clearance_m: Stats,
-    /// Per run: the smallest pillar clearance of a robot with propulsion, and the smallest
-    /// gap of a pair with at least one, m.
+    /// Per run: the smallest hull-to-pillar gap of a robot with propulsion, m.
     #[serde(default)]
     pub min_powered_obstacle_clearance_m: Stats,
+    /// Per run: the smallest hull-to-hull gap of a pair with at least one robot with
+    /// propulsion, m.
     #[serde(default)]
     pub min_powered_robot_separation_m: Stats,
     /// Per run: control ticks where a driver's safety layer changed the velocity (all robots).
     #[serde(default)]
     pub safety_interventions: Stats,
-    /// Per run: plans per simulated second, and the planner's path flips.
+    /// Per run: plans published per simulated second.
     #[serde(default)]
     pub plans_per_s: Stats,
+    /// Per run: the planner's path flips (replacements straying far from the previous route).
     #[serde(default)]
     pub path_flips: Stats,
+    /// Per run with V-mode samples: RMS distance of the healthy robots to their ideal slots, m.
     pub formation_v_rms_m: Stats,
+    /// Per run with V-mode samples: the largest distance to an ideal slot, m.
     pub formation_v_max_m: Stats,
+    /// Per run with line-mode samples: RMS spacing error of the settled followers, m.
     pub line_spacing_rms_m: Stats,
+    /// Per run with line-mode samples: the largest spacing error magnitude, m.
     pub line_spacing_max_m: Stats,
+    /// Faults summed over runs.
     pub faults_injected: usize,
+    /// Of those, faults some signal detected.
     pub faults_detected: usize,
+    /// `faults_detected / faults_injected` (0 without faults).
     pub fault_detection_rate: f64,
+    /// Injection to first detection of every detected fault, s.
     pub detection_latency_s: Stats,
     /// Runs with at least one injected fault.
     pub fault_runs: usize,
@@ -172,22 +217,30 @@ pub struct EvalReport {
     pub recovered_runs: usize,
     /// recovered_runs / fault_runs.
     pub recovery_rate: f64,
-    /// Faults on the robot leading at injection, and how many of those leaders were replaced.
+    /// Faults on the robot leading at injection ([`Role::Leader`]).
     pub leader_faults: usize,
+    /// Of those, the faults whose leader was replaced (a leader change away from it).
     pub leaders_replaced: usize,
-    /// Faults on a follower, and how many of those followers the formation took out.
+    /// Faults on a follower ([`Role::Follower`]).
     pub follower_faults: usize,
+    /// Of those, the faults whose robot the formation took out (final role `faulty`).
     pub followers_taken_out: usize,
     /// Robots without an injected fault that the formation took out (false motion faults),
-    /// summed over runs, and the runs where it happened.
+    /// summed over runs.
     pub healthy_taken_out: usize,
+    /// Runs where the formation took out at least one robot without an injected fault.
     pub runs_with_healthy_taken_out: usize,
+    /// Per run with a formation: changes from one real leader to another.
     pub leader_changes: Stats,
+    /// Per complete run: first `SHOAL_GOAL` to completion, s.
     pub mission_time_s: Stats,
+    /// Per run: wall time of the step loop, s.
     pub wall_s_per_run: Stats,
+    /// Per run: sim seconds per wall second.
     pub sim_over_wall: Stats,
     /// Wall time of the whole evaluation, s.
     pub total_wall_s: f64,
+    /// Finished runs that did not succeed, in seed order.
     pub failures: Vec<Failure>,
     /// Runs that errored or were interrupted (not in the numbers above).
     pub errors: Vec<Failure>,

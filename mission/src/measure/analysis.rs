@@ -36,16 +36,22 @@ pub fn mode_name(code: i8) -> &'static str {
 /// A plan as published.
 #[derive(Debug, Clone)]
 pub struct PlanRecord {
+    /// Robot the plan was made for (the leader; -1 for the virtual leader).
     pub robot_id: i32,
+    /// `path_t` status code (`Path::OK`, `Path::NO_PATH`, ...).
     pub status: i8,
+    /// Path length, m (0 unless the status is `OK`).
     pub cost_m: f64,
+    /// Waypoints (x, y), world frame, m, from the robot's cell to the goal.
     pub waypoints_m: Vec<[f64; 2]>,
 }
 
 /// The team at one instant, for the plot.
 #[derive(Debug, Clone)]
 pub struct Snapshot {
+    /// Sim time, s.
     pub t_s: f64,
+    /// Formation mode code (`FormationState::MODE_*`, see [`mode_name`]).
     pub mode: i8,
     /// (robot id, x, y) in rank order.
     pub robots: Vec<(i32, f64, f64)>,
@@ -54,8 +60,11 @@ pub struct Snapshot {
 /// Something worth a marker on the plot.
 #[derive(Debug, Clone)]
 pub struct EventMark {
+    /// Sim time of the event, s.
     pub t_s: f64,
+    /// Where the marker goes (x, y), world frame, m.
     pub position_m: [f64; 2],
+    /// Text drawn next to the marker.
     pub label: String,
 }
 
@@ -64,10 +73,16 @@ pub struct EventMark {
 pub struct PlotData {
     /// Per robot id: (t, x, y).
     pub trajectories: BTreeMap<i32, Vec<(f64, f64, f64)>>,
+    /// Every plan recorded, in publication order.
     pub plans: Vec<PlanRecord>,
+    /// The team at each mode switch, and periodically from the first goal on (every
+    /// `run.duration_s` / 12, clamped to 2..20 s).
     pub snapshots: Vec<Snapshot>,
+    /// Formation mode switches, at the leader (or virtual leader).
     pub mode_marks: Vec<EventMark>,
+    /// Faults injected and detected, and new leaders, at the robot concerned.
     pub fault_marks: Vec<EventMark>,
+    /// Collisions, at the contact point.
     pub collision_marks: Vec<EventMark>,
     /// Obstacles as the planner knew them at the end: (id, x, y, r).
     pub known_obstacles: Vec<(i32, f64, f64, f64)>,

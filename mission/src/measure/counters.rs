@@ -28,6 +28,8 @@ pub struct RunCounters {
     /// With a key (`--auth-key`): injected events dropped by the signature check.
     #[serde(default)]
     pub inject_rejected: AuthRejects,
+    /// The planner node's counters by name: its input checks and its engine's (replans,
+    /// expansions, path flips, ...).
     pub planner: Named,
     /// Absent without a formation.
     pub formation: Option<Named>,
@@ -40,8 +42,11 @@ pub struct RunCounters {
 /// Packets dropped by signature checks, by reason ([`bus::auth::AuthReject`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AuthRejects {
+    /// Packets without a signature trailer.
     pub unsigned: u64,
+    /// Packets whose HMAC does not match (wrong key, or altered in transit).
     pub bad_signature: u64,
+    /// Correctly signed packets not newer than their sender's last one.
     pub replayed: u64,
 }
 

@@ -27,16 +27,22 @@ use crate::measure::summary::{FaultSummary, Summary};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
+    /// The robot leading at injection (see the module docs: never in V mode or while forming).
     Leader,
+    /// Any other robot, including every robot while the virtual leader leads.
     Follower,
 }
 
 /// How one fault of a run was handled.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FaultOutcome {
+    /// Robot id the fault hit.
     pub robot: i32,
+    /// The fault kind, as in [`FaultSummary::kind`].
     pub kind: String,
+    /// The robot's role at injection.
     pub role: Role,
+    /// Some signal detected the fault ([`FaultSummary::detected_s`] is set).
     pub detected: bool,
     /// Leader faults: another robot took over after the injection.
     pub leader_replaced: bool,

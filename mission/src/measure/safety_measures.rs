@@ -24,12 +24,17 @@ pub struct SafetySummary {
     pub min_powered_obstacle_clearance_m: Option<f64>,
     /// Smallest hull-to-hull gap of a pair with at least one robot with propulsion, m.
     pub min_powered_robot_separation_m: Option<f64>,
-    /// Control ticks, over all robots, where a driver's safety layer changed the velocity
-    /// for a pillar / for a teammate, found no velocity meeting every barrier, or stopped an
-    /// approach as the collision monitor.
+    /// Control ticks, summed over all robots, where a driver's safety layer changed the
+    /// velocity for a pillar (`safety_obstacle_limited`).
     pub obstacle_limited_ticks: u64,
+    /// Control ticks, summed over all robots, where it changed the velocity for a teammate
+    /// (`safety_teammate_limited`).
     pub teammate_limited_ticks: u64,
+    /// Control ticks, summed over all robots, where it found no velocity meeting every
+    /// barrier (`safety_boxed_in`; not counted in [`Self::interventions`]).
     pub boxed_in_ticks: u64,
+    /// Control ticks, summed over all robots, where the collision monitor stopped an approach
+    /// (`safety_monitor_stops`).
     pub monitor_stop_ticks: u64,
 }
 
@@ -90,6 +95,8 @@ impl SafetyMeasures {
         self.counters.insert(m.robot_id, c);
     }
 
+    /// The figures so far: the smallest gaps seen, and the safety counters of each robot's
+    /// latest status, summed.
     pub fn summary(&self) -> SafetySummary {
         let sum = |k: usize| self.counters.values().map(|c| c[k]).sum();
         SafetySummary {

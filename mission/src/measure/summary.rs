@@ -12,8 +12,11 @@ use serde::{Deserialize, Serialize};
 /// RMS and maximum of a stream of errors.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ErrorStats {
+    /// Root mean square of the samples, m (0 without samples).
     pub rms_m: f64,
+    /// Largest magnitude of a sample, m (0 without samples).
     pub max_m: f64,
+    /// Finite samples taken (non-finite ones are skipped).
     pub samples: u64,
 }
 
@@ -34,6 +37,7 @@ impl Accum {
             self.max = self.max.max(x.abs());
         }
     }
+    /// The statistics of the samples pushed so far.
     pub fn stats(&self) -> ErrorStats {
         ErrorStats {
             rms_m: if self.n == 0 {
@@ -50,15 +54,22 @@ impl Accum {
 /// One robot's outcome.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotSummary {
+    /// The robot's id (`robots[].id` in the scenario).
     pub id: i32,
     /// Leader: within the goal tolerance of the goal; follower: at its formation place.
     pub goal_reached: bool,
     /// False for a robot taken out by a fault (not expected to arrive).
     pub expected: bool,
+    /// Role in the last formation state believed: `leader`, `follower K` (rank K), `faulty` (taken
+    /// out for a motion fault) or `idle` (not in the ranks); always `leader` without a formation.
     pub final_role: String,
+    /// Last judged position (x, y), world frame, m; the start position if never observed.
     pub final_position_m: [f64; 2],
+    /// Distance from [`Self::final_position_m`] to `goal.position_m`, m.
     pub final_distance_to_goal_m: f64,
+    /// Smallest distance to `goal.position_m` over every `SHOAL_TRUTH` sample, m.
     pub min_distance_to_goal_m: f64,
+    /// Length of the judged track, summed between consecutive `SHOAL_TRUTH` samples, m.
     pub distance_travelled_m: f64,
     /// Where the judge took this robot's positions from: the simulated truth (`sim://`), or
     /// the robot's own estimate (robots that move in another world: `serial://`,
@@ -84,16 +95,25 @@ pub struct PathSummary {
     pub executed_m: f64,
     /// planned / optimal.
     pub planned_over_optimal: Option<f64>,
+    /// Plans recorded: `SHOAL_PATH` messages with a new `plan_seq`, once the formation has ranks
+    /// (every plan without a formation), whatever their status.
     pub plans: u64,
+    /// Of [`Self::plans`], those whose status is neither `OK` nor `AT_GOAL` (no path, start or goal
+    /// blocked, no goal).
     pub plans_without_path: u64,
 }
 
 /// Collisions by kind.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct CollisionSummary {
+    /// Every collision reported by the sim (`SHOAL_COLLISION`: one per new contact) and
+    /// believed by the judge.
     pub total: u64,
+    /// Hull against a pillar.
     pub with_obstacle: u64,
+    /// Hull against another robot's hull (one event per pair).
     pub with_robot: u64,
+    /// Hull against a tank wall or the floor (every kind other than obstacle and robot).
     pub with_wall: u64,
     /// Of all collisions, those of a robot whose propulsion had failed (drifting, it cannot
     /// avoid anything) with an obstacle, a wall or another such robot.
@@ -105,17 +125,24 @@ pub struct CollisionSummary {
 /// A formation mode change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModeSwitch {
+    /// Sim time of the first formation state in the new mode, s.
     pub t_s: f64,
+    /// Previous mode: `FORMING`, `V`, `LINE` or `DONE`.
     pub from: String,
+    /// New mode, named as [`Self::from`].
     pub to: String,
+    /// The formation node's `reason` for the change (`formation_state_t.reason`).
     pub reason: String,
 }
 
 /// A change of the real leader.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LeaderChange {
+    /// Sim time of the first formation state naming the new leader, s.
     pub t_s: f64,
+    /// Robot id of the previous real leader.
     pub from: i32,
+    /// Robot id of the new real leader.
     pub to: i32,
 }
 
@@ -126,19 +153,31 @@ pub struct FormationSummary {
     pub v_error: ErrorStats,
     /// Line mode: along-track spacing error behind the predecessor (settled followers).
     pub line_spacing_error: ErrorStats,
+    /// Every mode change after the first formation state, in time order.
     pub mode_switches: Vec<ModeSwitch>,
+    /// Every change from one real leader to another, in time order (a virtual leader, id -1, is
+    /// never one end of a change).
     pub leader_changes: Vec<LeaderChange>,
+    /// Mode of the last formation state: `FORMING`, `V`, `LINE` or `DONE`.
     pub final_mode: String,
+    /// Leader of the last formation state (-1: the virtual leader).
     pub final_leader: i32,
 }
 
 /// One injected fault.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FaultSummary {
+    /// Robot id the fault hit, as drawn for the run's seed.
     pub robot: i32,
+    /// The scenario's fault kind: `propulsion_stop`, `thruster_failure`, `imu_dropout` or
+    /// `obstacle_feed_silent`.
     pub kind: String,
+    /// Sim time the fault starts (`faults[].at_s` as drawn for the seed), s.
     pub injected_s: f64,
+    /// Sim time of the first detection signal for this kind and robot at or after the injection,
+    /// s; `None` if nothing detected it.
     pub detected_s: Option<f64>,
+    /// `detected_s - injected_s`, s.
     pub latency_s: Option<f64>,
     /// Which signal detected it first.
     pub detected_by: Option<String>,
@@ -147,7 +186,9 @@ pub struct FaultSummary {
 /// Wall-clock figures (not reproducible, never asserted).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Timing {
+    /// Wall-clock duration of the step loop, s.
     pub wall_s: f64,
+    /// Sim seconds per wall second (infinite when the wall time rounds to 0).
     pub sim_over_wall: f64,
 }
 
@@ -165,17 +206,23 @@ pub struct PlannerCounts {
 /// The whole summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// The scenario's `name`.
     pub scenario: String,
+    /// The seed the run used (the scenario's, or `--seed`).
     pub seed: u64,
     /// Complete, every expected robot reached, no collisions (other than unpowered ones).
     pub success: bool,
     /// Formation DONE (team) or planner AT_GOAL (single robot) before the end.
     pub complete: bool,
+    /// Why the run ended: `mission complete`, `duration reached` or `interrupted`.
     pub end_reason: String,
+    /// Sim time of the last message observed, s.
     pub sim_time_s: f64,
     /// From the first goal message to completion, s.
     pub mission_time_s: Option<f64>,
+    /// Every robot of the scenario, by id.
     pub robots: Vec<RobotSummary>,
+    /// Path lengths: optimal, planned, executed.
     pub path: PathSummary,
     /// Leader (truth) to its current plan, while following a plan.
     pub tracking_error: ErrorStats,
@@ -185,6 +232,7 @@ pub struct Summary {
     pub min_robot_separation_m: Option<f64>,
     /// Smallest gap between a hull and a tank wall, m.
     pub min_wall_clearance_m: Option<f64>,
+    /// Collisions reported by the sim, by kind.
     pub collisions: CollisionSummary,
     /// Clearances of robots with propulsion and the drivers' safety-layer interventions.
     #[serde(default)]
@@ -196,13 +244,17 @@ pub struct Summary {
     /// in the log, so absent when a summary is re-made from a log).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<PlannerCounts>,
+    /// Formation quality; `None` when no formation state was observed (a single robot).
     pub formation: Option<FormationSummary>,
+    /// Every `[[faults]]` entry as drawn for the seed, in scenario order.
     pub faults: Vec<FaultSummary>,
+    /// Messages logged per channel, decodable or not.
     pub messages: BTreeMap<String, u64>,
     /// Messages the judge did not believe, by reason (`mission::intake`): stamped ahead of
     /// the sim clock, formation states from a second source. Absent when none.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub ignored: BTreeMap<String, u64>,
+    /// Wall-clock figures of the live run; `None` in a summary re-made from a log.
     pub timing: Option<Timing>,
 }
 

@@ -97,7 +97,10 @@ pub fn read_log(path: &Path) -> crate::Result<Vec<LogEvent>> {
 /// What a run was made from.
 #[derive(Debug, Clone)]
 pub struct RunSource {
+    /// The scenario: `--scenario` if given, else the one `SHOAL_RUN` carries.
     pub scenario: Scenario,
+    /// The run's seed: `--seed`, else `SHOAL_RUN`'s, else `SHOAL_CLOCK`'s, else the
+    /// scenario's.
     pub seed: u64,
     /// Where the scenario came from (for messages).
     pub origin: String,
@@ -200,7 +203,9 @@ pub fn owners(events: &[LogEvent]) -> Vec<Option<Module>> {
 /// A message the replayed module published.
 #[derive(Debug, Clone)]
 pub struct Replayed {
+    /// Channel it was published on.
     pub channel: String,
+    /// The encoded message.
     pub data: Vec<u8>,
     /// Index of the recorded input whose handling produced it.
     pub trigger: usize,
@@ -209,6 +214,7 @@ pub struct Replayed {
 /// The first place where replay and log disagree.
 #[derive(Debug, Clone)]
 pub struct Difference {
+    /// The module replayed.
     pub module: Module,
     /// What is wrong, in words.
     pub what: String,
@@ -216,8 +222,9 @@ pub struct Difference {
     pub recorded: Option<usize>,
     /// The replayed output compared, if there is one.
     pub replayed: Option<Replayed>,
-    /// Position among the module's outputs (0-based) and how many the log holds.
+    /// Position among the module's outputs (0-based).
     pub output_index: usize,
+    /// How many outputs the log gives the module ([`owners`]).
     pub recorded_outputs: usize,
 }
 
@@ -237,7 +244,10 @@ pub struct Agreement {
 /// Result of a module replay.
 #[derive(Debug, Clone)]
 pub enum Verdict {
+    /// The replay published exactly the module's recorded outputs (none at all when the
+    /// scenario has no such node: see [`Agreement::note`]).
     Identical(Agreement),
+    /// It did not: the first disagreement.
     Different(Box<Difference>),
 }
 

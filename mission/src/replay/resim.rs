@@ -23,13 +23,23 @@ use crate::run::runner::{self, RunOptions};
 #[derive(Debug, Clone, PartialEq)]
 pub enum ResimVerdict {
     /// Every event equal.
-    Identical { events: usize, channels: usize },
+    Identical {
+        /// Events compared (the recorded log's length).
+        events: usize,
+        /// Distinct channels among them.
+        channels: usize,
+    },
     /// The first position where the logs differ (an event may be missing on one side).
     Different {
+        /// Position of the first differing event in both logs (0-based).
         index: usize,
+        /// The recorded event there; `None` past the recorded log's end.
         recorded: Option<LogEvent>,
+        /// The re-run's event there; `None` past the re-run log's end.
         rerun: Option<LogEvent>,
+        /// Events in the recorded log.
         recorded_events: usize,
+        /// Events in the re-run log.
         rerun_events: usize,
     },
 }

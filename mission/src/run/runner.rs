@@ -100,13 +100,20 @@ impl RunOptions {
 /// What a run produced.
 #[derive(Debug, Clone)]
 pub struct RunOutput {
+    /// The run's summary, as written to `summary.json` (with timing and planner counts).
     pub summary: Summary,
+    /// The run directory, in its final place ([`RunOptions::out_dir`]).
     pub dir: PathBuf,
+    /// `run.lcmlog` in [`Self::dir`].
     pub log_path: PathBuf,
+    /// `summary.json` in [`Self::dir`].
     pub summary_path: PathBuf,
     /// `counters.json` (see [`crate::measure::counters`]).
     pub counters_path: PathBuf,
+    /// `plot.svg`; `None` without [`RunOptions::plot`].
     pub plot_svg: Option<PathBuf>,
+    /// `plot.png`; `None` without [`RunOptions::plot`], without the `png` feature, or when
+    /// rasterising failed (a warning is logged).
     pub plot_png: Option<PathBuf>,
 }
 

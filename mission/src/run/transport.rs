@@ -17,12 +17,19 @@ const QUEUE_CAPACITY: usize = 1 << 20;
 
 /// See the module docs.
 pub enum Transport {
+    /// `memq://`: delivery is liblcm's own, dispatched by [`Transport::collect`].
     Memq {
+        /// The bus, in manual dispatch mode.
         lcm: Lcm,
+        /// One `.*` subscription that takes every message delivered on `lcm`.
         sub: Subscription<Vec<u8>>,
     },
+    /// `udpm://...?ttl=0`: published on the multicast bus, delivered from a local copy.
     Udpm {
+        /// The multicast bus (manual dispatch, signing with the team key if one is given);
+        /// only published on, never read.
         lcm: Lcm,
+        /// Every message published since the last collect, (channel, bytes) in publish order.
         local: Vec<(String, Vec<u8>)>,
     },
 }

@@ -38,7 +38,12 @@ pub enum TimeSpec {
     /// `at_s = 100.0`.
     At(f64),
     /// `at_s = { min = 40.0, max = 120.0 }`.
-    Uniform { min: f64, max: f64 },
+    Uniform {
+        /// Lower end, s (`0 <= min`).
+        min: f64,
+        /// Upper end, s (`min <= max`).
+        max: f64,
+    },
 }
 
 impl TimeSpec {

@@ -171,6 +171,7 @@ pub enum WorldKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldSection {
+    /// Tank (walls) or open water.
     pub kind: WorldKind,
     /// Lower-left corner (x, y), m.
     pub min_m: [f64; 2],
@@ -260,17 +261,24 @@ pub struct PlannerSection {
     /// Extra clearance added to every obstacle, m.
     #[serde(default = "d_margin")]
     pub safety_margin_m: f64,
-    /// Optional overrides of the planner node's defaults.
+    /// Overrides how far ahead of its projection on the path the leader's target sits, m
+    /// (`PlannerConfig::lookahead_m`).
     #[serde(default)]
     pub lookahead_m: Option<f64>,
+    /// Overrides the distance from its path at which the leader gets a new plan, m.
     #[serde(default)]
     pub off_path_tolerance_m: Option<f64>,
+    /// Overrides the speed limit sent with the leader's setpoints, m/s.
     #[serde(default)]
     pub max_speed_m_s: Option<f64>,
+    /// Overrides the radius of a faulty robot treated as an obstacle, before inflation, m
+    /// (default here: `robot.radius_m`).
     #[serde(default)]
     pub faulty_robot_radius_m: Option<f64>,
+    /// Overrides the period at which `SHOAL_PATH` is repeated (message time), s.
     #[serde(default)]
     pub path_repeat_s: Option<f64>,
+    /// Overrides the period of the leader's setpoints (message time), s.
     #[serde(default)]
     pub setpoint_period_s: Option<f64>,
 }
@@ -340,6 +348,7 @@ impl FaultKindSpec {
 pub struct FaultSpec {
     /// Robot id, or `"random_follower"` / `"random_robot"` drawn per seed (see [`crate::scenario::draw`]).
     pub robot: RobotTarget,
+    /// What fails.
     pub kind: FaultKindSpec,
     /// Sim time it starts, s, or `{ min, max }` drawn per seed.
     pub at_s: TimeSpec,

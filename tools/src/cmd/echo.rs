@@ -7,6 +7,7 @@ use anyhow::Result;
 
 use crate::types::{decode_packet, event_json, TypesArgs, UrlArgs};
 
+/// Print decoded messages on matching channels as JSON lines.
 #[derive(clap::Args)]
 pub struct Args {
     /// Channel regex (anchored, like LCM subscriptions), e.g. `SHOAL_POSE_.*`.
@@ -23,6 +24,10 @@ pub struct Args {
     types: TypesArgs,
 }
 
+/// Prints every message on the matching channels as one JSON line (receive utime, channel,
+/// type, message; undecodable ones as an error object) until `--count` messages or
+/// `--timeout`, else until killed. Errors when the bus or the subscription does not open, and
+/// when the timeout passes before `--count` messages; a closed stdout ends it quietly.
 pub fn run(a: Args) -> Result<()> {
     let reg = a.types.registry()?;
     let lcm = crate::net::open_lcm(

@@ -9,6 +9,7 @@ use mission::run::rundir::RunDir;
 use mission::scenario::generate::Family;
 use mission::scenario::Scenario;
 
+/// Run a scenario over many seeds and aggregate the results (eval.json).
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Scenario file (see docs/mission.md); not with --generated.
@@ -42,6 +43,11 @@ pub struct Args {
     pub keep_runs: bool,
 }
 
+/// Runs the evaluation into `--out` (refused when not empty, unless `--force`), prints the
+/// table (and with `--generated` the families and the command that reproduces each failing
+/// seed) and where `eval.json` and the summaries are. Errors on a bad scenario or run directory
+/// and on impossible seed ranges; returns [`crate::interrupt::Interrupted`] when a signal cut
+/// the evaluation short (`eval.json` then says partial).
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = match &args.scenario {
         Some(path) => Some(Scenario::from_file(path)?),

@@ -19,6 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// `--print`: what is printed per robot once its emulator runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Print {
     /// The device path (and obstacle path).
@@ -27,8 +28,10 @@ pub enum Print {
     Url,
 }
 
+/// `--fault-direction`: which bytes the injected byte faults hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Direction {
+    /// Bytes in both directions are damaged.
     Both,
     /// Only bytes from the robot to the host are damaged.
     ToHost,
@@ -36,6 +39,7 @@ pub enum Direction {
     ToRobot,
 }
 
+/// `--unplug-mode`: how an unplug looks from the host.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum UnplugArg {
     /// Close the pty (the host reads EOF) and open a new one after the time.
@@ -44,6 +48,7 @@ pub enum UnplugArg {
     Silent,
 }
 
+/// Emulate robots' onboard controllers on pseudo-terminals (serial:// without hardware).
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Baud rate the robots run at (the host must use the same one).
@@ -131,6 +136,11 @@ fn world_config(args: &Args) -> anyhow::Result<sim_backend::SimConfig> {
     Ok(cfg)
 }
 
+/// Starts one emulator per robot on a shared world, prints each robot's device path (or URL),
+/// then runs until a signal or `--duration-s` and logs each robot's counters on stderr; with
+/// `--truth-out` writes the world's final ground truth. Errors on a non-standard `--baud`, bad
+/// fault rates or schedules, a `--robot-id` the world lacks, and a world or pty that cannot be
+/// made.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if serial_protocol::port::baud_rate(args.baud).is_none() {
         bail!(

@@ -12,6 +12,7 @@ use clap::Args as ClapArgs;
 use formation::config::FormationConfig;
 use formation::node::FormationNode;
 
+/// Run the formation node (V/triangle, line, fault handling) on a live bus.
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// LCM URL of the bus.
@@ -45,6 +46,10 @@ pub struct Args {
     pub stats_out: Option<PathBuf>,
 }
 
+/// Configures the formation node from `--config`, the scenario's `[formation]` or the defaults,
+/// and runs it until a signal or `--duration-s` ([`crate::node_run::run_node`]); a signal is a
+/// normal end (`Ok`). Errors on a bad configuration, a scenario without `[formation]`, or a bus
+/// that does not open.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut auth_key = args.auth_key.clone();
     let cfg = match (&args.config, &args.scenario) {

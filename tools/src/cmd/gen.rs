@@ -7,6 +7,7 @@ use clap::Args as ClapArgs;
 
 use mission::scenario::generate::{self, Family};
 
+/// Write a generated mission scenario, drawn from a seed (docs/generate.md).
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Seed: the same seed gives the same file on every machine.
@@ -31,6 +32,9 @@ pub fn parse_family(name: &str) -> Result<Family, String> {
     })
 }
 
+/// Generates the mission of `--seed` and writes its TOML to `--out` (with a one-line account on
+/// stderr) or to stdout. Errors when the generated scenario does not validate or is not
+/// passable (a generator bug), or the file cannot be written.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let g = generate::generate(args.seed, args.family)
         .with_context(|| format!("generating the mission of seed {}", args.seed))?;

@@ -14,6 +14,7 @@ use lcm_types::codegen::{self, EmitOptions, StructDef, TypeSet};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
+/// Generate Rust code from LCM schemas.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Generate Rust (the only language so far; required so others can be added).
@@ -30,6 +31,9 @@ pub struct Args {
     pub files: Vec<PathBuf>,
 }
 
+/// Parses the given schemas (with shoal's own for `shoal.*` references), writes one `.rs` file
+/// per package and a `mod.rs` under `--out`, and prints each path written. Errors without
+/// `--rust`, when no struct is found, and on a schema that does not parse or resolve.
 pub fn run(a: Args) -> anyhow::Result<()> {
     if !a.rust {
         bail!("choose the output language: --rust");

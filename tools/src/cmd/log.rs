@@ -12,6 +12,7 @@ use serde_json::json;
 use crate::term;
 use crate::types::{decode_packet, event_json, TypesArgs};
 
+/// Inspect .lcmlog event logs.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(subcommand)]
@@ -50,6 +51,9 @@ struct ChannelInfo {
     last_utime: i64,
 }
 
+/// Runs `log info` (per channel: count, bytes, types, undecodable, first and last utime, and
+/// the bytes skipped or cut off) or `log dump` (every event as a JSON line). Errors when the
+/// log cannot be read or the channel regex is invalid.
 pub fn run(a: Args) -> Result<()> {
     match a.what {
         What::Info { file, json, types } => info(file, json, types),

@@ -1,3 +1,8 @@
+//! One module per subcommand of `shoal`, each with its clap `Args` and the `run` that `main`
+//! calls; the doc comments of the `Args` fields are the subcommand's `--help` text (its
+//! summary line is the `Command` variant's in `main.rs`). Plus [`num`], the checked parsers of
+//! every numeric flag, and [`sim_lag`], the back-pressure of `shoal sim`.
+
 pub mod echo;
 pub mod eval;
 pub mod firmware_emu;

@@ -6,8 +6,9 @@
 
 /// Longest time any flag accepts, s (about 31 years: far inside `Instant`'s range).
 pub const MAX_SECONDS: f64 = 1e9;
-/// Lowest and highest rate, Hz (a period between 1 µs and about 11.6 days).
+/// Lowest rate, Hz (a period of about 11.6 days).
 pub const MIN_RATE_HZ: f64 = 1e-6;
+/// Highest rate, Hz (a period of 1 µs).
 pub const MAX_RATE_HZ: f64 = 1e6;
 /// Most seeds (runs) of one evaluation.
 pub const MAX_RUNS: u64 = 1_000_000;

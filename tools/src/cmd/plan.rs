@@ -15,6 +15,7 @@ use serde_json::json;
 /// Relative tolerance on Moving AI optimal lengths (old files carry 5-6 significant digits).
 const TOLERANCE: f64 = 1e-4;
 
+/// Plan with D* Lite: Moving AI benchmark problems or a world TOML.
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Moving AI map (`type octile`).
@@ -41,6 +42,10 @@ fn emit(line: &str) -> anyhow::Result<bool> {
     }
 }
 
+/// Solves every problem of `--scen` on `--map` (a table or JSON lines on stdout, totals on
+/// stderr) and errors if any length misses the optimal one (relative tolerance 1e-4); or plans
+/// once in the `--scenario` world and prints the status, length and waypoints (world frame, m).
+/// Errors on any other combination of options and on files that do not load.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match (&args.map, &args.scen, &args.scenario) {
         (Some(m), Some(s), None) => run_scen(m, s, args.json),

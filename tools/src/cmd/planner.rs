@@ -12,6 +12,7 @@ use clap::Args as ClapArgs;
 use planner::config::PlannerConfig;
 use planner::node::PlannerNode;
 
+/// Run the planner node (D* Lite path, leader setpoints) on a live bus.
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// LCM URL of the bus.
@@ -45,6 +46,9 @@ pub struct Args {
     pub stats_out: Option<PathBuf>,
 }
 
+/// Configures the planner node from `--config` or the scenario and runs it until a signal or
+/// `--duration-s` ([`crate::node_run::run_node`]); a signal is a normal end (`Ok`). Errors
+/// without either option, on a bad configuration, or a bus that does not open.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let mut auth_key = args.auth_key.clone();
     let cfg = match (&args.config, &args.scenario) {

@@ -6,6 +6,7 @@ use anyhow::{bail, Context, Result};
 
 use crate::types::{TypesArgs, UrlArgs};
 
+/// Publish a message given as JSON.
 #[derive(clap::Args)]
 pub struct Args {
     /// Channel to publish on.
@@ -27,6 +28,9 @@ pub struct Args {
     types: TypesArgs,
 }
 
+/// Encodes the JSON message as `TYPE` and publishes it `--count` times (default once, or
+/// forever with `--rate`), paced against the start time at `--rate`. Errors on invalid JSON, a
+/// type or field the registry cannot encode, or a bus that does not open.
 pub fn run(a: Args) -> Result<()> {
     let reg = a.types.registry()?;
     let value: serde_json::Value =

@@ -31,6 +31,7 @@ impl From<ModuleArg> for Module {
     }
 }
 
+/// Replay a module against a run log, or re-run the mission, and report any difference.
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Run log (`run.lcmlog` of `shoal run`).
@@ -66,6 +67,10 @@ pub struct Args {
     pub auth_key: Option<PathBuf>,
 }
 
+/// Replays `--module` (default planner) or, with `--resim`, re-runs the mission, and prints
+/// `identical: ...` or the first difference. Returns `Ok` when identical; otherwise it exits
+/// the process itself: 1 on a difference, 2 on an error (printed: damaged log, no scenario,
+/// bad key, ...).
 pub fn run(args: Args) -> anyhow::Result<()> {
     match check(&args) {
         Ok(true) => Ok(()),

@@ -17,6 +17,7 @@ use mission::backend;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// `--clock`: where the driver's time comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ClockArg {
     /// The host's wall clock, paced at --step-hz.
@@ -25,6 +26,7 @@ pub enum ClockArg {
     Bus,
 }
 
+/// Run one robot's driver node on a live bus.
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Robot id: channels are SHOAL_*_<ID>.
@@ -69,6 +71,11 @@ pub struct Args {
     pub stats_out: Option<std::path::PathBuf>,
 }
 
+/// Opens the backend and runs the driver, stepped by a `--step-hz` loop on the wall clock (in
+/// host time, or from the backend's own time origin) or, with `--clock bus`, at every
+/// `SHOAL_CLOCK`. It ends at `--duration-s`, else when killed; with `--clock bus` a signal
+/// ends it normally (`Ok`, after `--stats-out`). Errors on a bad `--step-hz`, a sim link without `--clock bus`,
+/// a scenario without robot `--id`, and a backend or bus that does not open.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(implied) = backend::implied_robot_id(&args.backend) {
         if implied != args.id {

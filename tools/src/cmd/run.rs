@@ -9,6 +9,7 @@ use crate::interrupt::Interrupted;
 use mission::run::runner::{self, RunOptions};
 use mission::scenario::Scenario;
 
+/// Run a mission scenario (TOML) and write its log, summary and plot.
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Scenario file (see docs/mission.md).
@@ -61,6 +62,10 @@ fn read_inject(path: &std::path::Path) -> anyhow::Result<Vec<bus::eventlog::LogE
     Ok(events)
 }
 
+/// Runs the scenario ([`mission::run::runner::run`]), prints the summary table and the paths
+/// of the run's files. The mission's outcome is in `summary.json`, not in the result: errors
+/// are a bad scenario, `--lcm-url`, `--inject` log or key, a refused run directory and I/O; a
+/// run stopped by a signal returns [`Interrupted`] after writing what it had.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
     runner::check_lcm_url(&args.lcm_url)?;

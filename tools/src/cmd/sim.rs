@@ -46,6 +46,7 @@ use mission::run::schedule::Schedule;
 use mission::scenario::setup;
 use mission::scenario::Scenario;
 
+/// Run a scenario's simulator for robot processes on a udpm bus (multi-process missions).
 #[derive(Debug, ClapArgs)]
 pub struct Args {
     /// Scenario file (see docs/mission.md).
@@ -122,6 +123,11 @@ impl SimTime {
     }
 }
 
+/// Runs the world for the robot processes (see the module docs) and prints the summary; with
+/// `--out` also writes `run.lcmlog`, `summary.json` and the plot there; with `--analyze LOG`
+/// only summarises that log. Errors on a bad scenario, a URL other than `udpm://...?ttl=0`, a
+/// robot whose backend is not `sim:`, and robots that do not link within `--wait-s`; a signal
+/// returns [`crate::interrupt::Interrupted`] (after the summary when the run had started).
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scenario = Scenario::from_file(&args.scenario)?;
     setup::check(&scenario)?;

@@ -139,6 +139,7 @@ impl ModuleLag {
         }
     }
 
+    /// What the back-pressure did so far (`held_for_modules` in `--stats-out`).
     pub fn stats(&self) -> LagStats {
         self.stats
     }

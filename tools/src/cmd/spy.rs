@@ -13,6 +13,7 @@ use crate::spyjar;
 use crate::term::text;
 use crate::types::{decode_packet, TypesArgs, UrlArgs};
 
+/// Monitor LCM traffic in the terminal (or start lcm-spy with --gui).
 #[derive(clap::Args)]
 pub struct Args {
     /// Print one snapshot after SECS seconds (default 2) and exit.
@@ -61,6 +62,10 @@ impl Chan {
     }
 }
 
+/// Redraws the channel table every second until killed, or prints one snapshot (table or JSON)
+/// after `--once` seconds; with `--gui` builds (or finds) the types jar and starts lcm-spy, or
+/// prints the jar's path with `--print-jar`. Errors when the bus does not open, and with
+/// `--gui` when the jar cannot be built, there is no display, or lcm-spy fails.
 pub fn run(a: Args) -> Result<()> {
     if a.gui {
         return gui(&a);

@@ -27,6 +27,8 @@ pub struct SimOnboard {
 }
 
 impl SimOnboard {
+    /// Robot `robot` (its index in the world) of `world`; errors if the world has no such
+    /// robot or its lock is poisoned.
     pub fn new(world: SharedWorld, robot: usize) -> anyhow::Result<Self> {
         lock(&world)?.robot(robot)?;
         Ok(Self {
@@ -92,9 +94,14 @@ pub struct Exposure {
 
 /// A running emulated robot and the paths a host opens.
 pub struct RunningRobot {
+    /// The robot's index in the world, also its firmware's robot id.
     pub id: usize,
+    /// Its emulator; dropping it stops the robot's thread.
     pub emulator: Emulator,
+    /// The controller port: the pty's path (`/dev/pts/N`), or the symlink in the link
+    /// directory.
     pub device: PathBuf,
+    /// The obstacle port (the Bluetooth RFCOMM link), with [`Exposure::obstacle_port`].
     pub obstacles: Option<PathBuf>,
 }
 

@@ -42,8 +42,12 @@ const FASTEST_M_S: f64 = 0.4;
 /// One obstacle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Pillar {
+    /// Obstacle id (`obstacles[].id`); a drawn field numbers its pillars 1, 2, ... in drawing
+    /// order and the appearing obstacles after them.
     pub id: i32,
+    /// Centre (x, y), world frame, m (drawn ones rounded to cm).
     pub position_m: [f64; 2],
+    /// Radius, m.
     pub radius_m: f64,
     /// Sim time it appears, s (0: there from the start).
     pub appear_at_s: f64,
@@ -71,8 +75,9 @@ impl Pillar {
 pub struct Field {
     /// Across-track width of the field, m.
     pub width_m: f64,
-    /// Density as first drawn, and the density of the field kept.
+    /// Density as first drawn, within [`DENSITY`].
     pub density_drawn: f64,
+    /// Density of the field kept (lowered by 15 % after every six blocked draws).
     pub density: f64,
     /// Fields drawn and found blocked before this one.
     pub blocked_draws: usize,

@@ -26,9 +26,17 @@ pub enum ShapeDraw {
     /// The paper's triangle (three robots).
     PaperTriangle,
     /// A V of the whole team.
-    V { arm_angle_rad: f64, spacing_m: f64 },
+    V {
+        /// Angle between each arm and the backward axis, rad (drawn from 0.45..0.8).
+        arm_angle_rad: f64,
+        /// Distance between neighbours along an arm, m (drawn from 1.0..1.5).
+        spacing_m: f64,
+    },
     /// A line of the whole team along the heading.
-    Line { spacing_m: f64 },
+    Line {
+        /// Distance between neighbours, m (drawn from 1.0..1.5).
+        spacing_m: f64,
+    },
 }
 
 impl ShapeDraw {
@@ -58,6 +66,8 @@ impl ShapeDraw {
 pub struct Layout {
     /// Number of robots, 1..=6.
     pub team: usize,
+    /// The open-water shape ([`ShapeDraw::Single`] for one robot, the paper's triangle for
+    /// three).
     pub shape: ShapeDraw,
     /// Straight-line distance from start to goal, m.
     pub length_m: f64,
@@ -67,22 +77,30 @@ pub struct Layout {
     pub start_heading_rad: f64,
     /// The virtual leader's start (the single robot's start), m.
     pub start_m: [f64; 2],
+    /// The goal, `length_m` from the start along `goal_direction_rad`, world frame, m.
     pub goal_m: [f64; 2],
     /// Each robot's start, by id (rank order), m.
     pub robot_starts_m: Vec<[f64; 2]>,
     /// How far the team reaches from the virtual leader at the start (largest slot
     /// distance plus the hull radius), m.
     pub team_reach_m: f64,
-    /// Water kept free of pillars before and after the field, along the track, m.
+    /// Water kept free of pillars before the field, along the track from the start, m (the
+    /// team's reach plus 1.5..3 m).
     pub open_before_m: f64,
+    /// Water kept free of pillars after the field, along the track up to the goal, m (room
+    /// for the team's arrival plus 1.5..3 m).
     pub open_after_m: f64,
     /// Tank walls around the mission (else open water).
     pub tank: bool,
     /// Free water between the mission's bounding box and the map edge (or the tank walls), m.
     pub edge_margin_m: f64,
+    /// Lower corner (x, y) of the map (`world.min_m`), whole metres.
     pub map_min_m: [f64; 2],
+    /// Upper corner (x, y) of the map (`world.max_m`), whole metres.
     pub map_max_m: [f64; 2],
+    /// The mission's depth below the surface (`goal.depth_m`), m (1.0..2.5).
     pub depth_m: f64,
+    /// Depth of the floor (`world.water_depth_m`): the mission's depth plus 1.5..4 m.
     pub water_depth_m: f64,
 }
 

@@ -172,12 +172,15 @@ impl fmt::Display for Family {
 pub struct CurrentDraw {
     /// Uniform current (x, y), m/s.
     pub uniform_in_world_m_s: [f64; 2],
-    /// Its speed and direction as drawn, m/s and rad.
+    /// Speed of the uniform current as drawn (0..0.06), m/s.
     pub speed_m_s: f64,
+    /// Direction the uniform current flows to, world frame, rad (any).
     pub direction_rad: f64,
-    /// Eddies: RMS speed, wavelength, period.
+    /// Eddies: RMS speed of the varying part, m/s (0.002..0.015; 0 in still water).
     pub varying_rms_m_s: f64,
+    /// Eddies: typical wavelength, m (5..15).
     pub wavelength_m: f64,
+    /// Eddies: typical period, s (60..180).
     pub period_s: f64,
     /// Turbulence std per horizontal axis, m/s.
     pub turbulence_std_m_s: f64,
@@ -186,25 +189,37 @@ pub struct CurrentDraw {
 /// One fault as drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FaultDraw {
+    /// Robot id (0 is the first leader, 1..n-1 the followers).
     pub robot: i32,
     /// The scenario's fault kind name (`propulsion_stop`, ...).
     pub kind: &'static str,
+    /// Sim time it starts, s: 10..70 % of the expected mission time, at least 10 s.
     pub at_s: f64,
+    /// Sim time it ends, s: `imu_dropout` 2..20 s later, `obstacle_feed_silent` 10..60 s later
+    /// one time in two; `None`: it lasts to the end of the run.
     pub until_s: Option<f64>,
+    /// `thruster_failure` only: the thruster that fails (0..3).
     pub thruster: Option<usize>,
+    /// `imu_dropout` only: reads return nothing instead of an error (one time in two).
     pub silent: Option<bool>,
 }
 
 /// Everything drawn for one seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {
+    /// The seed everything was drawn from (also the scenario's `seed`).
     pub seed: u64,
+    /// What goes wrong during the mission.
     pub family: Family,
     /// Whether the family was given (`--family`) or drawn from the mix.
     pub family_given: bool,
+    /// The team, its shape, start, goal and map.
     pub layout: Layout,
+    /// The pillar field and the obstacles that appear during the run.
     pub field: field::Field,
+    /// The water current.
     pub current: CurrentDraw,
+    /// The family's faults, in time order.
     pub faults: Vec<FaultDraw>,
     /// Longest sim time the run may take, s.
     pub duration_s: f64,
@@ -213,8 +228,11 @@ pub struct Mission {
 /// A generated scenario: the file's text and the scenario parsed back from it.
 #[derive(Debug, Clone)]
 pub struct Generated {
+    /// Everything drawn for the seed.
     pub mission: Mission,
+    /// The scenario file, TOML with a comment on every drawn value.
     pub text: String,
+    /// [`Self::text`] parsed back, validated and checked passable: what is run.
     pub scenario: Scenario,
 }
 
