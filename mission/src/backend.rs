@@ -17,7 +17,6 @@ pub struct Opened {
 ///
 /// `serial://` connects and handshakes here (`serial_backend::open`), failing clearly when the
 /// robot is not there.
-#[allow(dead_code)] // the entry point for commands that need no time origin (mission runner)
 pub fn open(url: &str) -> crate::Result<DynBackend> {
     Ok(open_with_origin(url)?.backend)
 }
