@@ -45,11 +45,14 @@ use nalgebra::{SMatrix, SVector, Vector3};
 /// always asked to be zero; the bottom-heavy hull keeps itself level).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Wrench {
+    /// Force, N, in the body frame (x forward, y left, z up).
     pub force_in_body_n: Vector3<f64>,
+    /// Torque about body z, N m (counter-clockwise seen from above positive).
     pub yaw_torque_nm: f64,
 }
 
 impl Wrench {
+    /// A wrench from its body-frame force (N) and yaw torque (N m).
     pub fn new(force_in_body_n: Vector3<f64>, yaw_torque_nm: f64) -> Self {
         Self {
             force_in_body_n,
@@ -57,10 +60,13 @@ impl Wrench {
         }
     }
 
+    /// True when every force component and the yaw torque are finite (no NaN or infinity).
     pub fn is_finite(&self) -> bool {
         self.force_in_body_n.iter().all(|v| v.is_finite()) && self.yaw_torque_nm.is_finite()
     }
 
+    /// The wrench with force and torque both multiplied by `s` (its direction kept for
+    /// `s > 0`).
     pub fn scaled(&self, s: f64) -> Self {
         Self::new(self.force_in_body_n * s, self.yaw_torque_nm * s)
     }
@@ -113,6 +119,7 @@ impl Allocator {
         })
     }
 
+    /// The (validated) thruster geometry and limits this allocator works with.
     pub fn geometry(&self) -> &Geometry {
         &self.geometry
     }

@@ -97,6 +97,8 @@ impl Default for ControlConfig {
 }
 
 impl ControlConfig {
+    /// Checks every value is finite, mass and yaw inertia > 0 and the gains and caps >= 0;
+    /// the first bad one is an [`Error::Config`] naming its field (`control.<name>`).
     pub fn validate(&self) -> Result<()> {
         let fields = [
             ("control.mass_kg", self.mass_kg, false),
@@ -150,15 +152,20 @@ pub(crate) fn check_fields(fields: &[(&'static str, f64, bool)]) -> Result<()> {
 /// The robot's state as the controller sees it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PoseEstimate {
+    /// Time of the IMU sample the estimate comes from, µs in the driver's clock.
     pub utime: i64,
+    /// Position in the world frame (x east, y north, z up), m.
     pub position_in_world_m: Vector3<f64>,
+    /// Velocity in the world frame, m/s.
     pub velocity_in_world_m_s: Vector3<f64>,
     /// Yaw about world z, 0 = east, counter-clockwise positive, rad.
     pub heading_rad: f64,
+    /// Rate of turn about world z, rad/s, counter-clockwise positive.
     pub yaw_rate_rad_s: f64,
 }
 
 impl PoseEstimate {
+    /// True when position, velocity, heading and yaw rate hold no NaN or infinity.
     pub fn is_finite(&self) -> bool {
         self.position_in_world_m.iter().all(|v| v.is_finite())
             && self.velocity_in_world_m_s.iter().all(|v| v.is_finite())
@@ -194,6 +201,8 @@ pub struct Controller {
 }
 
 impl Controller {
+    /// A controller with zero integral and no captured hold; fails with [`Error::Config`]
+    /// when `config` does not pass [`ControlConfig::validate`].
     pub fn new(config: ControlConfig) -> Result<Self> {
         config.validate()?;
         Ok(Self {
@@ -206,6 +215,7 @@ impl Controller {
         })
     }
 
+    /// The gains and plant constants in use.
     pub fn config(&self) -> &ControlConfig {
         &self.config
     }

@@ -10,16 +10,27 @@ pub enum Error {
     /// A configuration value is out of its allowed range.
     #[error("invalid configuration `{field}` = {value}: {reason}")]
     Config {
+        /// The setting, e.g. `control.mass_kg` or `geometry`.
         field: &'static str,
+        /// The rejected value as text (empty where no single value is to blame).
         value: String,
+        /// What the value must be, or why it was refused.
         reason: String,
     },
     /// A wrench or command holds NaN or infinity.
     #[error("non-finite {what}")]
-    NonFinite { what: &'static str },
+    NonFinite {
+        /// Which input was not finite, e.g. `wrench` or `control dt`.
+        what: &'static str,
+    },
     /// A replay log could not be opened or read.
     #[error("replay log {path}: {reason}")]
-    Replay { path: String, reason: String },
+    Replay {
+        /// The log file's path as given.
+        path: String,
+        /// What went wrong opening or reading it.
+        reason: String,
+    },
     /// An I/O error.
     #[error(transparent)]
     Io(#[from] std::io::Error),

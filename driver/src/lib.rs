@@ -13,9 +13,6 @@
 //!
 //! Backends (`sim-backend`, `serial-backend`, or a lab's own) implement `hal::Backend`; the
 //! driver is generic over it. See `docs/hal.md` for geometry, gains and the failsafe.
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 pub mod allocation;
 pub mod control;

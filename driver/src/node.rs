@@ -43,6 +43,8 @@ pub struct DriverNode<B: Backend> {
 pub const MAX_CLOCK_STEP_US: i64 = bus::stamp::DEFAULT_MAX_AHEAD_US;
 
 impl<B: Backend> DriverNode<B> {
+    /// Wraps `driver` as the node `robot-<id>`, stepped at `SHOAL_CLOCK` ticks or by the
+    /// owner, as `time` says.
     pub fn new(driver: RobotDriver<B>, time: TimeSource) -> Self {
         let id = driver.robot_id();
         Self {
@@ -56,12 +58,15 @@ impl<B: Backend> DriverNode<B> {
         }
     }
 
+    /// The driver inside (its counters, status and backend).
     pub fn driver(&self) -> &RobotDriver<B> {
         &self.driver
     }
+    /// The driver inside, mutably (e.g. to hand it a setpoint directly in tests).
     pub fn driver_mut(&mut self) -> &mut RobotDriver<B> {
         &mut self.driver
     }
+    /// Ends the node and gives back its driver.
     pub fn into_driver(self) -> RobotDriver<B> {
         self.driver
     }

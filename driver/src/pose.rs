@@ -38,6 +38,7 @@ pub struct PoseFilter {
 /// What [`PoseFilter::update`] did with a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SampleUse {
+    /// Taken: the estimate now comes from this sample.
     Used,
     /// Not newer than the previous sample.
     Stale,

@@ -148,6 +148,9 @@ impl Default for PropulsionWatchConfig {
 }
 
 impl PropulsionWatchConfig {
+    /// Checks every value is finite and >= 0, and effective mass, `min_force_n` and
+    /// `alarm_s` > 0; otherwise an [`Error::Config`] naming the field
+    /// (`driver.propulsion.<name>`, or `driver.propulsion` for the three that must be > 0).
     pub fn validate(&self) -> Result<()> {
         let fields = [
             (
@@ -226,7 +229,10 @@ pub struct PropulsionSample<'a> {
     pub orientation: UnitQuaternion<f64>,
     /// The newest IMU acceleration if a new sample arrived since the last tick.
     pub accel_in_body_m_s2: Option<Vector3<f64>>,
+    /// Horizontal position estimate (world x east, y north), m: where an impact happened and
+    /// whether the robot has left it.
     pub position_in_world_m: Vector2<f64>,
+    /// Horizontal velocity estimate (world frame), m/s, for the drag model.
     pub velocity_in_world_m_s: Vector2<f64>,
     /// Unit vectors from the robot towards neighbours it touches (gap under `contact_gap_m`).
     pub contact_normals: &'a [Vector2<f64>],
@@ -254,6 +260,8 @@ pub struct PropulsionWatch {
 }
 
 impl PropulsionWatch {
+    /// A monitor with empty filters and no alarm. `config` is taken as is: check it with
+    /// [`PropulsionWatchConfig::validate`] first (the driver's config does).
     pub fn new(config: PropulsionWatchConfig) -> Self {
         Self {
             config,

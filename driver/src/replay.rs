@@ -201,14 +201,20 @@ pub struct ReplayBackend {
     path: PathBuf,
     robot_id: i32,
     stats: ReplayStats,
+    /// The robot's recorded IMU samples (and depth from their position estimate).
     pub imu: ReplayImu,
+    /// The robot's recorded obstacle reports.
     pub obstacles: ReplayObstacles,
+    /// The thrust commands received, N per thruster, with the step time.
     pub thrusters: Recorder<NUM_THRUSTERS>,
+    /// The servo commands received, rad per servo, with the step time.
     pub servos: Recorder<NUM_SERVOS>,
 }
 
 impl ReplayBackend {
-    /// Reads robot `robot_id`'s IMU and obstacle events from the log at `path`.
+    /// Reads robot `robot_id`'s IMU and obstacle events from the log at `path`. Fails with
+    /// [`Error::Replay`] when the file cannot be opened or read; unusable events and garbage
+    /// are skipped and counted in [`stats`](Self::stats) instead.
     pub fn open(path: impl AsRef<Path>, robot_id: i32) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
         let replay_err = |reason: String| Error::Replay {
@@ -272,12 +278,15 @@ impl ReplayBackend {
         })
     }
 
+    /// The log file played back.
     pub fn path(&self) -> &Path {
         &self.path
     }
+    /// The recorded robot whose events are played back.
     pub fn robot_id(&self) -> i32 {
         self.robot_id
     }
+    /// What reading the log found: usable, corrupt and foreign events, skipped bytes.
     pub fn stats(&self) -> ReplayStats {
         self.stats
     }

@@ -36,12 +36,23 @@ impl Mode {
 /// A setpoint as received, not yet checked. Fields mirror `shoal.setpoint_t`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SetpointRequest {
+    /// When the sender issued it, µs; must not be older than the last accepted setpoint
+    /// nor too far ahead of the driver's clock.
     pub utime: i64,
+    /// The robot it is addressed to.
     pub robot_id: i32,
+    /// The `setpoint_t` mode constant (0 POSITION, 1 VELOCITY, 2 HOLD, 3 STOP); anything
+    /// else is rejected.
     pub mode: i8,
+    /// Target position, world frame (x east, y north, z up), m (POSITION).
     pub position_in_world_m: [f64; 3],
+    /// Target velocity, world frame, m/s (VELOCITY; the target's own velocity, feed-forward,
+    /// for POSITION).
     pub velocity_in_world_m_s: [f64; 3],
+    /// Target heading, yaw about world z (0 = east, counter-clockwise positive), rad, any
+    /// range (POSITION, VELOCITY).
     pub heading_rad: f64,
+    /// Speed limit, m/s (POSITION; must be in (0, the configured maximum]).
     pub max_speed_m_s: f64,
 }
 
@@ -57,15 +68,20 @@ pub struct ValidSetpoint {
 }
 
 impl ValidSetpoint {
+    /// The sender's stamp, µs (orders setpoints; freshness is judged by receipt time).
     pub fn utime(&self) -> i64 {
         self.utime
     }
+    /// What the controller is to do.
     pub fn mode(&self) -> Mode {
         self.mode
     }
+    /// Target position, world frame, m; inside the operating box in POSITION mode.
     pub fn position_in_world_m(&self) -> Vector3<f64> {
         self.position_in_world_m
     }
+    /// Target velocity (VELOCITY) or feed-forward (POSITION), world frame, m/s, in those
+    /// modes no faster than the configured maximum (HOLD and STOP do not use it).
     pub fn velocity_in_world_m_s(&self) -> Vector3<f64> {
         self.velocity_in_world_m_s
     }
@@ -73,7 +89,8 @@ impl ValidSetpoint {
     pub fn heading_rad(&self) -> f64 {
         self.heading_rad
     }
-    /// Speed limit (POSITION mode), m/s, in (0, configured max].
+    /// Speed limit, m/s: the setpoint's own in POSITION mode, in (0, configured max]; the
+    /// configured maximum in the other modes.
     pub fn max_speed_m_s(&self) -> f64 {
         self.max_speed_m_s
     }
@@ -103,6 +120,7 @@ pub enum Rejection {
 }
 
 impl Rejection {
+    /// Every reason, in the order the validator reports its counters.
     pub const ALL: [Rejection; 8] = [
         Rejection::WrongRobot,
         Rejection::UnknownMode,
@@ -142,9 +160,11 @@ impl fmt::Display for Rejection {
 /// Limits a setpoint must respect.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SetpointLimits {
-    /// Operating box, world frame, m: `min` and `max` corners. Default ±500 m horizontally,
-    /// z from -100 m (deep) to +1 m (just above the surface datum).
+    /// Lower corner of the operating box a POSITION target must lie in, world frame, m.
+    /// Default (-500, -500, -100): ±500 m horizontally, down to 100 m deep.
     pub position_min_m: Vector3<f64>,
+    /// Upper corner of the operating box, world frame, m. Default (500, 500, 1): up to 1 m
+    /// above the surface datum.
     pub position_max_m: Vector3<f64>,
     /// Largest speed any setpoint may ask for, m/s (VELOCITY norm and POSITION max speed).
     /// Default 0.5.
@@ -176,6 +196,8 @@ pub struct SetpointValidator {
 }
 
 impl SetpointValidator {
+    /// A validator for robot `robot_id`'s setpoints, with zero counts and no setpoint seen.
+    /// `limits` are taken as is (the driver checks them in [`crate::DriverConfig::validate`]).
     pub fn new(robot_id: i32, limits: SetpointLimits) -> Self {
         Self {
             robot_id,
@@ -186,6 +208,7 @@ impl SetpointValidator {
         }
     }
 
+    /// The limits setpoints are checked against.
     pub fn limits(&self) -> &SetpointLimits {
         &self.limits
     }

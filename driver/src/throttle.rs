@@ -43,12 +43,19 @@ impl WarnThrottle {
 /// The driver's warnings, one throttle per kind.
 #[derive(Debug, Clone, Default)]
 pub struct DriverWarnings {
+    /// The backend's `advance_to` failed.
     pub backend: WarnThrottle,
+    /// Reading the IMU failed.
     pub imu: WarnThrottle,
+    /// Polling the obstacle feed failed.
     pub obstacles: WarnThrottle,
+    /// The allocation refused a wrench.
     pub allocation: WarnThrottle,
+    /// The controller refused its input (NaN, infinity, a bad step).
     pub controller: WarnThrottle,
+    /// A servo command failed.
     pub servos: WarnThrottle,
+    /// A thrust command failed, or the thruster watch found a dead thruster.
     pub thrusters: WarnThrottle,
 }
 

@@ -12,8 +12,11 @@ use serde::{Deserialize, Serialize};
 /// What a robot hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum CollisionKind {
+    /// A pillar (vertical cylinder) of the world's obstacles.
     Obstacle,
+    /// Another robot (spheres touching).
     Robot,
+    /// A tank wall or the floor.
     Wall,
 }
 
@@ -22,8 +25,9 @@ pub enum CollisionKind {
 pub struct CollisionEvent {
     /// Sim time of the step that detected it, µs.
     pub utime: i64,
-    /// Robot index.
+    /// Robot index (for two robots, the lower index; `other_id` is the higher).
     pub robot: usize,
+    /// What the robot hit.
     pub kind: CollisionKind,
     /// Obstacle id, other robot index, or -1 for a wall or the floor.
     pub other_id: i32,
@@ -37,7 +41,9 @@ pub struct CollisionEvent {
 /// compared deterministically.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub struct ContactKey {
+    /// Robot index (for two robots, the lower one).
     pub robot: usize,
+    /// What the robot touches.
     pub kind: CollisionKind,
     /// Obstacle id, other robot index, or wall number (0 x-min, 1 x-max, 2 y-min, 3 y-max, 4 floor).
     pub other: i64,
@@ -70,10 +76,14 @@ impl Default for Bounds {
 /// A detected contact with its resolution data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Contact {
+    /// Who touches what.
     pub key: ContactKey,
+    /// Penetration depth, m (> 0).
     pub depth_m: f64,
-    /// Unit normal pointing from the obstacle/wall into the robot.
+    /// Unit normal pointing from the obstacle/wall into the robot; for two robots, from
+    /// `key.robot` towards the other.
     pub normal: Vector3<f64>,
+    /// Contact point (x, y) in the world frame, m (for the floor, under the robot's centre).
     pub point_in_world_m: Vector2<f64>,
 }
 

@@ -35,7 +35,13 @@ pub enum Error {
     Encode(String),
     /// `sim://link`: no IMU sample from the sim for longer than the stale timeout.
     #[error("sim link of robot {robot}: no IMU sample for {age_us} µs")]
-    LinkStale { robot: i32, age_us: i64 },
+    LinkStale {
+        /// The linked robot's id.
+        robot: i32,
+        /// The driver's time minus the last sample's stamp (or the first read's time if no
+        /// sample came yet), µs.
+        age_us: i64,
+    },
     /// `sim://link`: the bus is gone (publish failed, subscription closed).
     #[error("sim link down: {0}")]
     LinkDown(String),

@@ -21,9 +21,13 @@ pub enum FaultKind {
     /// All propulsion stops silently.
     PropulsionStop,
     /// One thruster (0..4) stops.
-    ThrusterFailure { thruster: usize },
+    ThrusterFailure {
+        /// Index of the thruster that stops, 0..4 (hal's numbering).
+        thruster: usize,
+    },
     /// The IMU stops delivering. `silent`: reads return `Ok(None)` instead of an error.
     ImuDropout {
+        /// Reads return `Ok(None)` (no sample yet) rather than an error. Default false.
         #[serde(default)]
         silent: bool,
     },
@@ -73,10 +77,15 @@ impl FaultSpec {
 /// The faults active on one robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct FaultState {
+    /// No pump produces thrust, while feedback still reports the command.
     pub propulsion_stopped: bool,
+    /// Per thruster: the pump produces nothing and its feedback reads 0 N, 0 A.
     pub thruster_failed: [bool; NUM_THRUSTERS],
+    /// The IMU delivers no samples.
     pub imu_dropout: bool,
+    /// During an IMU dropout, reads return `Ok(None)` instead of an error.
     pub imu_dropout_silent: bool,
+    /// The obstacle feed reports nothing.
     pub obstacle_feed_silent: bool,
 }
 
@@ -121,9 +130,13 @@ impl FaultState {
 /// A start or end of a fault, in time order.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FaultEvent {
+    /// Sim time it takes effect, µs.
     pub utime: i64,
+    /// Robot index.
     pub robot: usize,
+    /// The fault that starts or ends.
     pub fault: FaultKind,
+    /// True for the start, false for the end.
     pub active: bool,
 }
 

@@ -22,9 +22,6 @@
 //! world.run_until(1_000_000);
 //! assert!(world.truth().robots[0].state.velocity_in_world_m_s.x > 0.05);
 //! ```
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 
 pub mod actuators;
 pub mod collision;

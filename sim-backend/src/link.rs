@@ -91,9 +91,13 @@ impl LinkConfig {
 /// Counters of one link (also in the driver's status as `sim_link_*`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct LinkStats {
+    /// Thruster and servo commands published to the sim.
     pub commands_sent: u64,
+    /// Commands whose publish on the bus failed.
     pub publish_errors: u64,
+    /// IMU samples handed to the driver.
     pub imu_samples: u64,
+    /// Obstacle reports handed to the driver.
     pub obstacle_reports: u64,
     /// Packets that did not decode.
     pub bad_packets: u64,

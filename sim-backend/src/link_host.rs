@@ -45,6 +45,7 @@ pub fn command_regex() -> String {
 /// Counters of the sim side.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct HostStats {
+    /// Thruster and servo commands applied to the world.
     pub commands_applied: u64,
     /// Packets that did not decode, or on a channel that is not a command channel.
     pub bad_packets: u64,
@@ -58,9 +59,11 @@ pub struct HostStats {
     pub ahead_of_clock: u64,
     /// Times a robot's thrust was zeroed because its commands stopped.
     pub timeouts: u64,
+    /// IMU samples encoded for `SHOAL_SIM_IMU_<id>`.
     pub imu_samples_sent: u64,
     /// IMU reads that failed (a non-silent dropout): nothing is sent, the link goes stale.
     pub imu_errors: u64,
+    /// Obstacle reports encoded for `SHOAL_SIM_OBSTACLE_<id>`.
     pub obstacle_reports_sent: u64,
 }
 

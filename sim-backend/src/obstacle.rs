@@ -44,8 +44,11 @@ impl ObstacleConfig {
 /// An obstacle in the running world.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Obstacle {
+    /// Identity from the config, reported by the obstacle feed.
     pub id: i32,
+    /// Centre (x east, y north) in the world frame, m.
     pub center_in_world_m: Vector2<f64>,
+    /// Radius of the pillar, m.
     pub radius_m: f64,
     /// First sim time it exists, µs.
     pub appear_utime: i64,

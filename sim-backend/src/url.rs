@@ -33,10 +33,16 @@ use std::path::PathBuf;
 /// A parsed `sim://` URL.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct SimUrl {
+    /// `robot`: the robot's index in the world (default 0); for `sim://link`, its id.
     pub robot: usize,
+    /// The config file, from the URL's target or `config=` (none: built-in defaults).
     pub config: Option<PathBuf>,
+    /// `seed`: replaces the config's seed.
     pub seed: Option<u64>,
+    /// `robots`, 1..=10000: replaces the config's robots by that many on a 1.5 m grid.
     pub num_robots: Option<usize>,
+    /// `advance=self`: the backend steps the world itself at each `advance_to`; false
+    /// (`external`, the default): a lockstep runner steps it.
     pub self_advancing: bool,
     /// `sim://link`: the world is in another process.
     pub link: bool,

@@ -31,6 +31,7 @@ const MAX_PENDING_EVENTS: usize = 4096;
 pub struct RobotTruth {
     /// Robot id (= index).
     pub id: usize,
+    /// True position, velocity (world frame), heading and yaw rate: no sensor noise or drift.
     pub state: RigidState,
     /// True while the propulsion-stop fault is active.
     pub propulsion_failed: bool,
@@ -39,7 +40,9 @@ pub struct RobotTruth {
 /// Ground truth of the whole world at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TruthSnapshot {
+    /// Sim time of the snapshot, µs.
     pub utime: i64,
+    /// Every robot, in index order.
     pub robots: Vec<RobotTruth>,
     /// Obstacles present now (reported or not).
     pub obstacles: Vec<Obstacle>,

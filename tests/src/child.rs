@@ -15,6 +15,7 @@ use crate::peers::{PeerError, Result};
 pub struct KillOnDrop(Option<Child>);
 
 impl KillOnDrop {
+    /// Guards `child`: from now on dropping the guard kills and reaps it.
     pub fn new(child: Child) -> Self {
         Self(Some(child))
     }

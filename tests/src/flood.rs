@@ -40,15 +40,20 @@ use crate::peers::{PeerError, Result};
 /// What a noise packet is; see the module docs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum NoiseKind {
+    /// A random fingerprint other than the channel type's, then 40-200 random bytes.
     WrongFingerprint,
+    /// The channel type's fingerprint, then 0-7 bytes: too short for any shoal body.
     Truncated,
+    /// 0-7 random bytes, shorter than a fingerprint.
     Runt,
 }
 
 /// A channel to flood and the fingerprint of the type shoal expects on it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Target {
+    /// The LCM channel name, e.g. `SHOAL_POSE_0`.
     pub channel: String,
+    /// The 8-byte LCM fingerprint of the type shoal's subscribers decode on it.
     pub fingerprint: u64,
 }
 
@@ -118,7 +123,9 @@ pub fn noise_packet(rng: &mut ChaCha8Rng, target: &Target) -> (NoiseKind, Vec<u8
 /// What a flood sent.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct FloodReport {
+    /// Packets published, per channel.
     pub by_channel: BTreeMap<String, u64>,
+    /// Packets published, per kind of noise.
     pub by_kind: BTreeMap<NoiseKind, u64>,
     /// Publishes liblcm refused (counted, not retried).
     pub publish_errors: u64,

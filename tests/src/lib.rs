@@ -1,7 +1,4 @@
 //! Helpers shared by shoal's cross-crate integration and interop tests.
-// Documentation debt (issue 18): some public items are not documented yet; this allow goes
-// when they are (`[workspace.lints.rust] missing_docs`).
-#![allow(missing_docs)]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 pub mod child;

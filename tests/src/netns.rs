@@ -107,8 +107,11 @@ fn udpm_urls(text: &str) -> Vec<&str> {
 /// The output of a command run in a namespace.
 #[derive(Debug)]
 pub struct ShellOutput {
+    /// How the command exited.
     pub status: ExitStatus,
+    /// Its standard output, lossily decoded as UTF-8.
     pub stdout: String,
+    /// Its standard error, lossily decoded as UTF-8.
     pub stderr: String,
 }
 

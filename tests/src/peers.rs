@@ -49,6 +49,8 @@ impl From<String> for PeerError {
     }
 }
 
+/// Result of the helpers; the error is a readable message (for a missing peer, how to
+/// install it).
 pub type Result<T> = std::result::Result<T, PeerError>;
 
 const SETUP_HINT: &str = "run scripts/setup.sh (from the workspace root) to install it";

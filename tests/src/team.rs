@@ -25,6 +25,7 @@ pub struct Team {
 }
 
 impl Team {
+    /// No processes yet; add them with [`Team::spawn`].
     pub fn new() -> Self {
         Self::default()
     }

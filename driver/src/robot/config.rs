@@ -10,6 +10,8 @@ use hal::geometry::Geometry;
 /// Rates, timeouts and the parts' configurations. Times in microseconds of message time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DriverConfig {
+    /// The robot's id (>= 0): the `<id>` of its channels; setpoints for another id are
+    /// rejected.
     pub robot_id: i32,
     /// Controller period. Default 20 000 µs (50 Hz).
     pub control_period_us: i64,
@@ -27,8 +29,12 @@ pub struct DriverConfig {
     pub obstacle_min_interval_us: i64,
     /// Time constant of the velocity low-pass in the pose filter, s. Default 0.2.
     pub velocity_time_constant_s: f64,
+    /// Thruster placement, thrust and servo limits the allocation works with.
     pub geometry: Geometry,
+    /// Controller gains and plant constants ([`crate::control`]).
     pub control: ControlConfig,
+    /// What a setpoint may ask for ([`crate::setpoint`]): operating box, speed, stamp
+    /// tolerance.
     pub limits: SetpointLimits,
     /// The safety layer ([`crate::safety`]): pillars and teammates.
     pub safety: SafetyConfig,
@@ -56,6 +62,11 @@ impl DriverConfig {
         }
     }
 
+    /// Checks `robot_id >= 0`, periods and timeouts in 1..=60 000 000 µs, a non-negative
+    /// obstacle interval and velocity time constant, a finite operating box with min < max,
+    /// a positive speed limit and a stamp tolerance in 0..=60 s, then the geometry
+    /// ([`Error::Hal`]), safety, propulsion and control configurations. The first bad value
+    /// is the error, naming its field.
     pub fn validate(&self) -> Result<()> {
         if self.robot_id < 0 {
             return Err(Error::Config {

@@ -8,25 +8,45 @@ use bus::rejects::InputCounters;
 /// names of each (`pose_stale`, `formation_bad_utimes`, ...).
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Counters {
+    /// Setpoints that passed validation (rejections are counted by the validator, per
+    /// reason).
     pub setpoints_accepted: u64,
+    /// `SHOAL_SETPOINT_<id>` payloads that did not decode.
     pub setpoint_decode_errors: u64,
+    /// Control ticks run (50 Hz by default), failsafe and idle ones included.
     pub control_ticks: u64,
+    /// Control ticks whose allocation had to scale the wrench down to the thrust limit.
     pub saturated_ticks: u64,
+    /// Times the setpoint timeout put the robot into failsafe (one per entry, not per tick).
     pub failsafe_entries: u64,
+    /// IMU samples taken by the pose filter (and published on `SHOAL_IMU_<id>`).
     pub imu_samples: u64,
+    /// IMU samples ignored as stale (not newer than the last) or non-finite.
     pub imu_bad_samples: u64,
     /// IMU samples stamped further ahead of the driver's clock than the tolerance, ignored.
     pub imu_ahead_of_clock: u64,
+    /// Errors the backend's IMU returned when read.
     pub imu_errors: u64,
+    /// Obstacle readings published on `SHOAL_OBSTACLE_<id>`.
     pub obstacle_reports: u64,
+    /// Obstacle readings refused as invalid (non-finite position or radius, negative radius).
     pub obstacle_invalid: u64,
     /// Obstacle readings stamped further ahead of the driver's clock than the tolerance.
     pub obstacle_ahead_of_clock: u64,
+    /// Obstacle readings not published because the same obstacle id was reported less than
+    /// `obstacle_min_interval_us` before.
     pub obstacle_rate_limited: u64,
+    /// Errors the backend's obstacle feed returned when polled.
     pub obstacle_errors: u64,
+    /// Thrust commands the backend's thrusters refused or failed to send.
     pub thruster_errors: u64,
+    /// Servo commands the backend's servos refused or failed to send.
     pub servo_errors: u64,
+    /// Failures of the backend's `advance_to` at the start of a step.
     pub backend_errors: u64,
+    /// Control ticks where the controller or the allocation refused its input (NaN,
+    /// infinity, a bad step) or the final check found a non-finite or out-of-limit command;
+    /// zero thrust was sent instead.
     pub actuator_guard_trips: u64,
     /// `SHOAL_CLOCK` ticks, through the bus intake: `decode_errors`, `stale_messages` (a tick
     /// behind the last one: `clock_backwards`), `bad_utimes` (more than

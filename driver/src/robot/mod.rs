@@ -65,11 +65,18 @@ const MAX_TRACKED_OBSTACLES: usize = 4096;
 /// One message the driver wants published.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outgoing {
+    /// An IMU sample the pose filter took, for `SHOAL_IMU_<id>`.
     Imu(ImuSample),
+    /// The pose estimate, for `SHOAL_POSE_<id>` (20 Hz by default).
     Pose(Pose),
+    /// An obstacle reading of the robot's own feed, valid and rate-limited, for
+    /// `SHOAL_OBSTACLE_<id>`.
     Obstacle(ObstacleReport),
+    /// The heartbeat (health, faults, counters), for `SHOAL_STATUS_<id>` (5 Hz by default).
     Status(RobotStatus),
+    /// The thrusts commanded at a control tick, for `SHOAL_THRUST_<id>`.
     Thrust(ThrusterCommand),
+    /// The servo angles commanded at a control tick, for `SHOAL_SERVO_<id>`.
     Servo(ServoCommand),
 }
 
@@ -190,21 +197,27 @@ impl<B: Backend> RobotDriver<B> {
         })
     }
 
+    /// The (validated) configuration the driver runs with.
     pub fn config(&self) -> &DriverConfig {
         &self.config
     }
+    /// The robot's id, `config().robot_id`.
     pub fn robot_id(&self) -> i32 {
         self.config.robot_id
     }
+    /// The backend whose devices the driver commands and reads.
     pub fn backend(&self) -> &B {
         &self.backend
     }
+    /// The backend, mutably (e.g. to inject a fault in a simulated world).
     pub fn backend_mut(&mut self) -> &mut B {
         &mut self.backend
     }
+    /// Everything counted since the driver was made, as published in the status.
     pub fn counters(&self) -> &Counters {
         &self.counters
     }
+    /// The setpoint validator, with its per-reason rejection counts.
     pub fn validator(&self) -> &SetpointValidator {
         &self.validator
     }

@@ -25,7 +25,11 @@ const EPS: f64 = 1e-9;
 /// `normal · v <= bound`, with a unit `normal`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HalfPlane {
+    /// Unit direction (horizontal, world frame) along which the velocity is bounded; for a
+    /// neighbour it points from the robot towards it. Zero only for a degenerate constraint.
     pub normal: Vector2<f64>,
+    /// Largest allowed velocity component along `normal`, m/s; negative demands moving
+    /// against `normal` (backing out) at least that fast.
     pub bound_m_s: f64,
 }
 

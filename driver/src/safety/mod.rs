@@ -272,10 +272,12 @@ impl SafetyLayer {
         }
     }
 
+    /// The margins, ranges and time constants in use.
     pub fn config(&self) -> &SafetyConfig {
         &self.config
     }
 
+    /// What the layer has changed so far, in control ticks.
     pub fn counters(&self) -> SafetyCounters {
         self.counters
     }
