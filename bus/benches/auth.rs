@@ -9,16 +9,17 @@ use std::time::Duration;
 use bus::auth::{AuthKey, Signer, Verifier};
 use bus::Lcm;
 use criterion::{Criterion, Throughput};
+use lcm_types::channels;
 
-const CHANNEL: &str = "SHOAL_SETPOINT_0";
-
-fn round_trip(lcm: &Lcm, sub: &bus::Subscription<Vec<u8>>, payload: &[u8]) {
-    let _ = lcm.publish_raw(CHANNEL, payload);
+fn round_trip(lcm: &Lcm, channel: &str, sub: &bus::Subscription<Vec<u8>>, payload: &[u8]) {
+    let _ = lcm.publish_raw(channel, payload);
     let _ = lcm.handle_timeout(Duration::from_millis(100));
     let _ = std::hint::black_box(sub.try_recv());
 }
 
 fn bench(c: &mut Criterion) {
+    let setpoint = channels::SETPOINT.name(0);
+    let channel = setpoint.as_str();
     let payload = vec![0x5au8; 100];
     let key = AuthKey::from_bytes(&[3; 32]).unwrap_or_else(|e| panic!("{e}"));
     let mut g = c.benchmark_group("auth_100B");
@@ -26,10 +27,10 @@ fn bench(c: &mut Criterion) {
 
     let plain = Lcm::new_manual("memq://").unwrap_or_else(|e| panic!("{e}"));
     let plain_sub = plain
-        .subscribe_raw(CHANNEL, 1024)
+        .subscribe_raw(channel, 1024)
         .unwrap_or_else(|e| panic!("{e}"));
     g.bench_function("memq_unsigned (baseline)", |b| {
-        b.iter(|| round_trip(&plain, &plain_sub, &payload))
+        b.iter(|| round_trip(&plain, channel, &plain_sub, &payload))
     });
 
     let keyed = Lcm::builder("memq://")
@@ -38,10 +39,10 @@ fn bench(c: &mut Criterion) {
         .build()
         .unwrap_or_else(|e| panic!("{e}"));
     let keyed_sub = keyed
-        .subscribe_raw(CHANNEL, 1024)
+        .subscribe_raw(channel, 1024)
         .unwrap_or_else(|e| panic!("{e}"));
     g.bench_function("memq_signed", |b| {
-        b.iter(|| round_trip(&keyed, &keyed_sub, &payload))
+        b.iter(|| round_trip(&keyed, channel, &keyed_sub, &payload))
     });
 
     let mut signer = Signer::new(key.clone(), 1);
@@ -49,21 +50,21 @@ fn bench(c: &mut Criterion) {
     g.bench_function("sign", |b| {
         b.iter(|| {
             t += 1;
-            std::hint::black_box(signer.sign(CHANNEL, &payload, t))
+            std::hint::black_box(signer.sign(channel, &payload, t))
         })
     });
 
     let mut verifier = Verifier::new(key);
     // The HMAC is checked before the replay window, so every iteration pays for it.
     let packets: Vec<Vec<u8>> = (1..=100_000u64)
-        .map(|t| signer.sign(CHANNEL, &payload, t))
+        .map(|t| signer.sign(channel, &payload, t))
         .collect();
     let mut i = 0usize;
     g.bench_function("verify", |b| {
         b.iter(|| {
             let p = &packets[i % packets.len()];
             i += 1;
-            std::hint::black_box(verifier.verify(CHANNEL, p).is_ok())
+            std::hint::black_box(verifier.verify(channel, p).is_ok())
         })
     });
     g.finish();

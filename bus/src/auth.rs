@@ -266,6 +266,7 @@ fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lcm_types::channels;
     use proptest::prelude::*;
 
     fn key(b: u8) -> AuthKey {
@@ -317,14 +318,14 @@ mod tests {
             bit in 0u8..8,
         ) {
             let mut s = Signer::new(key(9), 1);
-            let p = s.sign("SHOAL_SETPOINT_0", &payload, 1);
+            let p = s.sign(&channels::SETPOINT.name(0), &payload, 1);
             let mut v = Verifier::new(key(9));
             let mut bad = p.clone();
             let i = flip.index(bad.len());
             bad[i] ^= 1 << bit;
-            prop_assert!(v.verify("SHOAL_SETPOINT_0", &bad).is_err());
-            prop_assert!(v.verify("SHOAL_SETPOINT_1", &p).is_err());
-            prop_assert_eq!(v.verify("SHOAL_SETPOINT_0", &p), Ok(&payload[..]));
+            prop_assert!(v.verify(&channels::SETPOINT.name(0), &bad).is_err());
+            prop_assert!(v.verify(&channels::SETPOINT.name(1), &p).is_err());
+            prop_assert_eq!(v.verify(&channels::SETPOINT.name(0), &p), Ok(&payload[..]));
         }
     }
 }

@@ -4,6 +4,7 @@
 use std::ffi::CString;
 
 use bus::eventlog::{LogEvent, LogReader, LogStats, LogWriter, LOG_MAGIC};
+use lcm_types::channels;
 use proptest::prelude::*;
 
 const MAGIC: [u8; 4] = LOG_MAGIC.to_be_bytes();
@@ -191,7 +192,7 @@ fn liblcm_c_reader_reads_our_log() {
         .map(|i| {
             (
                 1_700_000_000_000_000 + i,
-                format!("SHOAL_POSE_{i}"),
+                channels::POSE.name(i as i32),
                 vec![i as u8; 1 + 40 * i as usize],
             )
         })

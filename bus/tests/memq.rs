@@ -9,6 +9,7 @@ use std::time::Duration;
 use bus::{Error, HandleStatus, Lcm, ManualClock};
 use common::{ping, Blob, Ping};
 use crossbeam_channel::{RecvTimeoutError, TryRecvError};
+use lcm_types::channels;
 use lcm_types::Message;
 
 const WAIT: Duration = Duration::from_secs(10);
@@ -76,25 +77,26 @@ fn manual_calls_refused_with_dispatch_thread() {
 #[test]
 fn regex_subscription_matches_whole_names() {
     let lcm = Lcm::new_manual("memq://").unwrap();
-    let poses = lcm.subscribe_raw("SHOAL_POSE_[0-9]+", 16).unwrap();
+    let poses = lcm.subscribe_raw(channels::POSE.pattern(), 16).unwrap();
     let all = lcm.subscribe_raw(".*", 16).unwrap();
+    let not_an_id = format!("{}X", channels::POSE.prefix());
     for ch in [
-        "SHOAL_POSE_0",
-        "SHOAL_POSE_12",
-        "SHOAL_POSE_X",
-        "XSHOAL_POSE_1",
-        "SHOAL_POSE_1_EXTRA",
+        channels::POSE.name(0),
+        channels::POSE.name(12),
+        not_an_id.clone(),
+        format!("X{}", channels::POSE.name(1)),
+        format!("{}_EXTRA", channels::POSE.name(1)),
     ] {
-        lcm.publish_raw(ch, ch.as_bytes()).unwrap();
+        lcm.publish_raw(&ch, ch.as_bytes()).unwrap();
     }
     lcm.drain().unwrap();
     let got: Vec<String> = poses.try_iter().map(|r| r.channel).collect();
-    assert_eq!(got, ["SHOAL_POSE_0", "SHOAL_POSE_12"]);
+    assert_eq!(got, [channels::POSE.name(0), channels::POSE.name(12)]);
     assert_eq!(all.try_iter().count(), 5);
     // Per-channel counters count one delivery per matching subscription.
     let st = lcm.stats();
-    assert_eq!(st.channel("SHOAL_POSE_0").received, 2);
-    assert_eq!(st.channel("SHOAL_POSE_X").received, 1);
+    assert_eq!(st.channel(&channels::POSE.name(0)).received, 2);
+    assert_eq!(st.channel(&not_an_id).received, 1);
 }
 
 #[test]
