@@ -9,6 +9,7 @@ use bus::Lcm;
 use common::{fake_backend, position_setpoint, Plant};
 use driver::node::{DriverNode, TimeSource};
 use driver::{DriverConfig, RobotDriver};
+use lcm_types::channels;
 use lcm_types::shoal::{RobotStatus, SimClock, ThrusterCommand};
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -18,10 +19,10 @@ use std::time::Duration;
 fn driver_node_on_memq_bus() {
     let lcm = Arc::new(Lcm::new("memq://").unwrap());
     let thrust = lcm
-        .subscribe::<ThrusterCommand>("SHOAL_THRUST_5", 1024)
+        .subscribe::<ThrusterCommand>(&channels::THRUST.name(5), 1024)
         .unwrap();
     let status = lcm
-        .subscribe::<RobotStatus>("SHOAL_STATUS_5", 1024)
+        .subscribe::<RobotStatus>(&channels::STATUS.name(5), 1024)
         .unwrap();
     let mut backend = fake_backend();
     let plant = Plant::new(Vector3::zeros(), 0.0);
@@ -39,7 +40,7 @@ fn driver_node_on_memq_bus() {
         let t = k * 10_000;
         if k % 10 == 0 && t <= 500_000 {
             lcm.publish(
-                "SHOAL_SETPOINT_5",
+                &channels::SETPOINT.name(5),
                 &position_setpoint(5, t, [9.0, 0.0, 0.0], 0.0, 0.3),
             )
             .unwrap();
@@ -50,7 +51,7 @@ fn driver_node_on_memq_bus() {
             dt_us: 10_000,
             seed: 0,
         };
-        lcm.publish("SHOAL_CLOCK", &clock).unwrap();
+        lcm.publish(channels::CLOCK.name(), &clock).unwrap();
     }
     let mut commands = Vec::new();
     while commands.len() < 76 {

@@ -12,6 +12,7 @@
 
 use driver::propulsion_watch::{PropulsionSample, PropulsionWatch, PropulsionWatchConfig};
 use hal::geometry::Geometry;
+use lcm_types::channels;
 use lcm_types::shoal::{ImuSample, Pose, ServoCommand, ThrusterCommand};
 use lcm_types::Message;
 use nalgebra::{Quaternion, UnitQuaternion, Vector2, Vector3};
@@ -32,9 +33,11 @@ fn alarms(config: &PropulsionWatchConfig, from_s: f64, to_s: f64) -> Vec<f64> {
     let (mut pose, mut accel, mut orientation) = (None::<Pose>, None, UnitQuaternion::identity());
     let mut out = Vec::new();
     let inside = |t: i64| (from_s * 1e6..to_s * 1e6).contains(&(t as f64));
+    let (imu_0, pose_0) = (channels::IMU.name(0), channels::POSE.name(0));
+    let (servo_0, thrust_0) = (channels::SERVO.name(0), channels::THRUST.name(0));
     for e in events.iter().filter(|e| inside(e.utime)) {
         match e.channel.as_str() {
-            "SHOAL_IMU_0" => {
+            c if c == imu_0 => {
                 let m = ImuSample::decode(&e.data).unwrap();
                 let q = m.orientation_wxyz;
                 orientation =
@@ -42,9 +45,9 @@ fn alarms(config: &PropulsionWatchConfig, from_s: f64, to_s: f64) -> Vec<f64> {
                 let a = m.linear_accel_m_s2;
                 accel = Some(Vector3::new(a[0], a[1], a[2]));
             }
-            "SHOAL_POSE_0" => pose = Some(Pose::decode(&e.data).unwrap()),
-            "SHOAL_SERVO_0" => angle = ServoCommand::decode(&e.data).unwrap().angle_rad,
-            "SHOAL_THRUST_0" => {
+            c if c == pose_0 => pose = Some(Pose::decode(&e.data).unwrap()),
+            c if c == servo_0 => angle = ServoCommand::decode(&e.data).unwrap().angle_rad,
+            c if c == thrust_0 => {
                 let m = ThrusterCommand::decode(&e.data).unwrap();
                 if let Some(p) = &pose {
                     let s = PropulsionSample {

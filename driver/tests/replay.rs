@@ -10,6 +10,7 @@ use driver::replay::ReplayBackend;
 use driver::{DriverConfig, Outgoing, RobotDriver};
 use hal::{Backend, ImuReading};
 use hal_lcm::{imu_from_msg, imu_to_msg, obstacle_from_msg};
+use lcm_types::channels;
 use lcm_types::shoal::{ImuSample, ObstacleReport, Setpoint};
 use lcm_types::Message;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -39,13 +40,9 @@ fn write_log(path: &Path) -> u64 {
     let mut garbage_at = None;
     for k in 0..=100 {
         let t = 1_000_000 + k * 20_000; // 50 Hz for 2 s
-        w.write_event(
-            t,
-            &format!("SHOAL_IMU_{ID}"),
-            &sample(t, ID).encode().unwrap(),
-        )
-        .unwrap();
-        w.write_event(t, "SHOAL_IMU_2", &sample(t, 2).encode().unwrap())
+        w.write_event(t, &channels::IMU.name(ID), &sample(t, ID).encode().unwrap())
+            .unwrap();
+        w.write_event(t, &channels::IMU.name(2), &sample(t, 2).encode().unwrap())
             .unwrap();
         if k % 5 == 0 && t < 2_000_000 {
             let sp = Setpoint {
@@ -61,7 +58,7 @@ fn write_log(path: &Path) -> u64 {
                 max_speed_m_s: 0.3,
                 ..Default::default()
             };
-            w.write_event(t, &format!("SHOAL_SETPOINT_{ID}"), &sp.encode().unwrap())
+            w.write_event(t, &channels::SETPOINT.name(ID), &sp.encode().unwrap())
                 .unwrap();
         }
         if k % 10 == 3 {
@@ -72,17 +69,17 @@ fn write_log(path: &Path) -> u64 {
                 position_in_world_m: [2.0, 1.0],
                 radius_m: if k == 13 { f64::NAN } else { 0.3 },
             };
-            w.write_event(t, &format!("SHOAL_OBSTACLE_{ID}"), &ob.encode().unwrap())
+            w.write_event(t, &channels::OBSTACLE.name(ID), &ob.encode().unwrap())
                 .unwrap();
             // The same obstacle again 0 ms later: rate-limited by the driver, not corrupt.
-            w.write_event(t, &format!("SHOAL_OBSTACLE_{ID}"), &ob.encode().unwrap())
+            w.write_event(t, &channels::OBSTACLE.name(ID), &ob.encode().unwrap())
                 .unwrap();
             if k == 13 {
                 corrupt += 2;
             }
         }
         if k == 40 || k == 41 {
-            w.write_event(t, &format!("SHOAL_IMU_{ID}"), b"not an imu sample")
+            w.write_event(t, &channels::IMU.name(ID), b"not an imu sample")
                 .unwrap();
             corrupt += 1;
         }
@@ -121,9 +118,9 @@ fn replay_matches_live_setpoint_handling() {
 
     let mut a = RobotDriver::new(replay, DriverConfig::new(ID)).unwrap();
     let mut b = RobotDriver::new(fake_backend(), DriverConfig::new(ID)).unwrap();
-    let sp_channel = format!("SHOAL_SETPOINT_{ID}");
-    let imu_channel = format!("SHOAL_IMU_{ID}");
-    let ob_channel = format!("SHOAL_OBSTACLE_{ID}");
+    let sp_channel = channels::SETPOINT.name(ID);
+    let imu_channel = channels::IMU.name(ID);
+    let ob_channel = channels::OBSTACLE.name(ID);
     let mut next = 0;
     let (mut out_a, mut out_b) = (Vec::new(), Vec::new());
     let mut t = 1_000_000;

@@ -419,18 +419,22 @@ mod tests {
     fn garbage_is_counted_not_fatal() {
         let mut n = FormationNode::new(FormationConfig::default()).unwrap();
         let mut out = Outbox::new();
-        n.on_message("SHOAL_POSE_1", b"\x00\x01garbage", &mut out);
+        n.on_message(&channels::POSE.name(1), b"\x00\x01garbage", &mut out);
         let bad = Pose {
             robot_id: 1,
             position_in_world_m: [f64::NAN, 0.0, 0.0],
             ..Pose::default()
         };
-        n.on_message("SHOAL_POSE_1", &bad.encode().unwrap(), &mut out);
+        n.on_message(&channels::POSE.name(1), &bad.encode().unwrap(), &mut out);
         let wrong_id = Pose {
             robot_id: 2,
             ..Pose::default()
         };
-        n.on_message("SHOAL_POSE_1", &wrong_id.encode().unwrap(), &mut out);
+        n.on_message(
+            &channels::POSE.name(1),
+            &wrong_id.encode().unwrap(),
+            &mut out,
+        );
         n.on_message("SOMETHING_ELSE", b"", &mut out);
         let c = n.counters();
         assert_eq!(
@@ -486,17 +490,23 @@ mod tests {
         };
         let mut feed = |channel: &str, bytes: Vec<u8>| n.on_message(channel, &bytes, &mut out);
         for t in [2_000_000, 1_000_000] {
-            feed("SHOAL_POSE_0", pose(t, 1.0).encode().unwrap());
-            feed("SHOAL_STATUS_0", status(t).encode().unwrap());
-            feed("SHOAL_OBSTACLE_0", report(t, 0).encode().unwrap());
-            feed("SHOAL_OBSTACLES", list(t).encode().unwrap());
-            feed("SHOAL_PATH", path(t, 1).encode().unwrap());
-            feed("SHOAL_GOAL", goal(t).encode().unwrap());
+            feed(&channels::POSE.name(0), pose(t, 1.0).encode().unwrap());
+            feed(&channels::STATUS.name(0), status(t).encode().unwrap());
+            feed(&channels::OBSTACLE.name(0), report(t, 0).encode().unwrap());
+            feed(channels::OBSTACLES.name(), list(t).encode().unwrap());
+            feed(channels::PATH.name(), path(t, 1).encode().unwrap());
+            feed(channels::GOAL.name(), goal(t).encode().unwrap());
         }
         // Another robot's older report of the same obstacle is a different source.
-        feed("SHOAL_OBSTACLE_1", report(1_000_000, 1).encode().unwrap());
+        feed(
+            &channels::OBSTACLE.name(1),
+            report(1_000_000, 1).encode().unwrap(),
+        );
         // Equal utimes (duplicates) are taken.
-        feed("SHOAL_POSE_0", pose(2_000_000, 1.0).encode().unwrap());
+        feed(
+            &channels::POSE.name(0),
+            pose(2_000_000, 1.0).encode().unwrap(),
+        );
         let c = n.counters();
         assert_eq!(c.input.stale_messages, 6);
         assert_eq!(

@@ -7,16 +7,17 @@ use std::time::Duration;
 use bus::Lcm;
 use formation::config::FormationConfig;
 use formation::node::FormationNode;
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Goal, Pose, Setpoint};
 
 #[test]
 fn node_runs_on_a_memq_bus() {
     let lcm = Arc::new(Lcm::new("memq://").unwrap());
     let states = lcm
-        .subscribe::<FormationState>("SHOAL_FORMATION", 1024)
+        .subscribe::<FormationState>(channels::FORMATION.name(), 1024)
         .unwrap();
     let setpoints = lcm
-        .subscribe::<Setpoint>("SHOAL_SETPOINT_[0-9]+", 4096)
+        .subscribe::<Setpoint>(channels::SETPOINT.pattern(), 4096)
         .unwrap();
     let cfg = FormationConfig {
         robot_ids: vec![0, 1, 2],
@@ -31,7 +32,7 @@ fn node_runs_on_a_memq_bus() {
         position_in_world_m: [20.0, 0.0, -1.0],
         tolerance_m: 0.5,
     };
-    lcm.publish("SHOAL_GOAL", &goal).unwrap();
+    lcm.publish(channels::GOAL.name(), &goal).unwrap();
     // Two seconds of message time (the robots stand still on their slots).
     for k in 0..40i64 {
         let utime = 1_000_000 + k * 50_000;
@@ -42,7 +43,7 @@ fn node_runs_on_a_memq_bus() {
                 position_in_world_m: [x, y, -1.0],
                 ..Pose::default()
             };
-            lcm.publish(&format!("SHOAL_POSE_{id}"), &p).unwrap();
+            lcm.publish(&channels::POSE.name(id), &p).unwrap();
         }
     }
     // Wait (bounded) for the node to work through the queue; nothing here measures time.
@@ -60,7 +61,7 @@ fn node_runs_on_a_memq_bus() {
     assert_eq!(s.leader_id, -1);
     let mut ids = std::collections::BTreeSet::new();
     while let Ok(r) = setpoints.try_recv() {
-        assert_eq!(r.channel, format!("SHOAL_SETPOINT_{}", r.msg.robot_id));
+        assert_eq!(r.channel, channels::SETPOINT.name(r.msg.robot_id));
         assert!(r.msg.position_in_world_m.iter().all(|v| v.is_finite()));
         ids.insert(r.msg.robot_id);
     }

@@ -8,6 +8,7 @@ mod common;
 
 use common::msg_sim::MsgSim;
 use formation::config::FormationConfig;
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Path, Pose, RobotStatus, Setpoint};
 use nalgebra::Vector2;
 
@@ -376,26 +377,26 @@ fn garbage_between_good_messages_is_ignored() {
     let mut sim = triangle_sim([0, 1, 2]);
     assert!(sim.run_until(5.0, |s| s.st().mode == FormationState::MODE_V));
     let before = sim.st().clone();
-    sim.send_raw("SHOAL_POSE_1", &[1, 2, 3]);
+    sim.send_raw(&channels::POSE.name(1), &[1, 2, 3]);
     let nan = Pose {
         utime: sim.now_us,
         robot_id: 1,
         position_in_world_m: [f64::NAN, 1.0, 0.0],
         ..Pose::default()
     };
-    sim.send("SHOAL_POSE_1", &nan);
+    sim.send(&channels::POSE.name(1), &nan);
     let far_future = Pose {
         utime: sim.now_us + 3600 * S,
         robot_id: 1,
         ..Pose::default()
     };
-    sim.send("SHOAL_POSE_1", &far_future);
+    sim.send(&channels::POSE.name(1), &far_future);
     let bad_goal = Goal {
         utime: sim.now_us,
         position_in_world_m: [f64::INFINITY, 0.0, 0.0],
         tolerance_m: 1.0,
     };
-    sim.send("SHOAL_GOAL", &bad_goal);
+    sim.send(channels::GOAL.name(), &bad_goal);
     let bad_obstacle = ObstacleReport {
         utime: sim.now_us,
         robot_id: 2,
@@ -403,7 +404,7 @@ fn garbage_between_good_messages_is_ignored() {
         position_in_world_m: [1.0, 0.0],
         radius_m: f64::NAN,
     };
-    sim.send("SHOAL_OBSTACLE_2", &bad_obstacle);
+    sim.send(&channels::OBSTACLE.name(2), &bad_obstacle);
     let c = sim.node.counters();
     assert_eq!(c.input.decode_errors, 1);
     assert_eq!(c.input.invalid_values, 3);

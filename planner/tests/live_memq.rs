@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use bus::node::spawn_node;
 use bus::Lcm;
+use lcm_types::channels;
 use lcm_types::shoal::{Goal, Path, Pose, Setpoint};
 use planner::config::PlannerConfig;
 use planner::grid::GridConfig;
@@ -26,8 +27,10 @@ fn node_answers_on_a_live_bus() {
         safety_margin_m: 0.1,
     });
     let lcm = Arc::new(Lcm::new("memq://").unwrap());
-    let paths = lcm.subscribe::<Path>("SHOAL_PATH", 16).unwrap();
-    let setpoints = lcm.subscribe::<Setpoint>("SHOAL_SETPOINT_0", 16).unwrap();
+    let paths = lcm.subscribe::<Path>(channels::PATH.name(), 16).unwrap();
+    let setpoints = lcm
+        .subscribe::<Setpoint>(&channels::SETPOINT.name(0), 16)
+        .unwrap();
     let handle = spawn_node(Arc::clone(&lcm), Box::new(PlannerNode::new(cfg).unwrap())).unwrap();
     let pose = Pose {
         utime: 1_000_000,
@@ -35,18 +38,18 @@ fn node_answers_on_a_live_bus() {
         position_in_world_m: [1.0, 1.0, -1.0],
         ..Pose::default()
     };
-    lcm.publish("SHOAL_POSE_0", &pose).unwrap();
+    lcm.publish(&channels::POSE.name(0), &pose).unwrap();
     let goal = Goal {
         utime: 1_000_001,
         position_in_world_m: [9.0, 9.0, -1.0],
         tolerance_m: 0.2,
     };
-    lcm.publish("SHOAL_GOAL", &goal).unwrap();
+    lcm.publish(channels::GOAL.name(), &goal).unwrap();
     let p = paths.recv_timeout(WAIT).unwrap().msg;
     assert_eq!((p.status, p.robot_id, p.plan_seq), (Path::OK, 0, 1));
     assert_eq!(p.waypoints_in_world_m.last(), Some(&[9.0, 9.0]));
     lcm.publish(
-        "SHOAL_POSE_0",
+        &channels::POSE.name(0),
         &Pose {
             utime: 1_200_000,
             ..pose

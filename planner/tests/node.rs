@@ -2,6 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // test code: a failure is the report
 
 use bus::node::{Node, Outbox};
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Path, Pose, Setpoint};
 use lcm_types::Message;
 use planner::config::PlannerConfig;
@@ -33,9 +34,11 @@ fn feed(node: &mut PlannerNode, channel: &str, bytes: Vec<u8>) -> Out {
     let mut o = Out::default();
     for (ch, data) in ob.drain() {
         match ch.as_str() {
-            "SHOAL_PATH" => o.paths.push(Path::decode(&data).unwrap()),
-            "SHOAL_OBSTACLES" => o.obstacles.push(ObstacleList::decode(&data).unwrap()),
-            c if c.starts_with("SHOAL_SETPOINT_") => o
+            c if channels::PATH.is(c) => o.paths.push(Path::decode(&data).unwrap()),
+            c if channels::OBSTACLES.is(c) => {
+                o.obstacles.push(ObstacleList::decode(&data).unwrap())
+            }
+            c if c.starts_with(channels::SETPOINT.prefix()) => o
                 .setpoints
                 .push((ch.clone(), Setpoint::decode(&data).unwrap())),
             other => panic!("unexpected channel {other}"),
@@ -51,7 +54,7 @@ fn pose(id: i32, utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
         position_in_world_m: [x, y, -1.0],
         ..Pose::default()
     };
-    (format!("SHOAL_POSE_{id}"), p.encode().unwrap())
+    (channels::POSE.name(id), p.encode().unwrap())
 }
 
 fn goal(utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
@@ -60,7 +63,7 @@ fn goal(utime: i64, x: f64, y: f64) -> (String, Vec<u8>) {
         position_in_world_m: [x, y, -1.5],
         tolerance_m: 0.3,
     };
-    ("SHOAL_GOAL".into(), g.encode().unwrap())
+    (channels::GOAL.name().into(), g.encode().unwrap())
 }
 
 fn obstacle(reporter: i32, utime: i64, id: i32, x: f64, y: f64, r: f64) -> (String, Vec<u8>) {
@@ -71,7 +74,7 @@ fn obstacle(reporter: i32, utime: i64, id: i32, x: f64, y: f64, r: f64) -> (Stri
         position_in_world_m: [x, y],
         radius_m: r,
     };
-    (format!("SHOAL_OBSTACLE_{reporter}"), o.encode().unwrap())
+    (channels::OBSTACLE.name(reporter), o.encode().unwrap())
 }
 
 fn formation(utime: i64, leader: i32, ranks: &[i32], faults: &[i32]) -> (String, Vec<u8>) {
@@ -86,7 +89,7 @@ fn formation(utime: i64, leader: i32, ranks: &[i32], faults: &[i32]) -> (String,
         virtual_leader_in_world_m: [1.0, 1.0],
         ..FormationState::default()
     };
-    ("SHOAL_FORMATION".into(), f.encode().unwrap())
+    (channels::FORMATION.name().into(), f.encode().unwrap())
 }
 
 fn send(node: &mut PlannerNode, m: (String, Vec<u8>)) -> Out {
@@ -123,7 +126,7 @@ fn plans_to_the_goal_and_steers_the_leader() {
     let o = send(&mut n, pose(0, 1_200_000, 1.0, 5.0));
     assert!(o.paths.is_empty(), "no replan while on the path");
     let (ch, sp) = &o.setpoints[0];
-    assert_eq!(ch, "SHOAL_SETPOINT_0");
+    assert_eq!(ch, &channels::SETPOINT.name(0));
     assert_eq!(sp.mode, Setpoint::POSITION);
     // The target is the carrot 1 m along the path from the leader's projection (the path's
     // first point here), and the feed-forward points along the chord to it.
@@ -220,7 +223,7 @@ fn leader_change_replans_from_new_leader_with_known_obstacles() {
             "{q:?}: path ignores the known obstacle"
         );
     }
-    assert_eq!(o.setpoints[0].0, "SHOAL_SETPOINT_1");
+    assert_eq!(o.setpoints[0].0, channels::SETPOINT.name(1));
 }
 
 #[test]
@@ -363,14 +366,14 @@ fn goal_change_replans() {
 fn garbage_is_counted_and_ignored() {
     let (mut n, _) = started();
     let before = n.counters();
-    assert!(send(&mut n, ("SHOAL_POSE_0".into(), vec![1, 2, 3]))
+    assert!(send(&mut n, (channels::POSE.name(0), vec![1, 2, 3]))
         .paths
         .is_empty());
     send(&mut n, pose(0, 1_300_000, f64::NAN, 5.0));
     // Robot 3's pose on robot 4's channel.
     send(
         &mut n,
-        ("SHOAL_POSE_4".into(), pose(3, 1_300_000, 1.0, 5.0).1),
+        (channels::POSE.name(4), pose(3, 1_300_000, 1.0, 5.0).1),
     );
     send(&mut n, obstacle(1, 1_300_000, 9, f64::NAN, 5.0, 1.0));
     send(&mut n, obstacle(1, 1_300_000, 9, 10.0, 5.0, -1.0));
@@ -379,7 +382,10 @@ fn garbage_is_counted_and_ignored() {
     send(&mut n, goal(1_300_000, f64::NAN, 1.0));
     send(&mut n, pose(0, -5, 1.0, 5.0));
     send(&mut n, pose(0, i64::MAX, 1.0, 5.0));
-    send(&mut n, ("SHOAL_FORMATION".into(), b"garbage".to_vec()));
+    send(
+        &mut n,
+        (channels::FORMATION.name().into(), b"garbage".to_vec()),
+    );
     let c = n.counters();
     assert_eq!(c.input.decode_errors - before.input.decode_errors, 2);
     assert_eq!(c.input.invalid_values - before.input.invalid_values, 6);
@@ -423,10 +429,10 @@ fn subscriptions_cover_the_inputs() {
     assert_eq!(
         n.subscriptions(),
         vec![
-            "SHOAL_POSE_[0-9]+",
-            "SHOAL_OBSTACLE_[0-9]+",
-            "SHOAL_GOAL",
-            "SHOAL_FORMATION"
+            channels::POSE.pattern(),
+            channels::OBSTACLE.pattern(),
+            channels::GOAL.name(),
+            channels::FORMATION.name()
         ]
     );
     let mut bad = cfg();
@@ -636,7 +642,7 @@ fn a_leader_that_starts_at_the_goal_keeps_its_own_heading() {
             heading_rad: 2.0,
             ..Pose::default()
         };
-        ("SHOAL_POSE_0".to_string(), p.encode().unwrap())
+        (channels::POSE.name(0), p.encode().unwrap())
     };
     send(&mut n, at(1_000_000));
     let mut outs = vec![send(&mut n, goal(1_000_100, 19.0, 5.0))];

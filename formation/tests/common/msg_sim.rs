@@ -9,6 +9,7 @@ use formation::config::FormationConfig;
 use formation::engine::PROPULSION_WATCH_COUNTER;
 use formation::node::FormationNode;
 use formation::polyline;
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Goal, ObstacleReport, Path, Pose, RobotStatus, Setpoint};
 use lcm_types::Message;
 use nalgebra::Vector2;
@@ -77,11 +78,11 @@ impl MsgSim {
     pub fn send_raw(&mut self, channel: &str, bytes: &[u8]) {
         self.node.on_message(channel, bytes, &mut self.out);
         for (ch, data) in self.out.drain() {
-            if ch == "SHOAL_FORMATION" {
+            if ch == channels::FORMATION.name() {
                 let s = FormationState::decode(&data).unwrap();
                 self.state = Some(s.clone());
                 self.states.push(s);
-            } else if let Some(id) = ch.strip_prefix("SHOAL_SETPOINT_") {
+            } else if let Some(id) = ch.strip_prefix(channels::SETPOINT.prefix()) {
                 let id: i32 = id.parse().unwrap();
                 let sp = Setpoint::decode(&data).unwrap();
                 assert_eq!(sp.robot_id, id);
@@ -100,7 +101,7 @@ impl MsgSim {
             position_in_world_m: [x, y, -1.0],
             tolerance_m: tol,
         };
-        self.send("SHOAL_GOAL", &g);
+        self.send(channels::GOAL.name(), &g);
     }
 
     pub fn obstacle(&mut self, reporter: i32, id: i32, x: f64, y: f64, r: f64) {
@@ -111,7 +112,7 @@ impl MsgSim {
             position_in_world_m: [x, y],
             radius_m: r,
         };
-        self.send(&format!("SHOAL_OBSTACLE_{reporter}"), &o);
+        self.send(&channels::OBSTACLE.name(reporter), &o);
     }
 
     pub fn leader(&self) -> Option<i32> {
@@ -155,7 +156,7 @@ impl MsgSim {
             num_waypoints: wp.len() as i32,
             waypoints_in_world_m: wp.iter().map(|w| [w.x, w.y]).collect(),
         };
-        self.send("SHOAL_PATH", &m);
+        self.send(channels::PATH.name(), &m);
     }
 
     pub fn tick(&mut self) {
@@ -199,7 +200,7 @@ impl MsgSim {
                 position_in_world_m: [p.x, p.y, -1.0],
                 ..Pose::default()
             };
-            self.send(&format!("SHOAL_POSE_{id}"), &m);
+            self.send(&channels::POSE.name(id), &m);
         }
         if self.now_us % (S / 5) == 0 {
             let ids: Vec<i32> = self
@@ -223,7 +224,7 @@ impl MsgSim {
                     counter_values: values,
                     ..RobotStatus::default()
                 };
-                self.send(&format!("SHOAL_STATUS_{id}"), &m);
+                self.send(&channels::STATUS.name(id), &m);
             }
         }
         if self.now_us % S == 0 || self.leader() != leader {
