@@ -75,10 +75,12 @@ pub fn json_pretty(v: &serde_json::Value) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lcm_types::channels;
 
     #[test]
     fn controls_are_escaped_and_json_keeps_its_value() {
-        assert_eq!(text("SHOAL_POSE_0"), "SHOAL_POSE_0");
+        let channel = channels::POSE.name(0);
+        assert_eq!(text(&channel), channel);
         assert_eq!(
             text("A\x1b[2JB\u{9b}C\u{202e}"),
             "A\\x1b[2JB\\u{9b}C\\u{202e}"

@@ -97,6 +97,7 @@ pub fn event_json(utime: i64, channel: &str, ty: Option<&str>, message: Value) -
 #[cfg(test)]
 mod tests {
     use super::decode_packet;
+    use lcm_types::channels;
     use lcm_types::dynamic::TypeRegistry;
     use lcm_types::shoal::Goal;
     use lcm_types::Message;
@@ -111,7 +112,7 @@ mod tests {
         .encode()
         .unwrap();
         let key = bus::auth::AuthKey::from_bytes(&[1; 32]).unwrap();
-        let signed = bus::auth::Signer::new(key, 1).sign("SHOAL_GOAL", &plain, 1);
+        let signed = bus::auth::Signer::new(key, 1).sign(channels::GOAL.name(), &plain, 1);
         assert_eq!(decode_packet(&reg, &signed), decode_packet(&reg, &plain));
         assert_eq!(
             decode_packet(&reg, &plain).0.as_deref(),

@@ -7,6 +7,8 @@ use std::os::fd::OwnedFd;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+use lcm_types::channels;
+
 fn shoal() -> Command {
     Command::new(env!("CARGO_BIN_EXE_shoal"))
 }
@@ -34,11 +36,11 @@ fn numeric_flags_refuse_hostile_values_with_exit_2() {
     // (command line before the flag, flag, values it must refuse)
     let cases: Vec<(Vec<&str>, &str, &[&str])> = vec![
         (
-            vec!["pub", "SHOAL_GOAL", "shoal.goal_t", goal],
+            vec!["pub", channels::GOAL.name(), "shoal.goal_t", goal],
             "--rate",
             RATE,
         ),
-        (vec!["echo", "SHOAL_GOAL"], "--timeout", SECONDS),
+        (vec!["echo", channels::GOAL.name()], "--timeout", SECONDS),
         (vec!["spy"], "--once", SECONDS_OR_ZERO),
         (vec!["robot", "--id", "0"], "--step-hz", RATE),
         (vec!["robot", "--id", "0"], "--duration-s", SECONDS_OR_ZERO),

@@ -7,6 +7,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::eventlog::LogReader;
+use lcm_types::channels;
 use lcm_types::shoal::{Collision, FormationState, SimTruth};
 use lcm_types::Message;
 use serde_json::Value;
@@ -181,14 +182,14 @@ fn check_summary_against_log(dir: &Path, s: &Value) {
     assert!(events.windows(2).all(|w| w[0].utime <= w[1].utime));
     let collisions = events
         .iter()
-        .filter(|e| e.channel == "SHOAL_COLLISION")
+        .filter(|e| e.channel == channels::COLLISION.name())
         .filter(|e| Collision::decode(&e.data).is_ok())
         .count();
     assert_eq!(s["collisions"]["total"], collisions as u64);
     let last_truth = events
         .iter()
         .rev()
-        .find(|e| e.channel == "SHOAL_TRUTH")
+        .find(|e| e.channel == channels::TRUTH.name())
         .map(|e| SimTruth::decode(&e.data).unwrap())
         .unwrap();
     for r in s["robots"].as_array().unwrap() {
@@ -204,7 +205,7 @@ fn check_summary_against_log(dir: &Path, s: &Value) {
     // Mode switches and leader changes as in SHOAL_FORMATION.
     let states: Vec<FormationState> = events
         .iter()
-        .filter(|e| e.channel == "SHOAL_FORMATION")
+        .filter(|e| e.channel == channels::FORMATION.name())
         .filter_map(|e| FormationState::decode(&e.data).ok())
         .collect();
     if let Some(f) = s["formation"].as_object() {

@@ -162,14 +162,17 @@ mod tests {
     fn a_module_behind_the_clock_holds_it_until_it_catches_up() {
         let mut lag = ModuleLag::new(&[0]);
         let t0 = Instant::now();
-        lag.observe("SHOAL_POSE_0", &pose(1_000_000), t0);
+        lag.observe(&channels::POSE.name(0), &pose(1_000_000), t0);
         assert_eq!(lag.lagging(1_150_000, t0), None, "within the lag");
-        assert_eq!(lag.lagging(1_300_000, t0).as_deref(), Some("SHOAL_POSE_0"));
-        lag.observe("SHOAL_POSE_0", &pose(1_250_000), t0);
+        assert_eq!(
+            lag.lagging(1_300_000, t0).as_deref(),
+            Some(channels::POSE.name(0).as_str())
+        );
+        lag.observe(&channels::POSE.name(0), &pose(1_250_000), t0);
         assert_eq!(lag.lagging(1_300_000, t0), None);
         // Other robots' channels and other channels are not watched.
-        lag.observe("SHOAL_POSE_7", &pose(0), t0);
-        lag.observe("SHOAL_STATUS_0", &pose(0), t0);
+        lag.observe(&channels::POSE.name(7), &pose(0), t0);
+        lag.observe(&channels::STATUS.name(0), &pose(0), t0);
         assert_eq!(lag.lagging(1_300_000, t0), None);
     }
 
@@ -177,22 +180,22 @@ mod tests {
     fn a_dead_or_forged_stream_holds_the_clock_a_bounded_time() {
         let mut lag = ModuleLag::new(&[0]);
         let t0 = Instant::now();
-        lag.observe("SHOAL_POSE_0", &pose(1_000_000), t0);
+        lag.observe(&channels::POSE.name(0), &pose(1_000_000), t0);
         // Old stamps repeated (a replay, a stuck module) do not keep it live.
         let later = t0 + ALIVE / 2;
-        lag.observe("SHOAL_POSE_0", &pose(900_000), later);
+        lag.observe(&channels::POSE.name(0), &pose(900_000), later);
         assert!(
             lag.lagging(5_000_000, t0 + ALIVE).is_none(),
             "not live any more"
         );
         // A live stream that does not catch up within a wait is given up on, once...
         let mut lag = ModuleLag::new(&[0]);
-        lag.observe("SHOAL_POSE_0", &pose(1_000_000), t0);
+        lag.observe(&channels::POSE.name(0), &pose(1_000_000), t0);
         let ch = lag.lagging(5_000_000, t0).unwrap();
         lag.waited(&ch, MAX_WAIT, false);
         assert!(lag.lagging(5_000_000, t0).is_none());
         // ...until it is within the lag again.
-        lag.observe("SHOAL_POSE_0", &pose(4_900_000), t0);
+        lag.observe(&channels::POSE.name(0), &pose(4_900_000), t0);
         assert!(lag.lagging(5_000_000, t0).is_none());
         assert!(lag.lagging(5_200_000, t0).is_some());
         let s = lag.stats();
@@ -203,8 +206,8 @@ mod tests {
     fn undecodable_messages_are_ignored() {
         let mut lag = ModuleLag::new(&[0]);
         let t0 = Instant::now();
-        lag.observe("SHOAL_FORMATION", b"garbage", t0);
-        lag.observe("SHOAL_SETPOINT_0", &[], t0);
+        lag.observe(channels::FORMATION.name(), b"garbage", t0);
+        lag.observe(&channels::SETPOINT.name(0), &[], t0);
         assert!(lag.lagging(i64::MAX, t0).is_none());
     }
 }
