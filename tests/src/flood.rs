@@ -27,6 +27,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use bus::Lcm;
+use lcm_types::channels;
 use lcm_types::shoal::{
     FormationState, Goal, ImuSample, ObstacleList, ObstacleReport, Path, Pose, RobotStatus,
     RunInfo, ServoCommand, Setpoint, SimClock, ThrusterCommand,
@@ -70,26 +71,24 @@ impl Target {
 /// team with `robot_ids`, with its expected type.
 pub fn mission_channels(robot_ids: &[i32]) -> Vec<Target> {
     let mut t = vec![
-        Target::of::<SimClock>("SHOAL_CLOCK"),
-        Target::of::<Goal>("SHOAL_GOAL"),
-        Target::of::<FormationState>("SHOAL_FORMATION"),
-        Target::of::<Path>("SHOAL_PATH"),
-        Target::of::<ObstacleList>("SHOAL_OBSTACLES"),
-        Target::of::<RunInfo>("SHOAL_RUN"),
+        Target::of::<SimClock>(channels::CLOCK.name()),
+        Target::of::<Goal>(channels::GOAL.name()),
+        Target::of::<FormationState>(channels::FORMATION.name()),
+        Target::of::<Path>(channels::PATH.name()),
+        Target::of::<ObstacleList>(channels::OBSTACLES.name()),
+        Target::of::<RunInfo>(channels::RUN.name()),
     ];
-    for id in robot_ids {
-        t.push(Target::of::<Pose>(format!("SHOAL_POSE_{id}")));
-        t.push(Target::of::<ObstacleReport>(format!("SHOAL_OBSTACLE_{id}")));
-        t.push(Target::of::<RobotStatus>(format!("SHOAL_STATUS_{id}")));
-        t.push(Target::of::<Setpoint>(format!("SHOAL_SETPOINT_{id}")));
-        t.push(Target::of::<ThrusterCommand>(format!(
-            "SHOAL_SIM_THRUST_{id}"
-        )));
-        t.push(Target::of::<ServoCommand>(format!("SHOAL_SIM_SERVO_{id}")));
-        t.push(Target::of::<ImuSample>(format!("SHOAL_SIM_IMU_{id}")));
-        t.push(Target::of::<ObstacleReport>(format!(
-            "SHOAL_SIM_OBSTACLE_{id}"
-        )));
+    for &id in robot_ids {
+        t.push(Target::of::<Pose>(channels::POSE.name(id)));
+        t.push(Target::of::<ObstacleReport>(channels::OBSTACLE.name(id)));
+        t.push(Target::of::<RobotStatus>(channels::STATUS.name(id)));
+        t.push(Target::of::<Setpoint>(channels::SETPOINT.name(id)));
+        t.push(Target::of::<ThrusterCommand>(channels::SIM_THRUST.name(id)));
+        t.push(Target::of::<ServoCommand>(channels::SIM_SERVO.name(id)));
+        t.push(Target::of::<ImuSample>(channels::SIM_IMU.name(id)));
+        t.push(Target::of::<ObstacleReport>(
+            channels::SIM_OBSTACLE.name(id),
+        ));
     }
     t
 }
@@ -228,11 +227,11 @@ mod tests {
             let (kind, data) = noise_packet(&mut rng, t);
             *kinds.entry(kind).or_insert(0) += 1;
             let decodes = match t.channel.as_str() {
-                c if c.starts_with("SHOAL_POSE_") => Pose::decode(&data).is_ok(),
-                c if c.starts_with("SHOAL_SIM_IMU_") => ImuSample::decode(&data).is_ok(),
-                "SHOAL_CLOCK" => SimClock::decode(&data).is_ok(),
-                "SHOAL_FORMATION" => FormationState::decode(&data).is_ok(),
-                c if c.starts_with("SHOAL_SETPOINT_") => Setpoint::decode(&data).is_ok(),
+                c if c.starts_with(channels::POSE.prefix()) => Pose::decode(&data).is_ok(),
+                c if c.starts_with(channels::SIM_IMU.prefix()) => ImuSample::decode(&data).is_ok(),
+                c if channels::CLOCK.is(c) => SimClock::decode(&data).is_ok(),
+                c if channels::FORMATION.is(c) => FormationState::decode(&data).is_ok(),
+                c if c.starts_with(channels::SETPOINT.prefix()) => Setpoint::decode(&data).is_ok(),
                 _ => false,
             };
             assert!(!decodes, "{kind:?} on {} decoded", t.channel);

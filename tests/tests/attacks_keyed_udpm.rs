@@ -18,6 +18,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use bus::Lcm;
+use lcm_types::channels;
 use lcm_types::shoal::SimClock;
 use lcm_types::Message;
 use serde_json::Value;
@@ -65,7 +66,7 @@ fn stream_attacker(stop: &AtomicBool) -> ([u64; 3], Value) {
         let Some(payload) = signed_payload(&m.msg) else {
             continue;
         };
-        if m.channel == "SHOAL_CLOCK" {
+        if m.channel == channels::CLOCK.name() {
             if let Ok(c) = SimClock::decode(payload) {
                 now_us = now_us.max(c.utime);
             }
@@ -152,7 +153,11 @@ fn with_a_scenario_key_forged_streams_across_processes_are_dropped_and_the_missi
             println!("attacker sent (unsigned, wrong key, replayed): {sent:?}");
             // Signed traffic still shows in shoal spy (lcm-spy: tests/tests/tools_interop.rs).
             let chans = spy["channels"].as_array().unwrap();
-            for c in ["SHOAL_GOAL", "SHOAL_FORMATION", "SHOAL_POSE_0"] {
+            for c in [
+                channels::GOAL.name(),
+                channels::FORMATION.name(),
+                &channels::POSE.name(0),
+            ] {
                 let ch = chans
                     .iter()
                     .find(|x| x["channel"] == c)
@@ -171,7 +176,7 @@ fn with_a_scenario_key_forged_streams_across_processes_are_dropped_and_the_missi
                 bus::eventlog::LogReader::read_all(sim_dir.join("run.lcmlog")).unwrap();
             for e in events
                 .iter()
-                .filter(|e| e.channel.starts_with("SHOAL_OBSTACLE_"))
+                .filter(|e| e.channel.starts_with(channels::OBSTACLE.prefix()))
             {
                 let o = lcm_types::shoal::ObstacleReport::decode(&e.data).unwrap();
                 assert!(o.obstacle_id < 1000, "a forged report was logged: {o:?}");

@@ -27,6 +27,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use bus::Lcm;
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Goal, SimClock};
 use lcm_types::Message;
 use serde_json::Value;
@@ -62,20 +63,20 @@ fn volley(latest: &BTreeMap<String, Vec<u8>>, now_us: i64) -> Vec<(String, Vec<u
             continue;
         }
         out.push((channel.clone(), restamped(data, 1 << 62)));
-        if channel == "SHOAL_CLOCK" {
+        if channel == channels::CLOCK.name() {
             if let Ok(mut c) = SimClock::decode(data) {
                 c.utime += 3_600_000_000;
                 out.push((channel.clone(), c.encode().unwrap()));
             }
         }
-        if channel == "SHOAL_GOAL" {
+        if channel == channels::GOAL.name() {
             if let Ok(mut g) = Goal::decode(data) {
                 g.utime = now_us;
                 g.position_in_world_m = [1e6, 1e6, -1.0];
                 out.push((channel.clone(), g.encode().unwrap()));
             }
         }
-        if channel == "SHOAL_FORMATION" {
+        if channel == channels::FORMATION.name() {
             if let Ok(mut f) = FormationState::decode(data) {
                 f.source_id = f.source_id.wrapping_add(1);
                 f.ranks.reverse();
@@ -109,7 +110,7 @@ fn attacker(stop: &AtomicBool) -> BTreeMap<String, u64> {
         if ours.contains(&m.msg) {
             continue;
         }
-        if m.channel == "SHOAL_CLOCK" {
+        if m.channel == channels::CLOCK.name() {
             if let Ok(c) = SimClock::decode(&m.msg) {
                 now_us = now_us.max(c.utime);
             }
@@ -161,12 +162,12 @@ fn single_packet_attacks_across_processes_are_refused_and_the_mission_succeeds()
             let sent = attack.join().unwrap();
             println!("attacker sent {sent:?}");
             for c in [
-                "SHOAL_CLOCK",
-                "SHOAL_GOAL",
-                "SHOAL_FORMATION",
-                "SHOAL_SETPOINT_0",
-                "SHOAL_POSE_1",
-                "SHOAL_SIM_THRUST_2",
+                channels::CLOCK.name(),
+                channels::GOAL.name(),
+                channels::FORMATION.name(),
+                &channels::SETPOINT.name(0),
+                &channels::POSE.name(1),
+                &channels::SIM_THRUST.name(2),
             ] {
                 assert!(sent.contains_key(c), "the attacker never heard {c}");
             }
@@ -248,8 +249,8 @@ fn single_packet_attacks_across_processes_are_refused_and_the_mission_succeeds()
                 );
             }
             // Every refusal is one of ours: no module refused more than it was sent.
-            assert!(refused["planner.invalid_values"] <= sent["SHOAL_GOAL"]);
-            assert!(refused["planner.foreign_sources"] <= sent["SHOAL_FORMATION"]);
+            assert!(refused["planner.invalid_values"] <= sent[channels::GOAL.name()]);
+            assert!(refused["planner.foreign_sources"] <= sent[channels::FORMATION.name()]);
         },
     );
 }

@@ -23,6 +23,7 @@ use std::process::{Command, Output};
 use std::sync::OnceLock;
 
 use bus::eventlog::{LogEvent, LogReader};
+use lcm_types::channels::{OBSTACLE, OBSTACLES, POSE, SETPOINT};
 use lcm_types::shoal::{ObstacleList, ObstacleReport, Setpoint};
 use lcm_types::Message;
 use serde_json::Value;
@@ -331,7 +332,7 @@ fn garbage_and_bad_values_on_every_subscribed_channel() {
     let last_list = log
         .iter()
         .rev()
-        .filter(|l| l.channel == "SHOAL_OBSTACLES")
+        .filter(|l| l.channel == OBSTACLES.name())
         .find_map(|l| ObstacleList::decode(&l.data).ok())
         .expect("the planner published its map");
     let points: Vec<&ObstacleReport> = last_list
@@ -347,7 +348,7 @@ fn garbage_and_bad_values_on_every_subscribed_channel() {
     // No non-finite setpoint was ever published by a module (only the injected ones).
     for l in log
         .iter()
-        .filter(|l| l.channel.starts_with("SHOAL_SETPOINT_"))
+        .filter(|l| l.channel.starts_with(SETPOINT.prefix()))
     {
         if injected.iter().any(|e| e.data == l.data) {
             continue;
@@ -371,7 +372,7 @@ const REPLAY_AT_US: i64 = 70_000_000;
 /// Where a message comes from, for ordering: the channel, and for obstacle reports the
 /// obstacle id. Returns (source, message utime).
 fn source(channel: &str, data: &[u8]) -> (String, i64) {
-    if channel.starts_with("SHOAL_OBSTACLE_") {
+    if channel.starts_with(OBSTACLE.prefix()) {
         let o = ObstacleReport::decode(data).unwrap();
         return (format!("{channel}/{}", o.obstacle_id), o.utime);
     }
@@ -383,11 +384,11 @@ fn source(channel: &str, data: &[u8]) -> (String, i64) {
 /// The counter an out-of-order message on `channel` raises in `module`.
 fn stale_counter(module: &str, channel: &str) -> &'static str {
     if module.starts_with("robot-") {
-        if channel.starts_with("SHOAL_SETPOINT_") {
+        if channel.starts_with(SETPOINT.prefix()) {
             "setpoint_rejected_out_of_order"
-        } else if channel.starts_with("SHOAL_POSE_") {
+        } else if channel.starts_with(POSE.prefix()) {
             "pose_stale"
-        } else if channel == "SHOAL_OBSTACLES" {
+        } else if channel == OBSTACLES.name() {
             "obstacle_list_stale"
         } else {
             "formation_stale"

@@ -10,6 +10,7 @@ use bus::eventlog::{LogReader, LogWriter};
 use driver::replay::ReplayBackend;
 use driver::{DriverConfig, Outgoing, RobotDriver};
 use hal::Backend;
+use lcm_types::channels;
 use lcm_types::shoal::Setpoint;
 use lcm_types::Message;
 use sim_backend::{shared, ObstacleConfig, SimConfig, SimRobot, World};
@@ -72,11 +73,7 @@ fn record(path: &Path, published: &[(i64, Outgoing)], setpoints: &[Setpoint]) {
         events.push((*published_at, m.channel(ID), data));
     }
     for sp in setpoints {
-        events.push((
-            sp.utime,
-            format!("SHOAL_SETPOINT_{ID}"),
-            sp.encode().unwrap(),
-        ));
+        events.push((sp.utime, channels::SETPOINT.name(ID), sp.encode().unwrap()));
     }
     // Stable: same-time events keep their publication order.
     events.sort_by_key(|e| e.0);

@@ -17,6 +17,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
 
+use lcm_types::channels;
 use serde_json::Value;
 use shoal_tests::flood::{mission_channels, Flood};
 use shoal_tests::netns::{self, TEST_UDPM_URL};
@@ -157,16 +158,20 @@ fn mission_succeeds_under_a_10k_per_second_noise_flood() {
                 );
                 if let Some(id) = name.strip_prefix("robot") {
                     // The sim link backend has its own subscription: its sensor channels and the clock.
-                    let link: Vec<Value> = ["SHOAL_CLOCK", "SHOAL_SIM_IMU_", "SHOAL_SIM_OBSTACLE_"]
-                        .iter()
-                        .map(|c| {
-                            Value::from(if c.ends_with('_') {
-                                format!("{c}{id}")
-                            } else {
-                                c.to_string()
-                            })
+                    let link: Vec<Value> = [
+                        channels::CLOCK.name(),
+                        channels::SIM_IMU.prefix(),
+                        channels::SIM_OBSTACLE.prefix(),
+                    ]
+                    .iter()
+                    .map(|c| {
+                        Value::from(if c.ends_with('_') {
+                            format!("{c}{id}")
+                        } else {
+                            c.to_string()
                         })
-                        .collect();
+                    })
+                    .collect();
                     check(
                         &format!("{name} sim link"),
                         counters["sim_link_bad_packets"],
@@ -180,7 +185,8 @@ fn mission_succeeds_under_a_10k_per_second_noise_flood() {
                 .by_channel
                 .iter()
                 .filter(|(c, _)| {
-                    c.starts_with("SHOAL_SIM_THRUST_") || c.starts_with("SHOAL_SIM_SERVO_")
+                    c.starts_with(channels::SIM_THRUST.prefix())
+                        || c.starts_with(channels::SIM_SERVO.prefix())
                 })
                 .map(|(_, n)| n)
                 .sum();

@@ -36,6 +36,10 @@ use std::time::{Duration, Instant};
 
 use bus::eventlog::LogReader;
 use bus::Lcm;
+use lcm_types::channels::{
+    CLOCK, FORMATION, GOAL, OBSTACLES, PATH, POSE, SETPOINT, SIM_IMU, SIM_SERVO, SIM_THRUST,
+    STATUS, THRUST, TRUTH,
+};
 use serde_json::Value;
 use shoal_tests::child::wait_or_kill;
 use shoal_tests::logger::{self, LcmLogger};
@@ -243,25 +247,25 @@ fn three_robots_across_processes_match_the_lockstep_run() {
             );
             for id in 0..3 {
                 for prefix in [
-                    "SHOAL_SIM_THRUST_",
-                    "SHOAL_SIM_SERVO_",
-                    "SHOAL_SIM_IMU_",
-                    "SHOAL_POSE_",
-                    "SHOAL_STATUS_",
-                    "SHOAL_SETPOINT_",
-                    "SHOAL_THRUST_",
+                    SIM_THRUST.prefix(),
+                    SIM_SERVO.prefix(),
+                    SIM_IMU.prefix(),
+                    POSE.prefix(),
+                    STATUS.prefix(),
+                    SETPOINT.prefix(),
+                    THRUST.prefix(),
                 ] {
                     let c = format!("{prefix}{id}");
                     assert!(theirs.contains(c.as_str()), "{c} missing from {theirs:?}");
                 }
             }
             for c in [
-                "SHOAL_CLOCK",
-                "SHOAL_TRUTH",
-                "SHOAL_GOAL",
-                "SHOAL_PATH",
-                "SHOAL_FORMATION",
-                "SHOAL_OBSTACLES",
+                CLOCK.name(),
+                TRUTH.name(),
+                GOAL.name(),
+                PATH.name(),
+                FORMATION.name(),
+                OBSTACLES.name(),
             ] {
                 assert!(theirs.contains(c), "{c} missing from {theirs:?}");
             }
@@ -314,12 +318,12 @@ fn three_robots_across_processes_match_the_lockstep_run() {
             );
 
             // Replay lcm-logger's log into the namespace: a subscriber gets it byte for byte.
-            let replayed = "SHOAL_(GOAL|FORMATION)";
+            let replayed = &format!("({}|{})", GOAL.name(), FORMATION.name());
             let lcm = Lcm::new(url).unwrap();
             let sub = lcm.subscribe_raw(replayed, 100_000).unwrap();
             let expected: Vec<(String, Vec<u8>)> = events
                 .iter()
-                .filter(|e| e.channel == "SHOAL_GOAL" || e.channel == "SHOAL_FORMATION")
+                .filter(|e| e.channel == GOAL.name() || e.channel == FORMATION.name())
                 .map(|e| (e.channel.clone(), e.data.clone()))
                 .collect();
             assert!(expected.len() > 1000, "{} events", expected.len());

@@ -8,6 +8,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
+use lcm_types::channels::{CLOCK, GOAL, IMU, PATH, POSE, SETPOINT, STATUS, TRUTH};
 use shoal_tests::logger::{self, LcmLogger};
 use shoal_tests::netns::{self, TEST_UDPM_URL};
 use shoal_tests::shoal_bin::shoal_bin;
@@ -77,15 +78,10 @@ fn lcm_logger_sees_the_whole_run() {
         if ours.len() - theirs.len() > dropped {
             let first_diff = theirs.iter().zip(&ours).position(|(a, b)| a != b);
             let count = |v: &[(String, Vec<u8>)], c: &str| v.iter().filter(|e| e.0 == c).count();
-            let report: Vec<String> = [
-                "SHOAL_CLOCK",
-                "SHOAL_TRUTH",
-                "SHOAL_IMU_0",
-                "SHOAL_STATUS_0",
-            ]
-            .iter()
-            .map(|c| format!("{c}: {} of {}", count(&theirs, c), count(&ours, c)))
-            .collect();
+            let report: Vec<String> = [CLOCK.name(), TRUTH.name(), &IMU.name(0), &STATUS.name(0)]
+                .iter()
+                .map(|c| format!("{c}: {} of {}", count(&theirs, c), count(&ours, c)))
+                .collect();
             panic!(
                 "lcm-logger saw {} of {} messages, the kernel dropped {dropped} (first difference \
                  at {first_diff:?}); {report:?}",
@@ -101,12 +97,12 @@ fn lcm_logger_sees_the_whole_run() {
         let channels: std::collections::BTreeSet<&str> =
             ours.iter().map(|e| e.0.as_str()).collect();
         for c in [
-            "SHOAL_CLOCK",
-            "SHOAL_TRUTH",
-            "SHOAL_POSE_0",
-            "SHOAL_PATH",
-            "SHOAL_SETPOINT_0",
-            "SHOAL_GOAL",
+            CLOCK.name(),
+            TRUTH.name(),
+            &POSE.name(0),
+            PATH.name(),
+            &SETPOINT.name(0),
+            GOAL.name(),
         ] {
             assert!(channels.contains(c), "{c} missing from {channels:?}");
         }

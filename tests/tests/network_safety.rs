@@ -6,6 +6,7 @@
 use std::path::Path;
 use std::process::Command;
 
+use lcm_types::channels;
 use shoal_tests::shoal_bin::shoal_bin;
 
 const OFF_HOST: &str = "udpm://239.255.76.67:7667?ttl=5";
@@ -25,9 +26,9 @@ fn every_command_refuses_a_ttl_above_zero() {
             vec!["robot", "--id", "0", "--backend", "sim://"],
             "--allow-network",
         ),
-        (vec!["echo", "SHOAL_GOAL"], "--allow-network"),
+        (vec!["echo", channels::GOAL.name()], "--allow-network"),
         (
-            vec!["pub", "SHOAL_GOAL", "shoal.goal_t", GOAL],
+            vec!["pub", channels::GOAL.name(), "shoal.goal_t", GOAL],
             "--allow-network",
         ),
         (vec!["spy"], "--allow-network"),

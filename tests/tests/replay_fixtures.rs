@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use bus::eventlog::{LogEvent, LogReader, LogWriter, EVENT_HEADER_LEN};
+use lcm_types::channels;
 use lcm_types::shoal::FormationState;
 use lcm_types::Message;
 use shoal_tests::shoal_bin::shoal_bin;
@@ -150,10 +151,10 @@ fn every_fixture_replays_identically() {
 #[test]
 fn the_three_robot_fixture_holds_the_line_switch_and_the_leader_change() {
     let evs = events(&fixture("three-robots-segment"));
-    assert_eq!(evs[0].channel, "SHOAL_RUN", "run info comes first");
+    assert_eq!(evs[0].channel, channels::RUN.name(), "run info comes first");
     let states: Vec<FormationState> = evs
         .iter()
-        .filter(|e| e.channel == "SHOAL_FORMATION")
+        .filter(|e| e.channel == channels::FORMATION.name())
         .map(|e| FormationState::decode(&e.data).unwrap())
         .collect();
     assert!(states.iter().any(|s| s.mode == FormationState::MODE_V));
@@ -185,7 +186,7 @@ fn a_flipped_byte_in_a_planner_output_is_found_and_named() {
     // The 5th path; byte 26 is inside cost_m (fingerprint 8, utime 8, robot 4, status 1,
     // plan_seq 4).
     let paths: Vec<usize> = (0..evs.len())
-        .filter(|&i| evs[i].channel == "SHOAL_PATH")
+        .filter(|&i| evs[i].channel == channels::PATH.name())
         .collect();
     let index = paths[4];
     let log = with_flipped_byte(&src, index, 26, dir.path());
@@ -203,7 +204,8 @@ fn a_flipped_byte_in_a_planner_output_is_found_and_named() {
         o.stdout
     );
     assert!(
-        o.stdout.contains("SHOAL_PATH): different content"),
+        o.stdout
+            .contains(&format!("{}): different content", channels::PATH.name())),
         "{}",
         o.stdout
     );
@@ -235,19 +237,19 @@ fn setpoints_are_blamed_on_the_module_that_owns_them() {
     let evs = events(&src);
     // The line's new leader after the fault: the planner commands it, the formation node the
     // others.
-    let change = find(&evs, 0, "SHOAL_FORMATION", |e| {
+    let change = find(&evs, 0, channels::FORMATION.name(), |e| {
         let s = FormationState::decode(&e.data).unwrap();
         s.mode == FormationState::MODE_LINE && s.leader_id > 0
     });
     let leader = FormationState::decode(&evs[change].data).unwrap().leader_id;
     let cases = [
-        (format!("SHOAL_SETPOINT_{leader}"), "planner", "formation"),
-        ("SHOAL_SETPOINT_0".to_string(), "formation", "planner"),
+        (channels::SETPOINT.name(leader), "planner", "formation"),
+        (channels::SETPOINT.name(0), "formation", "planner"),
     ];
     for (channel, owner, other) in cases {
         // Two more formation states on, so the planner has seen the change.
-        let later = find(&evs, change + 1, "SHOAL_FORMATION", |_| true);
-        let later = find(&evs, later + 1, "SHOAL_FORMATION", |_| true);
+        let later = find(&evs, change + 1, channels::FORMATION.name(), |_| true);
+        let later = find(&evs, later + 1, channels::FORMATION.name(), |_| true);
         let index = find(&evs, later, &channel, |_| true);
         // Byte 22: inside position_in_world_m[0] (fingerprint 8, utime 8, robot 4, mode 1).
         let log = with_flipped_byte(&src, index, 22, dir.path());
@@ -295,7 +297,7 @@ fn a_log_without_run_info_needs_the_scenario() {
     let evs = events(&fixture("tank-short"));
     let old = dir.path().join("old.lcmlog");
     let mut w = LogWriter::create(&old).unwrap();
-    for e in evs.iter().filter(|e| e.channel != "SHOAL_RUN") {
+    for e in evs.iter().filter(|e| e.channel != channels::RUN.name()) {
         w.write_event(e.utime, &e.channel, &e.data).unwrap();
     }
     w.finish().unwrap();
@@ -320,9 +322,9 @@ fn a_run_with_injected_traffic_resims_with_the_same_injection() {
     let dir = tempfile::tempdir().unwrap();
     let inject = dir.path().join("inject.lcmlog");
     let mut w = LogWriter::create(&inject).unwrap();
-    w.write_event(2_000_000, "SHOAL_POSE_0", b"not a pose")
+    w.write_event(2_000_000, &channels::POSE.name(0), b"not a pose")
         .unwrap();
-    w.write_event(3_000_000, "SHOAL_GOAL", b"nor a goal")
+    w.write_event(3_000_000, channels::GOAL.name(), b"nor a goal")
         .unwrap();
     w.finish().unwrap();
     let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/replay/tank-short.toml");
@@ -334,7 +336,9 @@ fn a_run_with_injected_traffic_resims_with_the_same_injection() {
     );
     let log = run_dir.join("run.lcmlog");
     let evs = events(&log);
-    let injected = find(&evs, 0, "SHOAL_POSE_0", |e| e.data == b"not a pose");
+    let injected = find(&evs, 0, &channels::POSE.name(0), |e| {
+        e.data == b"not a pose"
+    });
     // The planner reads the garbage, counts it and publishes the same as without it.
     identical(
         &replay(&log, &["--module", "planner"]),

@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use bus::auth::{AuthKey, Verifier, TRAILER_LEN};
 use bus::Lcm;
+use lcm_types::channels;
 use lcm_types::shoal::Goal;
 use lcm_types::Message;
 use serde_json::{json, Value};
@@ -48,7 +49,7 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
             let logger = LcmLogger::start(TEST_UDPM_URL, &log).unwrap();
             let mut py = Command::new(peers::venv_python().unwrap())
                 .arg(peers::py_script("lcm_peer.py"))
-                .args(["sub", "SHOAL_GOAL", "shoal.goal_t", "2", "20"])
+                .args(["sub", channels::GOAL.name(), "shoal.goal_t", "2", "20"])
                 .env("PYTHONPATH", types.path())
                 .env("LCM_DEFAULT_URL", TEST_UDPM_URL)
                 .stdin(Stdio::null())
@@ -63,7 +64,12 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
             let goal =
                 json!({"utime": 5, "position_in_world_m": [1.5, 2.0, -1.0], "tolerance_m": 0.25});
             let mut publisher = Command::new(shoal_bin())
-                .args(["pub", "SHOAL_GOAL", "shoal.goal_t", &goal.to_string()])
+                .args([
+                    "pub",
+                    channels::GOAL.name(),
+                    "shoal.goal_t",
+                    &goal.to_string(),
+                ])
                 .args(["--rate", "50", "--count", "1000", "--auth-key"])
                 .arg(&key)
                 .env("LCM_DEFAULT_URL", TEST_UDPM_URL)
@@ -84,7 +90,7 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
             let events = logger.stop().unwrap();
             let goals: Vec<_> = events
                 .iter()
-                .filter(|e| e.channel == "SHOAL_GOAL")
+                .filter(|e| e.channel == channels::GOAL.name())
                 .collect();
             assert!(goals.len() >= 5, "{} goals logged", goals.len());
             let mut v = Verifier::new(AuthKey::from_bytes(KEY).unwrap());
@@ -97,7 +103,7 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
             .unwrap();
             for e in goals {
                 assert_eq!(e.data.len(), plain.len() + TRAILER_LEN);
-                assert_eq!(v.verify("SHOAL_GOAL", &e.data), Ok(&plain[..]));
+                assert_eq!(v.verify(channels::GOAL.name(), &e.data), Ok(&plain[..]));
             }
 
             // lcm-logplayer plays the recording back with the signatures intact: a keyed
@@ -106,7 +112,9 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
                 .auth(AuthKey::from_bytes(KEY).unwrap(), 1)
                 .build()
                 .unwrap();
-            let sub = receiver.subscribe::<Goal>("SHOAL_GOAL", 10_000).unwrap();
+            let sub = receiver
+                .subscribe::<Goal>(channels::GOAL.name(), 10_000)
+                .unwrap();
             let mut player = Command::new("lcm-logplayer")
                 .arg(format!("--lcm-url={TEST_UDPM_URL}"))
                 .arg("--speed=5")
@@ -119,7 +127,7 @@ fn signed_shoal_pub_decodes_in_python_and_lcm_logger_keeps_the_signature() {
             let _ = player.kill();
             let _ = player.wait();
             assert_eq!(got.msg.encode().unwrap(), plain);
-            let c = receiver.stats().channel("SHOAL_GOAL");
+            let c = receiver.stats().channel(channels::GOAL.name());
             assert_eq!((c.unsigned, c.bad_signature), (0, 0), "{c:?}");
         },
     );
@@ -134,7 +142,9 @@ fn a_keyed_receiver_drops_unsigned_and_forged_packets() {
             .auth(key.clone(), 1)
             .build()
             .unwrap();
-        let goals = receiver.subscribe::<Goal>("SHOAL_GOAL", 10_000).unwrap();
+        let goals = receiver
+            .subscribe::<Goal>(channels::GOAL.name(), 10_000)
+            .unwrap();
         let team = Lcm::builder(TEST_UDPM_URL).auth(key, 2).build().unwrap();
         let forger = Lcm::builder(TEST_UDPM_URL)
             .auth(forged_key, 2)
@@ -149,18 +159,24 @@ fn a_keyed_receiver_drops_unsigned_and_forged_packets() {
         let start = Instant::now();
         let mut taken = Vec::new();
         loop {
-            team.publish("SHOAL_GOAL", &goal(1.0)).unwrap();
-            forger.publish("SHOAL_GOAL", &goal(1e6)).unwrap();
-            plain.publish("SHOAL_GOAL", &goal(-1e6)).unwrap();
+            team.publish(channels::GOAL.name(), &goal(1.0)).unwrap();
+            forger.publish(channels::GOAL.name(), &goal(1e6)).unwrap();
+            plain.publish(channels::GOAL.name(), &goal(-1e6)).unwrap();
             std::thread::sleep(Duration::from_millis(5));
             taken.extend(goals.try_iter().map(|m| m.msg.position_in_world_m[0]));
-            let c = receiver.stats().channel("SHOAL_GOAL");
+            let c = receiver.stats().channel(channels::GOAL.name());
             if !taken.is_empty() && c.unsigned > 0 && c.bad_signature > 0 {
                 break;
             }
             assert!(start.elapsed() < WAIT, "no packet of each kind: {c:?}");
         }
         assert!(taken.iter().all(|x| *x == 1.0), "{taken:?}");
-        assert_eq!(receiver.stats().channel("SHOAL_GOAL").wrong_fingerprint, 0);
+        assert_eq!(
+            receiver
+                .stats()
+                .channel(channels::GOAL.name())
+                .wrong_fingerprint,
+            0
+        );
     });
 }

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 
 use bus::eventlog::{LogReader, LogWriter};
 use bus::Lcm;
+use lcm_types::channels;
 use lcm_types::shoal::{FormationState, Goal, ObstacleList, ObstacleReport, Pose};
 use lcm_types::Message;
 use serde_json::{json, Value};
@@ -93,7 +94,7 @@ fn python_subscriber_decodes_rust_publisher() {
         let types = python_types(&[]);
         let mut py = python_peer(
             types.path(),
-            &["sub", "SHOAL_POSE_7", "shoal.pose_t", "1", "20"],
+            &["sub", &channels::POSE.name(7), "shoal.pose_t", "1", "20"],
         );
         let mut out = read_ready(&mut py);
         let lcm = Lcm::new(TEST_UDPM_URL).unwrap();
@@ -101,13 +102,13 @@ fn python_subscriber_decodes_rust_publisher() {
         let start = Instant::now();
         // Publish until the subscriber has what it wants (it may join a little late).
         while py.try_wait().unwrap().is_none() && start.elapsed() < WAIT {
-            lcm.publish("SHOAL_POSE_7", &pose).unwrap();
+            lcm.publish(&channels::POSE.name(7), &pose).unwrap();
             std::thread::sleep(Duration::from_millis(20));
         }
         let mut line = String::new();
         out.read_line(&mut line).unwrap();
         let v: Value = serde_json::from_str(&line).expect("python printed a JSON line");
-        assert_eq!(v["channel"], "SHOAL_POSE_7");
+        assert_eq!(v["channel"], channels::POSE.name(7));
         let m = &v["message"];
         assert_eq!(m["utime"], json!(pose.utime));
         assert_eq!(m["robot_id"], json!(pose.robot_id));
@@ -137,7 +138,7 @@ fn shoal_echo_prints_what_python_publishes() {
 
         let echo = shoal(&[
             "echo",
-            "SHOAL_GOAL|MYLAB_THING",
+            &format!("{}|MYLAB_THING", channels::GOAL.name()),
             "--count",
             "60",
             "--timeout",
@@ -158,7 +159,7 @@ fn shoal_echo_prints_what_python_publishes() {
             types.path(),
             &[
                 "pub",
-                "SHOAL_GOAL",
+                channels::GOAL.name(),
                 "shoal.goal_t",
                 &goal.to_string(),
                 "0.05",
@@ -190,7 +191,7 @@ fn shoal_echo_prints_what_python_publishes() {
         let mut saw = (false, false);
         for l in &lines {
             match l["channel"].as_str().unwrap() {
-                "SHOAL_GOAL" => {
+                c if channels::GOAL.is(c) => {
                     assert_eq!(l["type"], "shoal.goal_t");
                     assert_eq!(l["message"], goal);
                     saw.0 = true;
@@ -214,13 +215,13 @@ fn python_subscriber_decodes_shoal_pub() {
         let types = python_types(&[]);
         let mut py = python_peer(
             types.path(),
-            &["sub", "SHOAL_GOAL", "shoal.goal_t", "2", "20"],
+            &["sub", channels::GOAL.name(), "shoal.goal_t", "2", "20"],
         );
         let mut out = read_ready(&mut py);
         let goal = json!({"utime": 5, "position_in_world_m": [1.5, "NaN", "-Infinity"], "tolerance_m": 0.25});
         let publisher = shoal(&[
             "pub",
-            "SHOAL_GOAL",
+            channels::GOAL.name(),
             "shoal.goal_t",
             &goal.to_string(),
             "--rate",
@@ -248,7 +249,7 @@ fn shoal_pub_rejects_bad_json_clearly() {
         "pub",
         "--lcm-url",
         "memq://",
-        "SHOAL_GOAL",
+        channels::GOAL.name(),
         "shoal.goal_t",
         r#"{"utime": 1, "position_in_world_m": [1, 2], "tolerance_m": 0.1}"#,
     ])
@@ -272,14 +273,14 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
         for i in 0..100i64 {
             let mut p = sample_pose();
             p.utime = i;
-            lcm.publish("SHOAL_POSE_1", &p).unwrap();
+            lcm.publish(&channels::POSE.name(1), &p).unwrap();
             if i % 2 == 0 {
                 let g = Goal {
                     utime: i,
                     position_in_world_m: [i as f64, 0.5, 0.0],
                     tolerance_m: 0.1,
                 };
-                lcm.publish("SHOAL_GOAL", &g).unwrap();
+                lcm.publish(channels::GOAL.name(), &g).unwrap();
             }
             std::thread::sleep(Duration::from_millis(2));
         }
@@ -293,11 +294,14 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
         assert_eq!(real.len(), 150, "every published message logged");
         let poses: Vec<i64> = real
             .iter()
-            .filter(|e| e.channel == "SHOAL_POSE_1")
+            .filter(|e| e.channel == channels::POSE.name(1))
             .map(|e| Pose::decode(&e.data).unwrap().utime)
             .collect();
         assert_eq!(poses, (0..100).collect::<Vec<_>>());
-        let goals = real.iter().filter(|e| e.channel == "SHOAL_GOAL").count();
+        let goals = real
+            .iter()
+            .filter(|e| e.channel == channels::GOAL.name())
+            .count();
         assert_eq!(goals, 50);
         // lcm-logger's event numbers count up from 0 with no gaps.
         let nums: Vec<i64> = events.iter().map(|e| e.eventnum).collect();
@@ -320,7 +324,7 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
         let chans = info["channels"].as_array().unwrap();
         let pose_info = chans
             .iter()
-            .find(|c| c["channel"] == "SHOAL_POSE_1")
+            .find(|c| c["channel"] == channels::POSE.name(1))
             .unwrap();
         assert_eq!(pose_info["count"], 100);
         assert_eq!(pose_info["types"]["shoal.pose_t"], 100);
@@ -328,7 +332,7 @@ fn lcm_logger_records_rust_traffic_and_shoal_reads_it() {
             "log",
             "dump",
             "--channel",
-            "SHOAL_GOAL",
+            channels::GOAL.name(),
             log.to_str().unwrap(),
         ])
         .output()
@@ -358,7 +362,7 @@ fn write_sample_log(path: &Path) -> Vec<(i64, String, Vec<u8>)> {
             0 => {
                 let mut p = sample_pose();
                 p.utime = utime;
-                ("SHOAL_POSE_2".to_string(), p.encode().unwrap())
+                (channels::POSE.name(2), p.encode().unwrap())
             }
             1 => {
                 let g = Goal {
@@ -366,7 +370,7 @@ fn write_sample_log(path: &Path) -> Vec<(i64, String, Vec<u8>)> {
                     position_in_world_m: [0.2, 2.3, 0.0],
                     tolerance_m: 0.05,
                 };
-                ("SHOAL_GOAL".to_string(), g.encode().unwrap())
+                (channels::GOAL.name().to_string(), g.encode().unwrap())
             }
             _ => ("RAW_BYTES".to_string(), vec![i as u8; (i as usize) * 7]),
         };
@@ -515,7 +519,8 @@ fn lcm_spy_type_database_decodes_rust_messages() {
     let lines = check(fs.encode().unwrap());
     // Signed (bus::auth): lcm-spy's decoder ignores the trailer and shows the same message.
     let key = bus::auth::AuthKey::from_bytes(&[7; 32]).unwrap();
-    let signed = bus::auth::Signer::new(key, 1).sign("SHOAL_FORMATION", &fs.encode().unwrap(), 1);
+    let signed =
+        bus::auth::Signer::new(key, 1).sign(channels::FORMATION.name(), &fs.encode().unwrap(), 1);
     assert_eq!(check(signed), lines, "signed formation state in lcm-spy");
     for want in [
         "class=shoal.formation_state_t",
@@ -577,7 +582,7 @@ fn shoal_spy_once_reports_channels_types_and_last_message() {
                 types.path(),
                 &[
                     "pub",
-                    "SHOAL_GOAL",
+                    channels::GOAL.name(),
                     "shoal.goal_t",
                     &goal.to_string(),
                     "0.02",
@@ -595,7 +600,7 @@ fn shoal_spy_once_reports_channels_types_and_last_message() {
             let mut spy = Some(spy);
             let mut result = None;
             while start.elapsed() < WAIT {
-                lcm.publish_raw("SHOAL_JUNK", &[0xde, 0xad, 0xbe, 0xef, 1, 2, 3, 4, 5])
+                lcm.publish_raw("JUNK", &[0xde, 0xad, 0xbe, 0xef, 1, 2, 3, 4, 5])
                     .unwrap();
                 std::thread::sleep(Duration::from_millis(50));
                 if let Some(s) = spy.as_mut() {
@@ -610,11 +615,14 @@ fn shoal_spy_once_reports_channels_types_and_last_message() {
             assert!(ok, "{stderr}");
             let v: Value = serde_json::from_str(stdout.trim()).unwrap();
             let chans = v["channels"].as_array().unwrap();
-            let g = chans.iter().find(|c| c["channel"] == "SHOAL_GOAL").unwrap();
+            let g = chans
+                .iter()
+                .find(|c| c["channel"] == channels::GOAL.name())
+                .unwrap();
             assert_eq!(g["type"], "shoal.goal_t");
             assert!(g["count"].as_u64().unwrap() >= 1);
             assert_eq!(g["last"], goal);
-            let j = chans.iter().find(|c| c["channel"] == "SHOAL_JUNK").unwrap();
+            let j = chans.iter().find(|c| c["channel"] == "JUNK").unwrap();
             assert_eq!(j["type"], Value::Null);
             assert_eq!(j["undecodable"], j["count"]);
         },

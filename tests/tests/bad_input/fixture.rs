@@ -13,6 +13,10 @@
 //! `bad_input.rs`); rewrite them with
 //! `SHOAL_WRITE_FIXTURES=1 cargo test -p shoal-tests --test bad_input`.
 
+use lcm_types::channels::{
+    CLOCK, COLLISION, FORMATION, GOAL, IMU, OBSTACLE, OBSTACLES, PATH, POSE, SETPOINT, STATUS,
+    TRUTH,
+};
 use lcm_types::shoal::{
     Collision, FormationState, Goal, ImuSample, ObstacleList, ObstacleReport, Path, Pose,
     RobotStatus, Setpoint, SimClock, SimTruth,
@@ -48,13 +52,13 @@ pub struct Injected {
 /// The counter an undecodable packet on `channel` raises in `module`.
 pub fn decode_error_counter(module: &str, channel: &str) -> &'static str {
     if module.starts_with("robot-") {
-        if channel.starts_with("SHOAL_SETPOINT_") {
+        if channel.starts_with(SETPOINT.prefix()) {
             "setpoint_decode_errors"
-        } else if channel == "SHOAL_CLOCK" {
+        } else if channel == CLOCK.name() {
             "clock_decode_errors"
-        } else if channel.starts_with("SHOAL_POSE_") {
+        } else if channel.starts_with(POSE.prefix()) {
             "pose_decode_errors"
-        } else if channel == "SHOAL_OBSTACLES" {
+        } else if channel == OBSTACLES.name() {
             "obstacle_list_decode_errors"
         } else {
             "formation_decode_errors"
@@ -69,9 +73,11 @@ fn valid_packet(channel: &str) -> Vec<u8> {
     let id = robot_of(channel).unwrap_or(0);
     let enc = |r: Result<Vec<u8>, lcm_types::EncodeError>| r.expect("a valid message encodes");
     match prefix_of(channel) {
-        "SHOAL_POSE_" => enc(pose(id, 1, [1.0, 0.0, -1.5], 0.0).encode()),
-        "SHOAL_OBSTACLE_" => enc(report(id, 1, BASE_OBSTACLE_ID, POINT_OBSTACLE_M, 0.0).encode()),
-        "SHOAL_STATUS_" => enc(RobotStatus {
+        p if p == POSE.prefix() => enc(pose(id, 1, [1.0, 0.0, -1.5], 0.0).encode()),
+        p if p == OBSTACLE.prefix() => {
+            enc(report(id, 1, BASE_OBSTACLE_ID, POINT_OBSTACLE_M, 0.0).encode())
+        }
+        p if p == STATUS.prefix() => enc(RobotStatus {
             robot_id: id,
             backend: "sim".into(),
             num_counters: 1,
@@ -80,24 +86,24 @@ fn valid_packet(channel: &str) -> Vec<u8> {
             ..RobotStatus::default()
         }
         .encode()),
-        "SHOAL_SETPOINT_" => enc(Setpoint {
+        p if p == SETPOINT.prefix() => enc(Setpoint {
             robot_id: id,
             mode: Setpoint::HOLD,
             ..Setpoint::default()
         }
         .encode()),
-        "SHOAL_GOAL" => enc(goal(1, [20.0, 0.0, -1.5], 0.3).encode()),
-        "SHOAL_FORMATION" => enc(formation_state(1, [0.0, 0.0]).encode()),
-        "SHOAL_PATH" => enc(path(1, Path::OK, vec![[0.0, 0.0], [1.0, 0.0]]).encode()),
-        "SHOAL_OBSTACLES" => enc(ObstacleList {
+        c if GOAL.is(c) => enc(goal(1, [20.0, 0.0, -1.5], 0.3).encode()),
+        c if FORMATION.is(c) => enc(formation_state(1, [0.0, 0.0]).encode()),
+        c if PATH.is(c) => enc(path(1, Path::OK, vec![[0.0, 0.0], [1.0, 0.0]]).encode()),
+        c if OBSTACLES.is(c) => enc(ObstacleList {
             utime: 1,
             num_obstacles: 1,
             obstacles: vec![report(0, 1, 1, [7.5, 1.4], 0.6)],
         }
         .encode()),
-        "SHOAL_CLOCK" => enc(SimClock::default().encode()),
-        "SHOAL_TRUTH" => enc(SimTruth::default().encode()),
-        "SHOAL_COLLISION" => enc(Collision::default().encode()),
+        c if CLOCK.is(c) => enc(SimClock::default().encode()),
+        c if TRUTH.is(c) => enc(SimTruth::default().encode()),
+        c if COLLISION.is(c) => enc(Collision::default().encode()),
         _ => panic!("no message type known for channel {channel}: extend fixture.rs"),
     }
 }
@@ -225,13 +231,13 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
     };
     let robots: Vec<i32> = channels
         .iter()
-        .filter(|c| c.starts_with("SHOAL_POSE_"))
+        .filter(|c| c.starts_with(POSE.prefix()))
         .filter_map(|c| robot_of(c))
         .collect();
     let nan = f64::NAN;
     let inf = f64::INFINITY;
     for &id in &robots {
-        let ch = format!("SHOAL_POSE_{id}");
+        let ch = POSE.name(id);
         let now = b.t;
         for p in [
             pose(id, now, [nan, 0.0, -1.5], 0.0),
@@ -247,7 +253,7 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
         let mut bumps = nodes(&ch, "id_mismatches");
         bumps.extend(subscribers(&ch, "pose_invalid", "robot-"));
         b.push(&ch, other.encode().unwrap(), bumps, false);
-        let ch = format!("SHOAL_OBSTACLE_{id}");
+        let ch = OBSTACLE.name(id);
         let oid = BASE_OBSTACLE_ID + id;
         for (p, r) in [
             (POINT_OBSTACLE_M, -1.0),
@@ -267,7 +273,7 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
         // A point obstacle: valid, accepted by the planner and the formation node.
         let m = report(id, b.t, oid, POINT_OBSTACLE_M, 0.0);
         b.push(&ch, m.encode().unwrap(), Vec::new(), false);
-        let ch = format!("SHOAL_SETPOINT_{id}");
+        let ch = SETPOINT.name(id);
         let robot = format!("robot-{id}");
         let mut bad = Vec::new();
         let mut s = setpoint(id, b.t, Setpoint::POSITION);
@@ -297,14 +303,14 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
         }
     }
     // Out-of-range utimes (robot 1's pose).
-    let ch = "SHOAL_POSE_1";
+    let ch = &POSE.name(1);
     for (utime, driver_counter) in [(-5, "pose_stale"), (i64::MAX, "pose_bad_utimes")] {
         let p = pose(1, utime, [0.0, 0.0, -1.5], 0.0);
         let mut bumps = nodes(ch, "bad_utimes");
         bumps.extend(subscribers(ch, driver_counter, "robot-"));
         b.push(ch, p.encode().unwrap(), bumps, false);
     }
-    let ch = "SHOAL_GOAL";
+    let ch = GOAL.name();
     for g in [
         goal(b.t, [nan, 0.0, -1.5], 0.3),
         goal(b.t, [20.0, 0.0, -1.5], inf),
@@ -312,7 +318,7 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
     ] {
         b.push(ch, g.encode().unwrap(), nodes(ch, "invalid_values"), false);
     }
-    let ch = "SHOAL_FORMATION";
+    let ch = FORMATION.name();
     let mut bumps = nodes(ch, "invalid_values");
     bumps.extend(subscribers(ch, "formation_invalid", "robot-"));
     b.push(
@@ -321,14 +327,14 @@ pub fn inject_events(channels: &[String], modules: &[(String, Vec<String>)]) -> 
         bumps,
         false,
     );
-    let ch = "SHOAL_PATH";
+    let ch = PATH.name();
     for p in [
         path(b.t, Path::OK, vec![[0.0, 0.0], [nan, 1.0]]),
         path(b.t, 9, vec![[0.0, 0.0], [1.0, 0.0]]),
     ] {
         b.push(ch, p.encode().unwrap(), nodes(ch, "invalid_values"), false);
     }
-    let ch = "SHOAL_OBSTACLES";
+    let ch = OBSTACLES.name();
     let list = ObstacleList {
         utime: b.t,
         num_obstacles: 1,
@@ -383,7 +389,7 @@ pub fn truncated_log() -> (Vec<u8>, u64) {
         let utime = 20_000 * k as i64;
         events.push((
             utime,
-            "SHOAL_CLOCK".to_string(),
+            CLOCK.name().to_string(),
             SimClock {
                 utime,
                 step: k as i64,
@@ -402,7 +408,7 @@ pub fn truncated_log() -> (Vec<u8>, u64) {
             quality: 1.0,
             ..ImuSample::default()
         };
-        events.push((utime, "SHOAL_IMU_0".to_string(), imu.encode().unwrap()));
+        events.push((utime, IMU.name(0), imu.encode().unwrap()));
     }
     let full = lcmlog_bytes(&events);
     let last = events.last().unwrap();

@@ -7,6 +7,7 @@
 use std::os::unix::fs::PermissionsExt;
 
 use bus::auth::{AuthKey, Signer};
+use lcm_types::channels::GOAL;
 use shoal_tests::forge::forged_copy;
 
 use super::{baseline, fixture, run_mission_with, run_scenario_with, scenario};
@@ -45,11 +46,11 @@ fn with_a_key_forged_streams_are_dropped_and_the_mission_succeeds() {
     // The real goal, correctly signed: taken (it changes nothing); then replayed.
     let goal = log
         .iter()
-        .rfind(|e| e.channel == "SHOAL_GOAL" && e.utime <= TO_US)
+        .rfind(|e| e.channel == GOAL.name() && e.utime <= TO_US)
         .unwrap();
-    let signed = team.sign("SHOAL_GOAL", &goal.data, 1);
-    events.push((TO_US + 1, "SHOAL_GOAL".into(), signed.clone()));
-    events.push((TO_US + 2, "SHOAL_GOAL".into(), signed));
+    let signed = team.sign(GOAL.name(), &goal.data, 1);
+    events.push((TO_US + 1, GOAL.name().into(), signed.clone()));
+    events.push((TO_US + 2, GOAL.name().into(), signed));
 
     let dir = tempfile::tempdir().unwrap();
     let inject = dir.path().join("forged.lcmlog");

@@ -6,6 +6,8 @@
 
 use std::collections::BTreeMap;
 
+use lcm_types::channels::{CLOCK, OBSTACLES, POSE, SETPOINT};
+
 use super::{all_channels, baseline, fixture, nonzero, run_mission};
 
 /// (when injected, how far ahead of that time the copy is stamped), µs. `None`: 2^62.
@@ -20,13 +22,13 @@ fn ahead_counter(module: &str, channel: &str) -> &'static str {
     if !module.starts_with("robot-") {
         return "bad_utimes";
     }
-    if channel.starts_with("SHOAL_SETPOINT_") {
+    if channel.starts_with(SETPOINT.prefix()) {
         "setpoint_rejected_ahead_of_clock"
-    } else if channel.starts_with("SHOAL_POSE_") {
+    } else if channel.starts_with(POSE.prefix()) {
         "pose_bad_utimes"
-    } else if channel == "SHOAL_OBSTACLES" {
+    } else if channel == OBSTACLES.name() {
         "obstacle_list_bad_utimes"
-    } else if channel == "SHOAL_CLOCK" {
+    } else if channel == CLOCK.name() {
         "clock_jumps"
     } else {
         "formation_bad_utimes"

@@ -6,6 +6,7 @@
 
 use std::collections::BTreeMap;
 
+use lcm_types::channels::FORMATION;
 use lcm_types::shoal::FormationState;
 use lcm_types::Message;
 
@@ -22,7 +23,7 @@ fn formation_states_from_a_second_source_are_refused_and_the_mission_succeeds() 
     for e in base
         .log()
         .iter()
-        .filter(|e| e.channel == "SHOAL_FORMATION" && (FROM_US..=TO_US).contains(&e.utime))
+        .filter(|e| e.channel == FORMATION.name() && (FROM_US..=TO_US).contains(&e.utime))
     {
         let mut f = FormationState::decode(&e.data).unwrap();
         assert_ne!(f.source_id, 666);
@@ -48,7 +49,7 @@ fn formation_states_from_a_second_source_are_refused_and_the_mission_succeeds() 
 
     let mut want = BTreeMap::new();
     for (m, chans) in &modules {
-        if chans.iter().any(|c| c == "SHOAL_FORMATION") {
+        if chans.iter().any(|c| c == FORMATION.name()) {
             let counter = if m.starts_with("robot-") {
                 "formation_foreign_sources"
             } else {
