@@ -13,6 +13,9 @@ bash scripts/setup.sh
 echo "== cargo fmt --check"
 cargo fmt --all -- --check
 
+echo "== channel names: no \"SHOAL_...\" literal outside lcm-types (scripts/check-channel-literals.sh)"
+bash scripts/check-channel-literals.sh
+
 echo "== cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 

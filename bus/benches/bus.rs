@@ -28,6 +28,7 @@ use std::sync::Arc;
 use bus::{CallbackSubscription, HandleStatus, Lcm, Subscription};
 use criterion::{BenchmarkId, Criterion, Throughput};
 
+// channel-literal: an environment variable, not a channel
 const MARKER: &str = "SHOAL_NETNS";
 const SETUP: &str =
     "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo";

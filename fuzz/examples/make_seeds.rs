@@ -87,6 +87,7 @@ fn main() {
         .map(|(i, (_, name, bytes, _))| LogEvent {
             eventnum: i as i64,
             utime: 1_000 * i as i64,
+            // channel-literal: seed names made from the type (SHOAL_POSE_T), not shoal channels
             channel: format!("SHOAL_{}", name.trim_start_matches("shoal.").to_uppercase()),
             data: bytes.clone(),
         })

@@ -50,6 +50,7 @@ fn mission_scenario(text: &str) {
         .unwrap_or_else(|e| panic!("an accepted scenario has no SHOAL_RUN: {}", e.report()));
     let back = run_info::scenario_of(&info).unwrap_or_else(|e| {
         panic!(
+            // channel-literal: message prose
             "SHOAL_RUN's scenario does not load: {}\n{}",
             e.report(),
             info.scenario_toml

@@ -28,6 +28,7 @@ use std::path::Path;
 use std::process::{Command, ExitStatus, Output};
 
 /// Set (to `1`) in every process started inside a shoal namespace.
+// channel-literal: an environment variable, not a channel
 pub const MARKER_ENV: &str = "SHOAL_NETNS";
 
 /// The udpm URL tests use: liblcm's default group and port, never leaving the host.

@@ -251,6 +251,7 @@ fn baseline() -> &'static Run {
 /// `SHOAL_WRITE_FIXTURES=1`).
 fn check_fixture(name: &str, bytes: &[u8]) -> PathBuf {
     let p = fixtures().join(name);
+    // channel-literal: an environment variable, not a channel
     if std::env::var_os("SHOAL_WRITE_FIXTURES").is_some() {
         std::fs::create_dir_all(fixtures()).unwrap();
         std::fs::write(&p, bytes).unwrap();

@@ -70,6 +70,7 @@ pub struct UrlArgs {
     pub allow_network: bool,
     /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
     /// file of at least 16 bytes, mode 600 (docs/security.md).
+    // channel-literal: an environment variable, not a channel
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<std::path::PathBuf>,
 }

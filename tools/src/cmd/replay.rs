@@ -63,6 +63,7 @@ pub struct Args {
     /// signed bus (lcm-logger) is verified with it and what a keyed module would have dropped is
     /// dropped; without a key its signatures are removed unchecked. With --resim the `--inject`
     /// traffic is filtered as `shoal run --auth-key` did.
+    // channel-literal: an environment variable, not a channel
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<PathBuf>,
 }

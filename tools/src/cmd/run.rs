@@ -42,6 +42,7 @@ pub struct Args {
     /// The team key (a file of at least 16 bytes, mode 600; docs/security.md): `--inject`
     /// traffic is external and is dropped and counted unless signed with it. Default: the
     /// scenario's `[security] auth_key_file`, if any.
+    // channel-literal: an environment variable, not a channel
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<PathBuf>,
 }
