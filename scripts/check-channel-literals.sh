@@ -16,16 +16,6 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
-# TEMPORARY: paths still being moved/edited on another branch, not yet converted to
-# `lcm_types::channels`. Convert them and remove them from this list; the list should end empty.
-PENDING=(
-    tools/src/mission/
-    tools/src/cmd/sim.rs
-    tools/src/backend.rs
-    sim-backend/src/
-    driver/src/
-)
-
 prune=(-name target -o -name .git -o -path ./lcm-types)
 if [[ -n "${CARGO_TARGET_DIR:-}" ]]; then
     target_dir="$(cd "$CARGO_TARGET_DIR" 2>/dev/null && pwd || true)"
@@ -34,21 +24,9 @@ if [[ -n "${CARGO_TARGET_DIR:-}" ]]; then
     fi
 fi
 
-is_pending() {
-    local f="${1#./}" p
-    for p in "${PENDING[@]}"; do
-        if [[ "$p" == */ ]]; then
-            [[ "$f" == "$p"* ]] && return 0
-        else
-            [[ "$f" == "$p" ]] && return 0
-        fi
-    done
-    return 1
-}
-
 files=()
 while IFS= read -r -d '' f; do
-    is_pending "$f" || files+=("${f#./}")
+    files+=("${f#./}")
 done < <(find . \( "${prune[@]}" \) -prune -o -type f -name '*.rs' -print0 | sort -z)
 
 if ((${#files[@]} == 0)); then
@@ -81,4 +59,4 @@ if [[ -n "$hits" ]]; then
     echo "  '// channel-literal: <reason>' on the line or on a comment line right above it." >&2
     exit 1
 fi
-echo "check-channel-literals: ok (${#files[@]} Rust files outside lcm-types; ${#PENDING[@]} pending paths skipped)"
+echo "check-channel-literals: ok (${#files[@]} Rust files outside lcm-types)"

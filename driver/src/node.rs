@@ -93,6 +93,7 @@ impl<B: Backend> DriverNode<B> {
                 tracing::error!(
                     robot = self.driver.robot_id(),
                     utime,
+                    // channel-literal: log prose
                     "SHOAL_CLOCK disagrees persistently with this driver's time: following it"
                 );
                 self.step(utime, out);

@@ -57,6 +57,7 @@ pub struct Args {
     /// Sign everything published and drop unsigned, badly signed and replayed packets: a key
     /// file of at least 16 bytes, mode 600 (docs/security.md). Default: the scenario's
     /// `[security] auth_key_file`, if any.
+    // channel-literal: an environment variable, not a channel
     #[arg(long, env = "SHOAL_AUTH_KEY_FILE")]
     pub auth_key: Option<std::path::PathBuf>,
     /// Seed (default: the scenario's).
