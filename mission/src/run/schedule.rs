@@ -91,26 +91,10 @@ fn encode<T: Message>(
 mod tests {
     use super::*;
 
+    /// The tank experiment: 10 ms steps, truth at the default 20 Hz, the goal sent from 1 s.
     fn scenario() -> Scenario {
-        let text = r#"
-name = "schedule"
-[run]
-duration_s = 5.0
-step_s = 0.01
-truth_rate_hz = 20.0
-[world]
-kind = "tank"
-min_m = [0.0, 0.0]
-max_m = [2.0, 2.0]
-cell_size_m = 0.05
-[[robots]]
-id = 0
-start_m = [0.5, 0.5]
-[goal]
-position_m = [1.5, 0.5]
-at_s = 0.5
-"#;
-        Scenario::from_toml_str("schedule.toml", text).unwrap()
+        let text = include_str!("../../../scenarios/tank.toml");
+        Scenario::from_toml_str("tank.toml", text).unwrap()
     }
 
     #[test]
@@ -135,7 +119,7 @@ at_s = 0.5
         assert_eq!(per_channel[channels::TRUTH.name()].len(), 51);
         assert_eq!(
             per_channel[channels::GOAL.name()],
-            vec![500_000, 1_500_000, 2_500_000]
+            vec![1_000_000, 2_000_000]
         );
         assert!(!per_channel.contains_key(channels::COLLISION.name()));
     }
