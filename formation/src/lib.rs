@@ -26,6 +26,7 @@ pub mod metrics;
 pub mod mode;
 pub mod node;
 pub mod polyline;
+pub mod route;
 pub mod separation;
 
 pub use error::{Error, Result};

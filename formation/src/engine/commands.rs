@@ -9,7 +9,8 @@ use crate::faults::{FAULT_HEARTBEAT, FAULT_MOTION, FAULT_PROPULSION};
 use crate::geometry::slot_target;
 use crate::metrics::{line_error, v_error};
 use crate::mode::Mode;
-use crate::separation::{detour_around, limit_to_clearance, Disk};
+use crate::route::route_around;
+use crate::separation::{limit_to_clearance, Disk};
 
 impl FormationEngine {
     /// Formation targets (before separation filters) and commands (after).
@@ -126,7 +127,7 @@ impl FormationEngine {
                         radius_m: sep.min((p - me).norm()),
                     }),
             );
-            let via = detour_around(&me, &want, &around);
+            let via = route_around(&me, &want, &around);
             let others = positions
                 .iter()
                 .filter(|(o, _)| **o != id && !waits_on_me(o))
