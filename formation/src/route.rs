@@ -91,7 +91,7 @@ pub fn route_around(from_m: &Vector2<f64>, to_m: &Vector2<f64>, disks: &[Disk]) 
         .collect();
     if near
         .iter()
-        .any(|d| (from_m - d.center_m).norm() < d.radius_m * RING_MARGIN)
+        .any(|d| (from_m - d.center_m).norm() < d.radius_m)
     {
         return detour_around(from_m, to_m, &near);
     }
@@ -219,7 +219,7 @@ mod tests {
             let from = Vector2::new(-6.0, 0.0);
             let to = Vector2::new(tx, ty);
             let disks: Vec<Disk> = d.iter().map(|&(x, y, r)| disk(x, y, r)).collect();
-            prop_assume!(disks.iter().all(|d| (from - d.center_m).norm() > d.radius_m * RING_MARGIN));
+            prop_assume!(disks.iter().all(|d| (from - d.center_m).norm() > d.radius_m));
             let w = route_around(&from, &to, &disks);
             // A waypoint of the graph (not the fallback to detour_around) is reachable.
             if w == to || w != detour_around(&from, &to, &disks) {
