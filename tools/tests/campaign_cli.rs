@@ -169,3 +169,27 @@ fn follower_fault_seed_26_the_stopped_middle_follower_is_detected() {
     assert!(d2 < 2.0, "robot 2 ends {d2} m from the goal");
     assert_eq!(s["success"], true);
 }
+
+/// Follower-fault seeds 1, 27 and 35, once failed, re-run as they are: a dead follower stops
+/// beside a pillar, and the follower behind it, steered round the first disk on the way only,
+/// aimed into the gap that the pillar shut and stayed there (2-10 m short of the goal). The
+/// formation's route round every static disk (`formation::route`, RELIABILITY.md "A route round
+/// several disks") takes it round the open side. The runs are deterministic.
+#[test]
+fn follower_fault_seeds_1_27_35_the_follower_behind_a_dead_one_beside_a_pillar_arrives() {
+    let src =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/campaign/follower-fault.toml");
+    let dir = tempfile::tempdir().unwrap();
+    for seed in [1, 27, 35] {
+        let out = dir.path().join(format!("eval-{seed}"));
+        shoal_eval(&src, 1, seed, 1, &out);
+        let s = read_json(&out.join(format!("summaries/seed-{seed}.json")));
+        let robots = s["robots"].as_array().unwrap();
+        let d2 = robots[2]["final_distance_to_goal_m"].as_f64().unwrap();
+        assert_eq!(
+            s["success"], true,
+            "follower-fault seed {seed}: robot 2 ends {d2} m from the goal"
+        );
+        assert_eq!(s["faults"][0]["robot"], 1, "seed {seed}: the dead robot");
+    }
+}

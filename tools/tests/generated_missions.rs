@@ -12,8 +12,9 @@ use serde_json::Value;
 
 /// Successes out of the 20 (seeds 1..20). History: 0 when the generator landed (defaults
 /// only); 18 with the drivers' safety layer and acoustic position fixes every 5 s as the
-/// simulator's default; 19 with the drivers' propulsion watch (no healthy robot taken out).
-const SUCCESS_FLOOR: u64 = 19;
+/// simulator's default; 19 with the drivers' propulsion watch (no healthy robot taken out);
+/// 20 with the formation's route round every static disk (seed 14).
+const SUCCESS_FLOOR: u64 = 20;
 const MISSIONS: u64 = 20;
 
 #[test]
